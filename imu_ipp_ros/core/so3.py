@@ -1,0 +1,240 @@
+"""SO(3) tools, vectorized over any leading batch shape.
+
+Conventions (DESIGN.md): rotation matrices ``R`` act on column vectors; ``R_WI`` maps IMU-frame
+vectors to the world frame. The rotation vector ``phi`` relates to ``R`` by ``R = Exp(phi)``;
+``skew`` is the paper's ``^`` operator (eq. 10). The right Jacobian follows Solà, Deray & Atchuthan,
+"A micro Lie theory for state estimation in robotics" (2018), eqs. (143)-(146):
+``Exp(phi + dphi) ≈ Exp(phi) Exp(J_r(phi) dphi)``.
+Quaternions are ``(x, y, z, w)`` (ROS ``geometry_msgs/Quaternion`` order) and appear only at the ROS
+edge and in I/O.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError, RotationError
+
+Array = NDArray[np.float64]
+
+# Below this angle [rad] the closed forms are replaced by their Taylor series; the series error
+# there is O(theta^4) ~ 1e-16, far below float64 resolution of the closed forms' cancellation.
+_SMALL_ANGLE = 1e-4
+
+
+def _vectors(v: ArrayLike, name: str) -> Array:
+    arr = np.asarray(v, dtype=np.float64)
+    if arr.shape[-1:] != (3,):
+        raise InputError(f"{name} must have a trailing dimension of 3, got shape {arr.shape}")
+    return arr
+
+
+def skew(v: ArrayLike) -> Array:
+    """Skew-symmetric matrix of ``v`` (the paper's ``v^``), so that ``skew(a) @ b = a × b``.
+
+    Args:
+        v: vectors, shape (..., 3).
+
+    Returns:
+        Matrices, shape (..., 3, 3).
+    """
+    v = _vectors(v, "v")
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def vee(M: ArrayLike) -> Array:
+    """Inverse of :func:`skew`: the vector of the skew-symmetric part of ``M``, shape (..., 3)."""
+    M = np.asarray(M, dtype=np.float64)
+    return 0.5 * np.stack(
+        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
+        axis=-1,
+    )
+
+
+def _angle_terms(phi: Array) -> tuple[Array, Array, Array, Array]:
+    """theta, A = sin(θ)/θ, B = (1-cos θ)/θ², C = (θ - sin θ)/θ³ with series near zero."""
+    theta2 = np.einsum("...i,...i->...", phi, phi)
+    theta = np.sqrt(theta2)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    safe2 = safe * safe
+    A = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    B = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe2)
+    C = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / (safe2 * safe))
+    return theta, A, B, C
+
+
+def exp(phi: ArrayLike) -> Array:
+    """Exponential map (Rodrigues): rotation vector (..., 3) [rad] -> rotation matrix (..., 3, 3)."""
+    phi = _vectors(phi, "phi")
+    _, A, B, _ = _angle_terms(phi)
+    K = skew(phi)
+    eye = np.broadcast_to(np.eye(3), K.shape)
+    return eye + A[..., None, None] * K + B[..., None, None] * (K @ K)
+
+
+def log(R: ArrayLike) -> Array:
+    """Logarithm map: rotation matrix (..., 3, 3) -> rotation vector (..., 3) with angle in [0, π].
+
+    Near π the axis is taken from the symmetric part of ``R`` (the antisymmetric part vanishes there),
+    so the result stays accurate for every rotation.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    if R.shape[-2:] != (3, 3):
+        raise InputError(f"R must have trailing shape (3, 3), got {R.shape}")
+    cos_theta = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
+    theta = np.arccos(cos_theta)
+    w = vee(R)  # = sin(theta) * axis
+    sin_theta = np.sin(theta)
+    small = theta < _SMALL_ANGLE
+    near_pi = theta > np.pi - 1e-3
+    regular = ~(small | near_pi)
+    scale = np.where(regular, theta / np.where(regular, sin_theta, 1.0), 1.0 + theta**2 / 6.0)
+    out = w * scale[..., None]
+    if np.any(near_pi):
+        # R = I + sinθ K + (1-cosθ) K², so (R + Rᵀ)/2 - cosθ I = (1-cosθ) a aᵀ.
+        Rp = R[near_pi]
+        S = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - cos_theta[near_pi][:, None, None] * np.eye(3)
+        col = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
+        axis = S[np.arange(len(Rp)), :, col]
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        # Choose the sign that agrees with the (small) antisymmetric part.
+        sign = np.sign(np.einsum("...i,...i->...", axis, w[near_pi]))
+        sign = np.where(sign == 0, 1.0, sign)
+        out[near_pi] = axis * (sign * theta[near_pi])[:, None]
+    return out
+
+
+def right_jacobian(phi: ArrayLike) -> Array:
+    """Right Jacobian of SO(3), (..., 3, 3): ``Exp(φ+δ) ≈ Exp(φ) Exp(J_r(φ) δ)``."""
+    phi = _vectors(phi, "phi")
+    _, _, B, C = _angle_terms(phi)
+    K = skew(phi)
+    eye = np.broadcast_to(np.eye(3), K.shape)
+    return eye - B[..., None, None] * K + C[..., None, None] * (K @ K)
+
+
+def right_jacobian_inv(phi: ArrayLike) -> Array:
+    """Inverse of :func:`right_jacobian`, (..., 3, 3), valid for angles below 2π."""
+    phi = _vectors(phi, "phi")
+    theta, A, B, _ = _angle_terms(phi)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    D = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        (1.0 - A / (2.0 * np.where(small, 1.0, B))) / (safe * safe),
+    )
+    K = skew(phi)
+    eye = np.broadcast_to(np.eye(3), K.shape)
+    return eye + 0.5 * K + D[..., None, None] * (K @ K)
+
+
+def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
+    """Return ``R`` as float64 after checking that every matrix is a rotation.
+
+    Raises:
+        RotationError: naming ``name``, the worst orthonormality error and the determinant.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    if R.shape[-2:] != (3, 3):
+        raise RotationError(f"{name} must have trailing shape (3, 3), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise RotationError(f"{name} contains NaN or inf")
+    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    det = np.linalg.det(R)
+    bad = (err > tol) | (np.abs(det - 1.0) > tol)
+    if np.any(bad):
+        idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
+        raise RotationError(
+            f"{name}{list(idx) if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "
+            f"det = {det[idx]:.6g} (expected orthonormal with det +1 within {tol:g})"
+        )
+    return R
+
+
+def normalize_rotation(R: ArrayLike) -> Array:
+    """Project matrices onto SO(3) (nearest rotation in Frobenius norm, via SVD)."""
+    R = np.asarray(R, dtype=np.float64)
+    U, _, Vt = np.linalg.svd(R)
+    d = np.sign(np.linalg.det(U @ Vt))
+    U[..., :, 2] *= d[..., None]
+    return U @ Vt
+
+
+def quaternion_from_matrix(R: ArrayLike) -> Array:
+    """Unit quaternions ``(x, y, z, w)`` with ``w >= 0`` from rotation matrices (..., 3, 3)."""
+    R = np.asarray(R, dtype=np.float64)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    # Shepperd's method: pick the largest of (w, x, y, z) to divide by, for stability.
+    cands = np.stack(
+        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1
+    )
+    k = np.argmax(cands, axis=-1)
+    s = 0.5 / np.sqrt(np.take_along_axis(cands, k[..., None], -1)[..., 0])
+    r21_12 = R[..., 2, 1] - R[..., 1, 2]
+    r02_20 = R[..., 0, 2] - R[..., 2, 0]
+    r10_01 = R[..., 1, 0] - R[..., 0, 1]
+    r01p = R[..., 0, 1] + R[..., 1, 0]
+    r02p = R[..., 0, 2] + R[..., 2, 0]
+    r12p = R[..., 1, 2] + R[..., 2, 1]
+    quarter = 0.25 / s
+    # columns: x, y, z, w
+    opts = np.stack(
+        [
+            np.stack([r21_12 * s, r02_20 * s, r10_01 * s, quarter], -1),
+            np.stack([quarter, r01p * s, r02p * s, r21_12 * s], -1),
+            np.stack([r01p * s, quarter, r12p * s, r02_20 * s], -1),
+            np.stack([r02p * s, r12p * s, quarter, r10_01 * s], -1),
+        ],
+        -2,
+    )
+    q = np.take_along_axis(opts, k[..., None, None], -2)[..., 0, :]
+    q *= np.where(q[..., 3:4] < 0, -1.0, 1.0)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def matrix_from_quaternion(q: ArrayLike) -> Array:
+    """Rotation matrices (..., 3, 3) from quaternions ``(x, y, z, w)``.
+
+    Raises:
+        InputError: when a quaternion is non-finite or has a norm far from 1 (> 1e-3 off), which
+            signals a wrong field order or an uninitialised message rather than rounding.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape[-1:] != (4,):
+        raise InputError(f"quaternion must have a trailing dimension of 4, got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InputError("quaternion contains NaN or inf")
+    norm = np.linalg.norm(q, axis=-1)
+    if np.any(np.abs(norm - 1.0) > 1e-3):
+        raise InputError(
+            f"quaternion norm {norm.flat[np.argmax(np.abs(norm - 1.0))]:.6g} is not 1 "
+            "(expected a unit quaternion in (x, y, z, w) order)"
+        )
+    x, y, z, w = np.moveaxis(q / norm[..., None], -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def slerp(R0: ArrayLike, R1: ArrayLike, s: ArrayLike) -> Array:
+    """Geodesic interpolation ``R0 Exp(s Log(R0ᵀ R1))``, broadcasting over leading dims."""
+    R0 = np.asarray(R0, dtype=np.float64)
+    R1 = np.asarray(R1, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    phi = log(np.swapaxes(R0, -1, -2) @ R1)
+    return R0 @ exp(phi * s[..., None])
