@@ -1,0 +1,352 @@
+"""ROS parameters <-> frozen config dataclasses, with descriptors and strict start-up checks.
+
+Every node keeps its settings in one frozen dataclass (validated in ``__post_init__``). This module
+declares each field as a ROS parameter with a ``rcl_interfaces/ParameterDescriptor`` (description,
+integer / floating-point range, ``read_only``), reads the values from the params file and
+``-p name:=value`` overrides, and builds the dataclass. It never uses
+``automatically_declare_parameters_from_overrides``: after declaring, any override left that no field
+claims (a misspelt key) stops start-up with a :class:`~imu_ipp_ros.core.errors.ConfigError`, as do a
+missing required parameter, a wrong type and an out-of-range value. Messages name the parameter, the
+value and what is allowed.
+
+How to use it in a node (planner_node, arm_sim_node, ... follow the same pattern)::
+
+    @dataclass(frozen=True)
+    class MyConfig:
+        bag_path: str = param_field(None, "Bag folder or .mcap file")     # required: no default
+        rate: float = param_field(1.0, "Playback speed factor [-]", low=1e-3, high=1e3)
+        topics: tuple[str, ...] = param_field((), "Allow-list of topics; empty = all")
+        mode: str = param_field("a", "Mode", choices=("a", "b"))
+        gain: float = param_field(0.5, "Gain you may change at run time", read_only=False)
+
+        def __post_init__(self) -> None:  # the dataclass still validates itself
+            ...
+
+    class MyNode(Node):
+        def __init__(self, **kwargs):
+            super().__init__("my_node", allow_undeclared_parameters=False, **kwargs)
+            self.config = declare_config(self, MyConfig)
+
+Supported field types: ``bool``, ``int``, ``float``, ``str``, ``tuple[bool|int|float|str, ...]``,
+the same with ``| None`` (optional: unset is ``None``), and nested frozen dataclasses (declared as
+dotted names, ``noise.accel_noise_std``). Fields of dataclasses you do not own (e.g. ``core.imu
+.ImuNoise``) get their descriptors from the ``specs`` mapping of :func:`declare_config` instead of
+``param_field`` metadata. An integer given for a float parameter (``-p rate:=2``) is accepted as
+``2.0``. :func:`parameter_defaults` lists the dotted names and defaults, so a test can check that a
+shipped YAML file and the dataclass agree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import sys
+import types
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..core.errors import ConfigError
+
+__all__ = [
+    "ParamSpec",
+    "check_no_unknown_overrides",
+    "declare_config",
+    "param_field",
+    "parameter_defaults",
+]
+
+T = TypeVar("T")
+
+# Overrides that rclpy or the middleware consume themselves; never reported as misspelt.
+_FOREIGN_PREFIXES = ("qos_overrides.",)
+_INT_MAX = 2**63 - 1
+_FLOAT_MAX = sys.float_info.max
+
+_SCALAR_TYPES: dict[type, Parameter.Type] = {
+    bool: Parameter.Type.BOOL,
+    int: Parameter.Type.INTEGER,
+    float: Parameter.Type.DOUBLE,
+    str: Parameter.Type.STRING,
+}
+_ARRAY_TYPES: dict[type, Parameter.Type] = {
+    bool: Parameter.Type.BOOL_ARRAY,
+    int: Parameter.Type.INTEGER_ARRAY,
+    float: Parameter.Type.DOUBLE_ARRAY,
+    str: Parameter.Type.STRING_ARRAY,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """How one config field appears as a ROS parameter.
+
+    Attributes:
+        description: Text of the descriptor; give the unit, e.g. ``"Playback speed factor [-]"``.
+        low: Smallest allowed value (numbers, or each element of a numeric array); ``None`` = none.
+        high: Largest allowed value; ``None`` = none.
+        choices: Allowed values of a string parameter; empty = any.
+        read_only: True where a change needs a restart (the default): the parameter server then
+            refuses ``ros2 param set``.
+    """
+
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = True
+
+    def allowed(self) -> str:
+        """Human-readable allowed range, for error messages."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        return f"[{lo}, {hi}]"
+
+
+def param_field(
+    default: Any,
+    description: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    choices: tuple[str, ...] = (),
+    read_only: bool = True,
+) -> Any:
+    """A dataclass field carrying its :class:`ParamSpec`; ``default=None`` on a non-optional field
+    makes the parameter required.
+
+    Args:
+        default: Default value (``None``: required, or unset for ``T | None`` fields).
+        description: Descriptor text with units.
+        low: Lower bound, inclusive.
+        high: Upper bound, inclusive.
+        choices: Allowed strings.
+        read_only: Whether a change needs a restart.
+
+    Returns:
+        A ``dataclasses.field`` to assign in the class body.
+    """
+    spec = ParamSpec(description, low, high, tuple(choices), read_only)
+    return dataclasses.field(default=default, metadata={"param": spec})
+
+
+def _resolve(tp: Any) -> tuple[Any, bool, bool]:
+    """Split a field type into (element type, is_array, optional)."""
+    optional = False
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(tp))
+        if len(args) != 1:
+            raise TypeError(f"unsupported parameter type {tp}")
+        tp = args[0]
+        origin = typing.get_origin(tp)
+    if origin is tuple:
+        elems = typing.get_args(tp)
+        if len(elems) != 2 or elems[1] is not Ellipsis or elems[0] not in _ARRAY_TYPES:
+            raise TypeError(f"unsupported parameter type {tp}: use tuple[T, ...]")
+        return elems[0], True, optional
+    if tp in _SCALAR_TYPES or dataclasses.is_dataclass(tp):
+        return tp, False, optional
+    raise TypeError(f"unsupported parameter type {tp}")
+
+
+def _fields(cls: type, prefix: str) -> list[tuple[str, dataclasses.Field[Any], Any]]:
+    """(dotted name, field, resolved type) of every leaf field, nested dataclasses flattened."""
+    hints = typing.get_type_hints(cls)
+    out: list[tuple[str, dataclasses.Field[Any], Any]] = []
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        name = f"{prefix}{f.name}"
+        elem, _, _ = _resolve(hints[f.name])
+        if dataclasses.is_dataclass(elem):
+            out.extend(_fields(typing.cast(type, elem), name + "."))
+        else:
+            out.append((name, f, hints[f.name]))
+    return out
+
+
+def _default(f: dataclasses.Field[Any]) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def parameter_defaults(cls: type) -> dict[str, Any]:
+    """Dotted parameter name -> default value (``None`` = required/unset) of a config dataclass."""
+    return {name: _default(f) for name, f, _ in _fields(cls, "")}
+
+
+def _descriptor(
+    name: str, spec: ParamSpec, elem: type, ptype: Parameter.Type
+) -> ParameterDescriptor:
+    desc = ParameterDescriptor(
+        name=name, type=ptype.value, description=spec.description, read_only=spec.read_only
+    )
+    if spec.choices:
+        desc.additional_constraints = "one of: " + ", ".join(spec.choices)
+    if elem is int and (spec.low is not None or spec.high is not None):
+        lo = -_INT_MAX if spec.low is None else int(spec.low)
+        hi = _INT_MAX if spec.high is None else int(spec.high)
+        desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
+    elif elem is float and (spec.low is not None or spec.high is not None):
+        lo_f = -_FLOAT_MAX if spec.low is None else float(spec.low)
+        hi_f = _FLOAT_MAX if spec.high is None else float(spec.high)
+        desc.floating_point_range = [FloatingPointRange(from_value=lo_f, to_value=hi_f, step=0.0)]
+    return desc
+
+
+def _coerce_int_override(node: Node, name: str, elem: type, is_array: bool) -> None:
+    """Accept ``2`` for a float parameter (YAML and ``-p`` write integers without a dot)."""
+    overrides: dict[str, Parameter] = node._parameter_overrides
+    if elem is not float or name not in overrides:
+        return
+    value = overrides[name].value
+    if not is_array and isinstance(value, int) and not isinstance(value, bool):
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(value))
+    elif is_array and value is not None and all(isinstance(v, int) for v in value):
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value])
+
+
+def _check_value(name: str, value: Any, spec: ParamSpec, is_array: bool) -> None:
+    """Range/choice check (for arrays: each element), with a message naming everything."""
+    items = list(value) if is_array else [value]
+    for item in items:
+        bad = (
+            (spec.choices and item not in spec.choices)
+            or (spec.low is not None and not isinstance(item, str) and item < spec.low)
+            or (spec.high is not None and not isinstance(item, str) and item > spec.high)
+        )
+        if bad:
+            raise ConfigError(
+                f"parameter '{name}' = {value!r} is out of range: allowed {spec.allowed()} "
+                f"({spec.description})"
+            )
+
+
+def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec: ParamSpec) -> Any:
+    elem, is_array, optional = _resolve(tp)
+    ptype = (_ARRAY_TYPES if is_array else _SCALAR_TYPES)[elem]
+    default = _default(f)
+    _coerce_int_override(node, name, elem, is_array)
+    descriptor = _descriptor(name, spec, elem, ptype)
+    # Declare by type when the default cannot carry one (None, empty list); value stays None if
+    # neither the default nor an override sets it.
+    initial: Any = ptype if default is None or (is_array and len(default) == 0) else default
+    if is_array and initial is not ptype:
+        initial = list(initial)
+    try:
+        value = node.declare_parameter(name, initial, descriptor).value
+    except InvalidParameterTypeException as err:
+        given = node._parameter_overrides[name].value
+        raise ConfigError(
+            f"parameter '{name}' = {given!r} has the wrong type: expected {ptype.name.lower()} "
+            f"({spec.description})"
+        ) from err
+    except InvalidParameterValueException as err:
+        given = node._parameter_overrides[name].value
+        raise ConfigError(
+            f"parameter '{name}' = {given!r} is out of range: allowed {spec.allowed()} "
+            f"({spec.description})"
+        ) from err
+    if value is None:
+        if is_array and default is not None:
+            return ()
+        if optional:
+            return None
+        raise ConfigError(
+            f"required parameter '{name}' is not set ({spec.description}); give it in the params "
+            f"file or as --ros-args -p {name}:=<value>"
+        )
+    _check_value(name, value, spec, is_array)
+    return tuple(value) if is_array else value
+
+
+def check_no_unknown_overrides(node: Node) -> None:
+    """Raise if a params-file key or ``-p`` override matches no declared parameter.
+
+    Args:
+        node: A node whose parameters are all declared.
+
+    Raises:
+        ConfigError: Naming the unknown key, its value, the closest declared name and the list of
+            declared parameters.
+    """
+    declared = set(node._parameters)
+    for name, override in node._parameter_overrides.items():
+        if name in declared or name.startswith(_FOREIGN_PREFIXES):
+            continue
+        close = difflib.get_close_matches(name, sorted(declared), n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise ConfigError(
+            f"unknown parameter '{name}' = {override.value!r} for node '{node.get_name()}'{hint} "
+            f"(declared: {', '.join(sorted(declared))})"
+        )
+
+
+def declare_config(
+    node: Node,
+    cls: type[T],
+    *,
+    prefix: str = "",
+    specs: Mapping[str, ParamSpec] | None = None,
+    check_unknown: bool = True,
+) -> T:
+    """Declare every field of ``cls`` as a parameter of ``node`` and build the config.
+
+    Args:
+        node: The node, created with ``allow_undeclared_parameters=False`` (the default).
+        cls: A frozen config dataclass.
+        prefix: Namespace of the parameters, e.g. ``"estimator."`` (empty: top level).
+        specs: Descriptors by dotted name (without ``prefix``) for fields without ``param_field``
+            metadata; they also override metadata.
+        check_unknown: Run :func:`check_no_unknown_overrides` afterwards; pass False when the node
+            declares more configs and calls it itself at the end.
+
+    Returns:
+        The config instance (its ``__post_init__`` validated it).
+
+    Raises:
+        ConfigError: Unknown, missing, mistyped or out-of-range parameter, or the dataclass's own
+            validation failed.
+    """
+    specs = specs or {}
+    values: dict[str, Any] = {}
+    first_error: ConfigError | None = None
+    for name, f, tp in _fields(cls, ""):
+        spec = specs.get(name) or f.metadata.get("param")
+        if spec is None:
+            raise TypeError(f"config field '{name}' of {cls.__name__} has no ParamSpec")
+        try:
+            values[name] = _declare_one(node, prefix + name, f, tp, spec)
+        except ConfigError as err:  # report a misspelt key first: it often explains a missing one
+            first_error = first_error or err
+    if check_unknown:
+        check_no_unknown_overrides(node)
+    if first_error is not None:
+        raise first_error
+    return typing.cast(T, _build(cls, values, ""))
+
+
+def _build(cls: type, values: Mapping[str, Any], prefix: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        elem, _, _ = _resolve(hints[f.name])
+        if dataclasses.is_dataclass(elem):
+            kwargs[f.name] = _build(typing.cast(type, elem), values, f"{prefix}{f.name}.")
+        else:
+            kwargs[f.name] = values[prefix + f.name]
+    return cls(**kwargs)

@@ -1,0 +1,309 @@
+"""``replay_node``: play a rosbag2 folder or a single ``.mcap`` onto ROS topics, like ``ros2 bag play``.
+
+Each topic is published with its recorded type, and the recorded CDR bytes go out unchanged
+(``Publisher.publish(bytes)`` → ``publish_raw``): nothing is decoded. The recorded log times are kept,
+scaled by ``rate`` (wall time between two messages = recorded time / ``rate``). A reader thread
+decompresses chunks ahead of the clock into a bounded queue (``read_ahead`` messages), so a chunk
+never delays a message; the playback thread sleeps until shortly before each message is due and then
+busy-waits the last ``spin_window`` seconds (hybrid sleep + spin). Messages already late are sent at
+once, so a huge ``rate`` plays as fast as possible.
+
+Parameters: see :class:`ReplayConfig` and ``config/replay.yaml``. Services (``std_srvs/Trigger``):
+``~/pause`` and ``~/resume``; a pause shifts the schedule by its length. ``publish_clock`` publishes
+``rosgraph_msgs/Clock`` on ``/clock`` with the bag time (like ``ros2 bag play --clock``). Topics are
+remapped with the standard ``--ros-args -r /imu/data_raw:=/imu``. A topic whose type is not installed
+is skipped with a warning. At the end of the bag the node exits with code 0 (or starts again with
+``loop``); a corrupt bag ends it with a clear error and a non-zero exit code.
+
+Run: ``ros2 run imu_ipp_ros replay_node --ros-args -p bag_path:=<bag> -p rate:=2.0``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import queue
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from ..core.bag import BagMessage, BagReader
+from ..core.errors import BagError, ConfigError
+from .conversions import time_from_ns
+from .node_main import run_node
+from .params import declare_config, param_field
+
+__all__ = ["ReplayConfig", "ReplayNode", "main", "message_class"]
+
+_BATCH = 256  # messages per read-ahead queue item
+_LAP = "lap"  # queue marker: the bag starts again (loop)
+_END = "end"  # queue marker: no more messages
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Settings of the replay node (one ROS parameter per field)."""
+
+    bag_path: str = param_field(None, "rosbag2 folder (metadata.yaml + .mcap) or a .mcap file")
+    rate: float = param_field(
+        1.0,
+        "Playback speed factor [-]: 1 = recorded timing; 1e6 = as fast as possible",
+        low=1e-3,
+        high=1e9,
+    )
+    loop: bool = param_field(False, "Start again at the end of the bag")
+    topics: tuple[str, ...] = param_field((), "Topics to play (recorded names); empty = all")
+    exclude_topics: tuple[str, ...] = param_field((), "Topics never to play")
+    start_offset: float = param_field(0.0, "Skip this much bag time from the start [s]", low=0.0)
+    duration: float = param_field(
+        0.0, "Bag time to play from start_offset [s]; 0 = to the end", low=0.0
+    )
+    publish_clock: bool = param_field(
+        False, "Publish rosgraph_msgs/Clock with the bag time on /clock"
+    )
+    clock_frequency: float = param_field(
+        100.0, "Rate of /clock messages [Hz]", low=1.0, high=10000.0
+    )
+    start_paused: bool = param_field(False, "Wait for ~/resume before playing")
+    progress_period: float = param_field(
+        5.0, "Log progress every this many wall seconds [s]", low=0.1
+    )
+    read_ahead: int = param_field(
+        20000, "Messages decoded ahead of the clock [-]", low=_BATCH, high=10**7
+    )
+    spin_window: float = param_field(
+        0.002,
+        "Busy-wait this long before each due time instead of sleeping [s]",
+        low=0.0,
+        high=0.05,
+    )
+    qos_depth: int = param_field(100, "History depth of every publisher [-]", low=1, high=100000)
+
+    def __post_init__(self) -> None:
+        if not self.bag_path:
+            raise ConfigError("required parameter 'bag_path' is empty (a rosbag2 folder or .mcap)")
+        if self.rate <= 0.0:
+            raise ConfigError(f"parameter 'rate' = {self.rate} must be > 0")
+
+
+def message_class(type_name: str) -> Any:
+    """The installed Python class of ``pkg/msg/Name`` (``None`` if not installed)."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or not all(parts):
+        return None
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2], None)
+    except ImportError:
+        return None
+
+
+class ReplayNode(Node):
+    """Plays a bag; see the module docstring. ``exit_code`` is set when playback ends."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("replay_node", allow_undeclared_parameters=False, **kwargs)
+        self.config = declare_config(self, ReplayConfig)
+        cfg = self.config
+        self.exit_code: int | None = None
+        self.bag = BagReader(cfg.bag_path)
+        self._topic_pubs: dict[str, Publisher] = {}
+        qos = QoSProfile(depth=cfg.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
+        for name, topic in sorted(self.bag.topics.items()):
+            if (cfg.topics and name not in cfg.topics) or name in cfg.exclude_topics:
+                continue
+            cls = message_class(topic.msgtype)
+            if cls is None:
+                self.get_logger().warning(
+                    f"skipping topic '{name}': message type '{topic.msgtype}' is not installed"
+                )
+                continue
+            self._topic_pubs[name] = self.create_publisher(cls, name, qos)
+        missing = [t for t in cfg.topics if t not in self.bag.topics]
+        if missing:
+            self.get_logger().warning(f"topics not in the bag: {', '.join(missing)}")
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if cfg.publish_clock else None
+        self._clock_period_ns = round(1e9 / cfg.clock_frequency)
+        self._last_clock_ns = 0
+        # (topic, due, sent) perf_counter_ns of every message when a caller sets a list (benchmarks)
+        self.timing: list[tuple[str, int, int]] | None = None
+        self._start_ns = self.bag.start_ns + round(cfg.start_offset * 1e9)
+        self._end_ns = self._start_ns + round(cfg.duration * 1e9) if cfg.duration > 0 else None
+        self.total = self.bag.count(self._topic_pubs.keys())
+        self.published = 0
+        self._queue: queue.Queue[list[BagMessage] | str | BagError] = queue.Queue(
+            maxsize=max(2, cfg.read_ahead // _BATCH)
+        )
+        self._stop = threading.Event()
+        self._running = threading.Event()
+        self._wake = threading.Event()  # interrupts a sleep on pause/stop
+        self._paused_at: int | None = time.perf_counter_ns() if cfg.start_paused else None
+        if not cfg.start_paused:
+            self._running.set()
+        self.create_service(Trigger, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/resume", self._on_resume)
+        self.get_logger().info(
+            f"playing {self.total} messages on {len(self._topic_pubs)} topics from '{cfg.bag_path}' "
+            f"at rate {cfg.rate:g}" + (" (paused: call ~/resume)" if cfg.start_paused else "")
+        )
+        self._reader = threading.Thread(target=self._read, name="replay-reader", daemon=True)
+        self._player = threading.Thread(target=self._play, name="replay-player", daemon=True)
+        self._reader.start()
+        self._player.start()
+
+    # --- services -------------------------------------------------------------------------------
+    def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        if self._running.is_set():
+            self._paused_at = time.perf_counter_ns()
+            self._running.clear()
+            self._wake.set()
+        resp.success, resp.message = True, f"paused after {self.published} messages"
+        return resp
+
+    def _on_resume(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        self._running.set()
+        self._wake.set()
+        resp.success, resp.message = True, f"playing from message {self.published}"
+        return resp
+
+    # --- reader thread --------------------------------------------------------------------------
+    def _put(self, item: list[BagMessage] | str | BagError) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _read(self) -> None:
+        topics = set(self._topic_pubs)
+        try:
+            while True:
+                batch: list[BagMessage] = []
+                for msg in self.bag.messages(topics, self._start_ns, self._end_ns):
+                    batch.append(msg)
+                    if len(batch) == _BATCH:
+                        if not self._put(batch):
+                            return
+                        batch = []
+                if (batch and not self._put(batch)) or not self.config.loop:
+                    break
+                if not self._put(_LAP):
+                    return
+        except BagError as err:
+            self._put(err)
+            return
+        self._put(_END)
+
+    # --- playback thread ------------------------------------------------------------------------
+    def _wait_until(self, due_ns: int, origin_ns: int) -> int:
+        """Sleep, then busy-wait, until ``due_ns`` (perf_counter) honouring pauses.
+
+        Returns the schedule origin, shifted by the length of any pause [ns].
+        """
+        spin_ns = round(self.config.spin_window * 1e9)
+        while not self._stop.is_set():
+            if not self._running.is_set():
+                self._running.wait(0.1)
+                if self._running.is_set() and self._paused_at is not None:
+                    shift = time.perf_counter_ns() - self._paused_at
+                    origin_ns, due_ns, self._paused_at = origin_ns + shift, due_ns + shift, None
+                continue
+            remaining = due_ns - time.perf_counter_ns()
+            if remaining <= 0:
+                break
+            if self._clock_pub is not None and remaining > self._clock_period_ns + spin_ns:
+                self._wake.wait(self._clock_period_ns * 1e-9)
+                self._publish_clock(time.perf_counter_ns(), origin_ns)
+            elif remaining > spin_ns:
+                self._wake.wait((remaining - spin_ns) * 1e-9)
+            else:
+                while time.perf_counter_ns() < due_ns:
+                    pass
+            self._wake.clear()
+        return origin_ns
+
+    def _publish_clock(self, now_ns: int, origin_ns: int) -> None:
+        """Publish the bag time of wall time ``now_ns`` on /clock, at most at clock_frequency."""
+        assert self._clock_pub is not None
+        if now_ns - self._last_clock_ns < self._clock_period_ns:
+            return
+        self._last_clock_ns = now_ns
+        bag_ns = self._start_ns + round((now_ns - origin_ns) * self.config.rate)
+        self._clock_pub.publish(Clock(clock=time_from_ns(bag_ns)))
+
+    def _play(self) -> None:
+        rate = self.config.rate
+        period_ns = round(self.config.progress_period * 1e9)
+        self._wait_until(time.perf_counter_ns(), time.perf_counter_ns())
+        origin_ns = time.perf_counter_ns()
+        next_progress = origin_ns + period_ns
+        lap_published = 0
+        while not self._stop.is_set():
+            try:
+                item = self._queue.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            if isinstance(item, BagError):
+                self.get_logger().error(f"{item}")
+                self.exit_code = 1
+                return
+            if item == _END:
+                self.get_logger().info(f"finished: {self.published} messages played")
+                self.exit_code = 0
+                return
+            if item == _LAP:
+                origin_ns, lap_published = time.perf_counter_ns(), 0
+                self.get_logger().info("end of bag reached: looping")
+                continue
+            assert isinstance(item, list)
+            for msg in item:
+                due = origin_ns + round((msg.log_time_ns - self._start_ns) / rate)
+                if due > time.perf_counter_ns() or not self._running.is_set():
+                    origin_ns = self._wait_until(due, origin_ns)
+                    if self._stop.is_set():
+                        return
+                if self._clock_pub is not None:
+                    self._publish_clock(time.perf_counter_ns(), origin_ns)
+                self._topic_pubs[msg.topic].publish(msg.data)
+                if self.timing is not None:
+                    self.timing.append((msg.topic, due, time.perf_counter_ns()))
+                self.published += 1
+                lap_published += 1
+            now = time.perf_counter_ns()
+            if now >= next_progress:
+                next_progress = now + period_ns
+                pct = 100.0 * lap_published / max(self.total, 1)
+                self.get_logger().info(
+                    f"played {lap_published}/{self.total} messages ({pct:.0f} %)"
+                )
+
+    def destroy_node(self) -> None:
+        """Stop the reader and playback threads, then destroy the node."""
+        self._stop.set()
+        self._running.set()
+        self._wake.set()
+        for thread in (self._player, self._reader):
+            thread.join(timeout=2.0)
+        self.bag.close()
+        super().destroy_node()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``replay_node``."""
+    # Hand the interpreter lock over quickly between the reader and the playback thread, so a
+    # decompressing reader delays a due message by at most ~0.1 ms instead of the default 5 ms.
+    sys.setswitchinterval(1e-4)
+    return run_node(ReplayNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
