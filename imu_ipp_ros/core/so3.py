@@ -150,7 +150,9 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
     if not np.all(np.isfinite(R)):
         raise RotationError(f"{name} contains NaN or inf")
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    det = np.linalg.det(R)
+    # Explicit 3x3 determinant (triple product): several times faster than np.linalg.det on
+    # large batches (the connectors validate every sample of every segment).
+    det = np.einsum("...i,...i->...", R[..., 0, :], np.cross(R[..., 1, :], R[..., 2, :]))
     bad = (err > tol) | (np.abs(det - 1.0) > tol)
     if np.any(bad):
         idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)

@@ -92,18 +92,35 @@ class ContinuousTrajectory(Protocol):
 
 
 def _frozen(
-    x: ArrayLike, shape_tail: tuple[int, ...], n: int, name: str, *, squeeze: bool = False
+    x: ArrayLike,
+    shape_tail: tuple[int, ...],
+    n: int,
+    name: str,
+    *,
+    squeeze: bool = False,
+    stacked: tuple[int, int] | None = None,
 ) -> Array:
-    """A read-only float64 copy of ``x`` after checking its shape and finiteness."""
+    """A read-only float64 copy of ``x`` after checking its shape and finiteness.
+
+    ``stacked=(B, N)`` checks a batch of shape (B, N, *shape_tail) (``n`` = B·N) instead.
+    """
     arr = np.array(x, dtype=np.float64, copy=True)
-    expected = shape_tail if squeeze else (n, *shape_tail)
+    if stacked is not None:
+        expected = (*stacked, *shape_tail)
+    else:
+        expected = shape_tail if squeeze else (n, *shape_tail)
     if arr.shape != expected:
         raise TrajectoryError(f"{name} must have shape {expected}, got {arr.shape}")
     if squeeze:
         arr = arr[None]
     if not np.all(np.isfinite(arr)):
         bad = int(np.flatnonzero((~np.isfinite(arr.reshape(n, -1))).any(axis=1))[0])
-        raise NonFiniteError(f"{name} has a NaN or inf at sample {bad}")
+        where = (
+            f"segment {bad // stacked[1]}, sample {bad % stacked[1]}"
+            if stacked
+            else f"sample {bad}"
+        )
+        raise NonFiniteError(f"{name} has a NaN or inf at {where}")
     if squeeze:
         arr = arr[0]
     arr.setflags(write=False)
@@ -276,6 +293,61 @@ class Trajectory:
                 if ok
             },
         )
+
+    @staticmethod
+    def batch(
+        t: ArrayLike,
+        p: ArrayLike,
+        v: ArrayLike,
+        a: ArrayLike,
+        R: ArrayLike,
+        omega: ArrayLike,
+        p_std: ArrayLike | None = None,
+        v_std: ArrayLike | None = None,
+        a_std: ArrayLike | None = None,
+    ) -> list[Trajectory]:
+        """B trajectories of N samples each from stacked arrays, validated once for the batch.
+
+        The same checks as the constructor (strictly increasing finite times, shapes, finiteness,
+        rotations) run vectorized over the whole batch, so building many short segments (the
+        connectors' ``connect_many``) costs one validation instead of B.
+
+        Args:
+            t: (B, N) times [s]; p, v, a, omega: (B, N, 3); R: (B, N, 3, 3);
+                p_std, v_std, a_std: (B, N, 3) or None.
+
+        Raises:
+            TrajectoryError, NonFiniteError, TimestampError, RotationError: naming the segment.
+        """
+        tt = np.array(t, dtype=np.float64, copy=True)
+        if tt.ndim != 2 or tt.shape[1] < 1:
+            raise TrajectoryError(f"t must have shape (B, N >= 1), got {tt.shape}")
+        B, n = tt.shape
+        if not np.all(np.isfinite(tt)):
+            raise NonFiniteError("trajectory times contain NaN or inf")
+        dt = np.diff(tt, axis=1)
+        if np.any(dt <= 0):
+            b, k = (int(i[0]) for i in np.nonzero(dt <= 0))
+            raise TimestampError(
+                f"trajectory times must be strictly increasing: segment {b} has t[{k}] = "
+                f"{tt[b, k]:.9g} s, t[{k + 1}] = {tt[b, k + 1]:.9g} s"
+            )
+        tt.setflags(write=False)
+        fields: dict[str, Array] = {"t": tt}
+        for name, value in (("p", p), ("v", v), ("a", a), ("omega", omega), ("R", R)):
+            tail = (3, 3) if name == "R" else (3,)
+            fields[name] = _frozen(value, tail, B * n, name, stacked=(B, n))
+        so3.check_rotation(fields["R"], "R", tol=1e-6)
+        for name, std in (("p_std", p_std), ("v_std", v_std), ("a_std", a_std)):
+            if std is not None:
+                fields[name] = _frozen(std, (3,), B * n, name, stacked=(B, n))
+        out = []
+        for b in range(B):
+            traj = object.__new__(Trajectory)
+            for name in ("t", "p", "v", "a", "R", "omega", "p_std", "v_std", "a_std"):
+                object.__setattr__(traj, name, fields[name][b] if name in fields else None)
+            out.append(traj)
+        return out
 
     @staticmethod
     def stationary(t: ArrayLike, p: ArrayLike, R: ArrayLike | None = None) -> Trajectory:
