@@ -1,0 +1,88 @@
+# Parameters shared by the paper's three simulation studies (imu-ipp experiment ...).
+# Every key maps onto a frozen dataclass of imu_ipp_ros.core.experiments.config (or the module named
+# in the section comment); a misspelt key is an error that lists the valid ones. Values the paper
+# gives are marked "paper"; every other value carries the reason it was chosen.
+
+sensors:
+  imu_rate_hz: 20.0        # paper: 12000 steps in 600 s = 20 Hz (GP sampling rate); one ESKF step per
+                           # sample keeps a 600 s run at 12000 filter steps (fast enough for 50 runs)
+  accel_noise_std: 0.0196  # paper [m/s^2] per sample
+  gyro_noise_std: 0.0017   # paper [rad/s] per sample
+  range_noise_std: 0.02    # paper [m]
+  range_every: 2           # a range update every 2nd IMU sample (10 Hz): a typical UWB rate, and it
+                           # halves the cost of the filter's updates (the slowest part of a run)
+  max_range_m: 6.0         # not in the paper: range sensors are limited; 6 m covers the prior's loop
+                           # from every landmark but not the far corners of the planning box, so
+                           # localization drifts where the planner leaves the mapped region
+  lever_arm_m: [0.05, 0.0, 0.0]  # not in the paper: a small known lever arm (as on a real rig), so
+                                 # ranges also depend on attitude
+
+truth:
+  accel_bias_std: 0.1      # not in the paper: initial accel bias per axis [m/s^2]; consumer MEMS turn-on
+                           # bias, and the paper's final errors (0.03-0.06 m/s^2) are below it
+  gyro_bias_std: 0.01      # not in the paper: initial gyro bias per axis [rad/s] (~0.6 deg/s, MEMS)
+  accel_bias_rw_std: 1.0e-4  # not in the paper: bias random walk [m/s^2/sqrt(s)], MEMS datasheet order
+  gyro_bias_rw_std: 1.0e-5   # not in the paper: [rad/s/sqrt(s)]
+
+landmarks:
+  # Not in the paper: eight range beacons on the corners of a 6 m x 6 m x 2 m box around the prior's
+  # loop (the map the prior exploration built). The planning box (planning.bounds_*) is larger, so
+  # the planner can fly out of range and localization then drifts, as in the paper's metre-level errors.
+  positions:
+    - [-3.0, -3.0, 0.5]
+    - [3.0, -3.0, 0.5]
+    - [3.0, 3.0, 0.5]
+    - [-3.0, 3.0, 0.5]
+    - [-3.0, -3.0, 2.5]
+    - [3.0, -3.0, 2.5]
+    - [3.0, 3.0, 2.5]
+    - [-3.0, 3.0, 2.5]
+
+prior:
+  duration_s: 20.0         # not in the paper: long enough for the filter to settle on the map, short
+                           # against the studies' 300-600 s; identical for every method and run
+  center: [0.0, 0.0, 1.5]  # centre of the landmark box
+  amplitude_m: [1.0, 1.0, 0.2]    # a gentle loop: little excitation, so biases are still uncertain
+  period_s: [20.0, 10.0, 10.0]    # one figure-eight in 20 s
+  attitude_amplitude_rad: [0.05, 0.05, 0.1]  # small wobble: the attitude is observable but biases
+                                             # are not yet converged when planning starts
+  position_std: 0.05       # initial belief [m]: a good start pose (the estimator was initialised)
+  velocity_std: 0.05       # [m/s]
+  attitude_std: 0.02       # [rad] (static initialisation levels roll/pitch to about 1 deg)
+  extrinsic_position_std: 1.0e-3  # [m] the lever arm is calibrated
+  extrinsic_rotation_std: 1.0e-3  # [rad]
+
+connector:                 # imu_ipp_ros.core.connectors.ConnectorConfig (shared by GP and min snap)
+  rate_hz: 20.0            # paper: 20 Hz sampling of the GP trajectory
+  v_max: 1.0               # not in the paper: time allocation [m/s], a drone-like pace
+  a_max: 1.0               # not in the paper: [m/s^2]; the same for GP and min snap (paper: "same
+                           # maximum acceleration setting")
+  omega_max: 1.0           # [rad/s] rotation time allocation
+  alpha_max: 2.0           # [rad/s^2]
+  min_duration: 1.0        # [s] no segment shorter than 20 samples
+
+gp:                        # imu_ipp_ros.core.gp.GPConfig (SE kernel hyperparameters)
+  length_scale_ratio: 0.5  # not in the paper: length scale = 0.5 x segment duration, so a segment is
+                           # about two length scales: smooth, but the constraints at both ends bind
+  position_std: 0.3        # not in the paper: prior std of the displacement (scale-free per segment)
+  rotation_std: 0.5        # prior std of the rotation vector [rad]
+
+cost:                      # imu_ipp_ros.core.cost.CostConfig (the method sets cost.mode)
+  criterion: A             # paper: A-optimality (trace)
+  delta: sqrt_trace        # not in the paper: delta = sqrt(tr(P_b)), one number over both biases
+  threshold: 0.02          # lambda, not in the paper: the bias block is "converged" once its RMS std
+                           # sqrt(tr P_b) is 0.02 (the initial value is about 0.17)
+
+planning:
+  horizon_s: 10.0          # not in the paper: the greedy planner plans 10 s, the filter runs along
+                           # it, then it replans from the filter's covariance (closed loop)
+  greedy_samples: 5        # paper: five sampled points per step
+  rrt_nodes: 3000          # paper: RRT* limited to 3000 nodes, no goal
+  step_radius_m: 2.0       # not in the paper: candidate poses within 2 m of the current one
+  rotation_step_rad: 1.0   # not in the paper: and within 1 rad of its orientation
+  bounds_min: [-10.0, -10.0, 0.5]  # not in the paper: the free-flying box [m], larger than the map
+  bounds_max: [10.0, 10.0, 5.0]
+  waypoint_segments: 5     # GP vs min snap: waypoints connected per stretch before the next stretch
+
+study:
+  record_rate_hz: 2.0      # error series stored at 2 Hz (the filter runs at 20 Hz); metrics use them
