@@ -23,8 +23,9 @@ is a matrix product (:meth:`BoundaryConnector.connect_many`).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Sequence
-from dataclasses import dataclass
+from collections.abc import Hashable, Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +40,8 @@ Array = NDArray[np.float64]
 # A sample closer than this to the segment end [s] is merged with the end sample.
 _END_MERGE_TOL = 1e-9
 _CACHE_SIZE = 256
+
+_C = TypeVar("_C")
 
 
 def _check_positive(name: str, value: float, upper: float = np.inf) -> None:
@@ -73,6 +76,25 @@ class ConnectorConfig:
         _check_positive("omega_max", self.omega_max, 20.0)
         _check_positive("alpha_max", self.alpha_max, 200.0)
         _check_positive("min_duration", self.min_duration, 3600.0)
+
+
+def config_from_mapping(cls: type[_C], mapping: Mapping[str, Any] | None, section: str) -> _C:
+    """Build the frozen config dataclass ``cls`` from a YAML section; unknown keys are errors.
+
+    Raises:
+        ConfigError: naming the section and the unknown key, or a bad value (from the dataclass).
+    """
+    if mapping is None:
+        return cls()
+    if not isinstance(mapping, Mapping):
+        raise ConfigError(f"section '{section}' must be a mapping, got {type(mapping).__name__}")
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(mapping) - known)
+    if unknown:
+        raise ConfigError(
+            f"unknown key '{section}.{unknown[0]}' (allowed: {', '.join(sorted(known))})"
+        )
+    return cls(**mapping)
 
 
 @dataclass(frozen=True)

@@ -18,13 +18,15 @@ from __future__ import annotations
 import warnings
 from collections.abc import Hashable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg
+import yaml
 from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
 
-from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig
+from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig, config_from_mapping
 from .errors import ConfigError, InputError, NonFiniteError, TrajectoryError
 
 Array = NDArray[np.float64]
@@ -336,6 +338,28 @@ class GPConfig:
         _positive("rotation_std", self.rotation_std)
         if not (np.isfinite(self.constraint_noise) and 0 < self.constraint_noise <= 0.1):
             raise ConfigError(f"constraint_noise must be in (0, 0.1], got {self.constraint_noise}")
+
+
+def load_trajectory_config(path: str | Path) -> tuple[ConnectorConfig, GPConfig]:
+    """Read ``config/trajectory.yaml`` (sections ``connector`` and ``gp``).
+
+    Raises:
+        ConfigError: for a missing or unreadable file, an unknown section or key, or a bad value.
+    """
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"cannot read trajectory config {path}: {err}") from err
+    data = {} if data is None else data
+    if not isinstance(data, dict):
+        raise ConfigError(f"trajectory config {path} must be a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - {"connector", "gp"})
+    if unknown:
+        raise ConfigError(f"unknown section '{unknown[0]}' in {path} (allowed: connector, gp)")
+    return (
+        config_from_mapping(ConnectorConfig, data.get("connector"), "connector"),
+        config_from_mapping(GPConfig, data.get("gp"), "gp"),
+    )
 
 
 class GPConnector(BoundaryConnector):

@@ -150,9 +150,14 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
     if not np.all(np.isfinite(R)):
         raise RotationError(f"{name} contains NaN or inf")
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    # Explicit 3x3 determinant (triple product): several times faster than np.linalg.det on
+    # Explicit 3x3 determinant (cofactor expansion): several times faster than np.linalg.det on
     # large batches (the connectors validate every sample of every segment).
-    det = np.einsum("...i,...i->...", R[..., 0, :], np.cross(R[..., 1, :], R[..., 2, :]))
+    a, b, c = R[..., 0, :], R[..., 1, :], R[..., 2, :]
+    det = (
+        a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1])
+        - a[..., 1] * (b[..., 0] * c[..., 2] - b[..., 2] * c[..., 0])
+        + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+    )
     bad = (err > tol) | (np.abs(det - 1.0) > tol)
     if np.any(bad):
         idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
