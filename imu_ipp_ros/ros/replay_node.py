@@ -115,15 +115,15 @@ class ReplayNode(Node):
         self.exit_code: int | None = None
         self.bag = BagReader(cfg.bag_path)
         self._topic_pubs: dict[str, Publisher] = {}
+        self.skipped: dict[str, str] = {}  # topic -> why it is not played
         qos = QoSProfile(depth=cfg.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
         for name, topic in sorted(self.bag.topics.items()):
             if (cfg.topics and name not in cfg.topics) or name in cfg.exclude_topics:
                 continue
             cls = message_class(topic.msgtype)
             if cls is None:
-                self.get_logger().warning(
-                    f"skipping topic '{name}': message type '{topic.msgtype}' is not installed"
-                )
+                self.skipped[name] = f"message type '{topic.msgtype}' is not installed"
+                self.get_logger().warning(f"skipping topic '{name}': {self.skipped[name]}")
                 continue
             self._topic_pubs[name] = self.create_publisher(cls, name, qos)
         missing = [t for t in cfg.topics if t not in self.bag.topics]

@@ -1,0 +1,80 @@
+"""In-process rclpy test harness: one rclpy context per test and an executor spun in a thread.
+
+``ros`` gives a :class:`RosHarness`: build nodes with ``ros.add(NodeClass, parameter_overrides=[...])``
+(the harness passes its context), wait for conditions with ``ros.wait_for(predicate, timeout)``,
+call a Trigger service with ``ros.trigger(name)``. Everything is destroyed after the test.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+N = TypeVar("N", bound=Node)
+
+
+class RosHarness:
+    """Nodes on a private context, spun by a SingleThreadedExecutor in a background thread."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes: list[Node] = []
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # the context went down while spinning
+                if self.context.ok():
+                    raise
+
+    def add(self, factory: Callable[..., N], **kwargs: Any) -> N:
+        """Build a node on the harness context and spin it."""
+        node = factory(context=self.context, **kwargs)
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def node(self, name: str) -> Node:
+        """A plain helper node (for subscriptions and clients)."""
+        return self.add(Node, node_name=name)
+
+    @staticmethod
+    def wait_for(predicate: Callable[[], bool], timeout: float) -> bool:
+        """Poll ``predicate`` until it holds or ``timeout`` [s] passes; returns its last value."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            time.sleep(0.01)
+        return predicate()
+
+    def trigger(self, service: str, timeout: float = 10.0) -> Trigger.Response:
+        """Call a std_srvs/Trigger service and return its response."""
+        client = self.node(f"client_{len(self.nodes)}").create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=timeout), f"service {service} not available"
+        future = client.call_async(Trigger.Request())
+        assert self.wait_for(future.done, timeout), f"service {service} did not answer"
+        result = future.result()
+        assert result is not None
+        return result
+
+    def close(self) -> None:
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)

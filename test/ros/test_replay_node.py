@@ -1,0 +1,249 @@
+"""replay_node against real bags: content, order, timing, pause/resume, bad bags and parameters."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.writer import CompressionType
+from mcap_ros2.writer import Writer
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_harness import RosHarness
+from sensor_msgs.msg import Imu, MagneticField
+from std_msgs.msg import String
+
+from imu_ipp_ros.core.bag import BagReader, decode
+from imu_ipp_ros.core.errors import BagError, ConfigError
+from imu_ipp_ros.ros.replay_node import ReplayNode
+
+TYPES = {"/imu/data_raw": Imu, "/imu/mag": MagneticField}
+QOS = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _params(**kw: Any) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+def assert_same(ros_msg: Any, rb_msg: Any, path: str = "") -> None:
+    """Field-by-field equality of an rclpy message and a rosbags-decoded one."""
+    for field in ros_msg.get_fields_and_field_types():
+        a, b = getattr(ros_msg, field), getattr(rb_msg, field)
+        if hasattr(a, "get_fields_and_field_types"):
+            assert_same(a, b, f"{path}.{field}")
+        elif isinstance(a, str | int | float):
+            assert a == b, f"{path}.{field}: {a!r} != {b!r}"
+        else:
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f"{path}.{field}")
+
+
+def _play(ros: RosHarness, bag: Path, topics: dict[str, Any], **params: Any) -> tuple[Any, dict]:
+    """Start a paused replay, subscribe, resume once matched; return (node, received per topic)."""
+    received: dict[str, list[tuple[int, Any]]] = {t: [] for t in topics}
+    sub = ros.node("listener")
+    for topic, cls in topics.items():
+        sub.create_subscription(
+            cls, topic, lambda m, t=topic: received[t].append((time.perf_counter_ns(), m)), QOS
+        )
+    node = ros.add(
+        ReplayNode,
+        parameter_overrides=_params(
+            bag_path=str(bag), start_paused=True, qos_depth=20000, **params
+        ),
+    )
+    matched = ros.wait_for(
+        lambda: all(node._topic_pubs[t].get_subscription_count() > 0 for t in topics), 10.0
+    )
+    assert matched, "listener never matched the replay publishers"
+    node.timing = []
+    assert ros.trigger("/replay_node/resume").success
+    return node, received
+
+
+def _lateness(arrivals_ns: np.ndarray, log_ns: np.ndarray, rate: float) -> np.ndarray:
+    """Arrival minus recorded schedule [s], both relative to the first message."""
+    return ((arrivals_ns - arrivals_ns[0]) - (log_ns - log_ns[0]) / rate) * 1e-9
+
+
+def test_replay_delivers_every_message_in_order_equal_to_rosbags_decoding(
+    ros: RosHarness, bags_dir: Path
+) -> None:
+    """At rate 10 every message of sparkfun_razor arrives, per topic in order, with the content
+    rosbags decodes; publish times follow the recorded log times scaled by 1/10 (median and p90
+    lateness, statistical bounds) and the arrivals never run ahead of that schedule."""
+    bag = bags_dir / "sparkfun_razor"
+    with BagReader(bag) as reader:
+        expected = {t: [m for m in reader.messages([t])] for t in TYPES}
+    node, received = _play(ros, bag, TYPES, rate=10.0)
+    total = sum(len(v) for v in expected.values())
+    assert ros.wait_for(lambda: sum(len(v) for v in received.values()) >= total, 30.0)
+    assert ros.wait_for(lambda: node.exit_code == 0, 5.0)
+    for topic, msgs in expected.items():
+        got = received[topic]
+        assert len(got) == len(msgs)
+        for (_, ros_msg), bag_msg in zip(got, msgs, strict=True):
+            assert_same(ros_msg, decode(bag_msg))
+    arrivals = np.array([t for t, _ in received["/imu/data_raw"]])
+    log_ns = np.array([m.log_time_ns for m in expected["/imu/data_raw"]])
+    # the in-process listener may lag behind at ~1400 msg/s, but it can never get messages early
+    assert (arrivals[-1] - arrivals[0]) >= 0.95 * (log_ns[-1] - log_ns[0]) / 10.0
+    sent = np.array([s for topic, _, s in node.timing if topic == "/imu/data_raw"])
+    late = _lateness(sent, log_ns, 10.0)
+    assert np.median(np.abs(late)) < 0.005
+    assert np.percentile(late, 90) < 0.05
+    assert late.min() > -0.002
+
+
+def test_replay_at_rate_one_follows_recorded_inter_arrival_times(
+    ros: RosHarness, bags_dir: Path
+) -> None:
+    """A 5 s slice at rate 1 (from 10 s in) arrives on the recorded schedule: no message early,
+    median lateness within a few ms, and only the slice's messages."""
+    bag = bags_dir / "sparkfun_razor"
+    with BagReader(bag) as reader:
+        t0 = reader.start_ns + 10_000_000_000
+        imu = list(reader.messages(["/imu/data_raw"], t0, t0 + 5_000_000_000))
+    node, received = _play(
+        ros, bag, {"/imu/data_raw": Imu}, rate=1.0, start_offset=10.0, duration=5.0
+    )
+    assert ros.wait_for(lambda: node.exit_code is not None, 15.0)
+    got = received["/imu/data_raw"]
+    assert len(got) == len(imu)
+    assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in got] == [
+        decode(m).header.stamp.sec * 10**9 + decode(m).header.stamp.nanosec for m in imu
+    ]
+    late = _lateness(np.array([t for t, _ in got]), np.array([m.log_time_ns for m in imu]), 1.0)
+    assert np.median(np.abs(late)) < 0.01
+    assert np.percentile(late, 90) < 0.05
+    assert late.min() > -0.01
+
+
+def test_pause_stops_playback_and_resume_continues_it(ros: RosHarness, bags_dir: Path) -> None:
+    """~/pause stops the flow of messages (none arrive while paused); ~/resume continues it."""
+    node, received = _play(
+        ros, bags_dir / "sparkfun_razor", {"/imu/data_raw": Imu}, rate=2.0, duration=4.0
+    )
+    assert ros.wait_for(lambda: len(received["/imu/data_raw"]) > 20, 5.0)
+    assert ros.trigger("/replay_node/pause").success
+    time.sleep(0.3)  # messages in flight at the pause
+    n_paused = len(received["/imu/data_raw"])
+    time.sleep(0.5)
+    assert len(received["/imu/data_raw"]) == n_paused
+    assert ros.trigger("/replay_node/resume").success
+    assert ros.wait_for(lambda: node.exit_code == 0, 10.0)
+    assert len(received["/imu/data_raw"]) > n_paused
+
+
+def test_topic_allow_list_and_exclude_list_select_topics(ros: RosHarness, bags_dir: Path) -> None:
+    """``topics`` plays only the listed topics and ``exclude_topics`` removes one from them."""
+    bag = str(bags_dir / "sparkfun_razor")
+    only = ros.add(
+        ReplayNode,
+        parameter_overrides=_params(bag_path=bag, topics=["/imu/mag"], start_paused=True),
+    )
+    assert set(only._topic_pubs) == {"/imu/mag"}
+    only.destroy_node()
+    ros.nodes.remove(only)
+    ros.executor.remove_node(only)
+    excl = ros.add(
+        ReplayNode,
+        parameter_overrides=_params(bag_path=bag, exclude_topics=["/imu/mag"], start_paused=True),
+    )
+    assert set(excl._topic_pubs) == {"/imu/data_raw"}
+
+
+def _made_up_bag(path: Path) -> Path:
+    """A single .mcap (lz4 chunks) with a made-up type on /thing and std_msgs/String on /chatter."""
+    with path.open("wb") as f:
+        writer = Writer(f, chunk_size=512, compression=CompressionType.LZ4)
+        thing = writer.register_msgdef("made_up_msgs/msg/Thing", "float64 x")
+        text = writer.register_msgdef("std_msgs/msg/String", "string data")
+        for i in range(20):
+            writer.write_message("/thing", thing, {"x": float(i)}, log_time=10**9 + i * 10**7)
+            writer.write_message(
+                "/chatter", text, {"data": f"hello {i}"}, log_time=10**9 + i * 10**7 + 1
+            )
+        writer.finish()
+    return path
+
+
+def test_unknown_message_type_skips_that_topic_with_a_warning(
+    ros: RosHarness, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """A topic whose type is not installed is skipped with a warning; the others play fully."""
+    bag = _made_up_bag(tmp_path / "made_up.mcap")
+    node, received = _play(ros, bag, {"/chatter": String}, rate=100.0)
+    assert ros.wait_for(lambda: node.exit_code == 0, 10.0)
+    assert "/thing" in node.skipped and "made_up_msgs/msg/Thing" in node.skipped["/thing"]
+    assert [m.data for _, m in received["/chatter"]] == [f"hello {i}" for i in range(20)]
+    err = capfd.readouterr().err
+    assert "skipping topic '/thing'" in err
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage"])
+def test_corrupt_or_truncated_mcap_exits_non_zero_with_a_clear_error(
+    tmp_path: Path, bags_dir: Path, damage: str
+) -> None:
+    """The console entry point exits non-zero and names the bag and the damage."""
+    src = (bags_dir / "sparkfun_razor" / "sparkfun_razor.mcap").read_bytes()
+    bad = tmp_path / f"{damage}.mcap"
+    bad.write_bytes(src[: len(src) // 2] if damage == "truncated" else b"not an mcap" * 100)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "imu_ipp_ros.ros.replay_node",
+            "--ros-args",
+            "-p",
+            f"bag_path:={bad}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode != 0
+    assert "cannot open bag" in proc.stderr and str(bad) in proc.stderr
+    assert "magic is invalid" in proc.stderr
+
+
+def test_missing_bag_path_is_a_clear_config_error(ros: RosHarness) -> None:
+    """Without bag_path the node does not start and says how to give it."""
+    with pytest.raises(
+        ConfigError, match=r"required parameter 'bag_path' is not set.*-p bag_path:="
+    ):
+        ros.add(ReplayNode)
+
+
+def test_nonexistent_bag_path_is_a_bag_error(ros: RosHarness, tmp_path: Path) -> None:
+    """A bag_path that does not exist raises BagError naming it."""
+    with pytest.raises(BagError, match=r"bag_path '.*nowhere' does not exist"):
+        ros.add(ReplayNode, parameter_overrides=_params(bag_path=str(tmp_path / "nowhere")))
+
+
+def test_misspelt_key_in_params_file_stops_start_up(tmp_path: Path, bags_dir: Path) -> None:
+    """A misspelt key in a --params-file makes the console script exit 2 naming the key and the
+    parameter it probably meant."""
+    params = tmp_path / "replay.yaml"
+    params.write_text(
+        f"replay_node:\n  ros__parameters:\n    bag_path: {bags_dir / 'sparkfun_razor'}\n    rat: 2.0\n"
+    )
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "imu_ipp_ros.ros.replay_node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    assert "unknown parameter 'rat' = 2.0" in proc.stderr and "did you mean 'rate'" in proc.stderr
