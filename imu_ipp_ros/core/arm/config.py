@@ -1,0 +1,364 @@
+"""Frozen, validated configuration of the arm: mount, limits, obstacles, trajectories, roadmap.
+
+``config/arm.yaml`` holds the values (with the reason for each); :func:`load_arm_settings` reads it.
+Every dataclass validates itself in ``__post_init__`` and raises a ``ConfigError`` naming the
+parameter, the bad value and the allowed range; a misspelt key is an error, not a silent default.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from imu_ipp_ros.core.errors import ConfigError, RotationError
+
+from .obstacles import Box, Obstacle, _vector, obstacle_from_dict
+
+Array = NDArray[np.float64]
+
+JOINT_NAMES = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+"""The UR joint names in driver order (DESIGN.md)."""
+
+_TWO_PI = 2.0 * np.pi
+
+
+def check_se3(T: Any, name: str, tol: float = 1e-6) -> Array:
+    """A read-only (4, 4) float64 copy of ``T`` after checking it is a rigid transform.
+
+    Raises:
+        ConfigError: wrong shape, non-finite entries, or a last row other than ``0 0 0 1``.
+        RotationError: the rotation block is not orthonormal with determinant +1.
+    """
+    try:
+        M = np.array(T, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be a 4x4 matrix, got {T!r}") from err
+    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+        raise ConfigError(f"{name} must be a finite 4x4 matrix, got shape {M.shape}: {T!r}")
+    if not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        raise ConfigError(f"{name} last row must be [0, 0, 0, 1], got {M[3].tolist()}")
+    R = M[:3, :3]
+    ortho = float(np.abs(R.T @ R - np.eye(3)).max())
+    det = float(np.linalg.det(R))
+    if ortho > tol or abs(det - 1.0) > tol:
+        raise RotationError(
+            f"{name} rotation block must be orthonormal with det +1 (tol {tol}), got "
+            f"max|R^T R - I| = {ortho:.3g}, det = {det:.6g}: {R.tolist()}"
+        )
+    M[3] = [0.0, 0.0, 0.0, 1.0]
+    M.setflags(write=False)
+    return M
+
+
+def _positive(value: Any, name: str, unit: str) -> float:
+    x = float(value)
+    if not np.isfinite(x) or x <= 0.0:
+        raise ConfigError(f"{name} must be > 0 {unit}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint position, velocity and acceleration limits.
+
+    Attributes:
+        lower: Lower position limits, (6,) [rad].
+        upper: Upper position limits, (6,) [rad]; ``lower < upper``.
+        velocity: Speed limit per joint, (6,) [rad/s].
+        acceleration: Acceleration limit per joint, (6,) [rad/s^2].
+    """
+
+    lower: Array = field(
+        default_factory=lambda: np.array([-_TWO_PI] * 2 + [-np.pi] + [-_TWO_PI] * 3)
+    )
+    upper: Array = field(default_factory=lambda: np.array([_TWO_PI] * 2 + [np.pi] + [_TWO_PI] * 3))
+    velocity: Array = field(default_factory=lambda: np.full(6, np.pi))
+    acceleration: Array = field(default_factory=lambda: np.full(6, 5.0))
+
+    def __post_init__(self) -> None:
+        for key in ("lower", "upper", "velocity", "acceleration"):
+            raw = getattr(self, key)
+            value = np.broadcast_to(np.asarray(raw, dtype=np.float64), (6,)).copy()
+            object.__setattr__(self, key, _vector(value, f"limits.{key}", 6))
+        if np.any(self.lower >= self.upper):
+            raise ConfigError(
+                f"limits.lower must be < limits.upper per joint, got lower {self.lower.tolist()}, "
+                f"upper {self.upper.tolist()}"
+            )
+        for key in ("velocity", "acceleration"):
+            if np.any(getattr(self, key) <= 0.0):
+                raise ConfigError(f"limits.{key} must be > 0, got {getattr(self, key).tolist()}")
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """The arm model's configuration.
+
+    Attributes:
+        T_tool0_imu: Pose of the IMU frame in ``tool0`` (the mount), (4, 4).
+        T_imu_camera: Pose of the camera in the IMU frame (the extrinsics ``c``, ``R_IS``), (4, 4).
+        payload: Collision box of the sensor and its bracket, in ``tool0`` (``None``: no payload).
+        limits: Joint limits.
+        collision_margin: Security margin added to every collision pair [m], >= 0.
+        home: A collision-free reference configuration (roadmap seed, default IK seed), (6,) [rad].
+        obstacles: Environment obstacles in ``base_link``.
+    """
+
+    T_tool0_imu: Array = field(default_factory=lambda: np.eye(4))
+    T_imu_camera: Array = field(default_factory=lambda: np.eye(4))
+    payload: Box | None = None
+    limits: JointLimits = field(default_factory=JointLimits)
+    collision_margin: float = 0.0
+    home: Array = field(default_factory=lambda: np.array([0.0, -1.2, 1.2, -1.57, -1.57, 0.0]))
+    obstacles: tuple[Obstacle, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "T_tool0_imu", check_se3(self.T_tool0_imu, "mount.T_tool0_imu"))
+        object.__setattr__(
+            self, "T_imu_camera", check_se3(self.T_imu_camera, "camera.T_imu_camera")
+        )
+        margin = float(self.collision_margin)
+        if not np.isfinite(margin) or margin < 0.0:
+            raise ConfigError(f"collision_margin must be >= 0 [m], got {self.collision_margin!r}")
+        object.__setattr__(self, "collision_margin", margin)
+        home = _vector(self.home, "home", 6)
+        if np.any(home < self.limits.lower) or np.any(home > self.limits.upper):
+            raise ConfigError(f"home must lie inside the joint limits, got {home.tolist()}")
+        object.__setattr__(self, "home", home)
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        names = [o.name for o in self.obstacles]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"obstacle names must be unique, got {names}")
+
+
+@dataclass(frozen=True)
+class JointTrajectoryConfig:
+    """How SE(3) trajectories become joint trajectories.
+
+    Attributes:
+        max_jump: Largest allowed change of any joint between consecutive samples [rad].
+        substeps: Interpolated configurations checked between consecutive samples (>= 1).
+        retime: Slow the trajectory down (uniform time scaling) instead of rejecting it when
+            velocity or acceleration limits are exceeded.
+        max_time_scale: Largest allowed slow-down factor when retiming (>= 1).
+        singular_cond: Jacobian condition number above which a sample counts as singular.
+    """
+
+    max_jump: float = 0.35
+    substeps: int = 4
+    retime: bool = False
+    max_time_scale: float = 4.0
+    singular_cond: float = 1e6
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "max_jump", _positive(self.max_jump, "joint_trajectory.max_jump", "[rad]")
+        )
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ConfigError(
+                f"joint_trajectory.substeps must be an integer >= 1, got {self.substeps!r}"
+            )
+        object.__setattr__(self, "substeps", int(self.substeps))
+        object.__setattr__(self, "retime", bool(self.retime))
+        scale = float(self.max_time_scale)
+        if not np.isfinite(scale) or scale < 1.0:
+            raise ConfigError(
+                f"joint_trajectory.max_time_scale must be >= 1, got {self.max_time_scale!r}"
+            )
+        object.__setattr__(self, "max_time_scale", scale)
+        cond = float(self.singular_cond)
+        if not np.isfinite(cond) or cond <= 1.0:
+            raise ConfigError(
+                f"joint_trajectory.singular_cond must be > 1, got {self.singular_cond!r}"
+            )
+        object.__setattr__(self, "singular_cond", cond)
+
+
+@dataclass(frozen=True)
+class RoadmapConfig:
+    """The HAP-style roadmap (Sukkar et al. 2022) of sensor poses.
+
+    Attributes:
+        n_vertices: Collision-free sampled poses before pruning to the largest component.
+        k: Nearest neighbours (in SE(3)) tried per vertex.
+        rotation_weight: Length that one radian of rotation counts as in the task distance
+            ``d_x = sqrt(|dp|^2 + (w |dtheta|)^2)`` [m/rad].
+        scale: Joint-per-task distance scale ``lambda`` [rad/m]; ``None`` fits it as the median
+            ratio over the candidate neighbour pairs.
+        distortion: Allowed additive distortion ``|d_q - lambda d_x| <= epsilon`` [rad].
+        edge_checks: Interpolated configurations collision-checked along each edge (>= 1).
+        q_lower: Lower corner of the joint box configurations are drawn from, (6,) [rad].
+        q_upper: Upper corner of that box, (6,) [rad].
+        workspace_lower: Lower corner of the box the sensor position must lie in, (3,) [m].
+        workspace_upper: Upper corner of that box, (3,) [m].
+        position_noise: Std of the position perturbation of sampled poses [m], >= 0.
+        rotation_noise: Std of the rotation perturbation of sampled poses [rad], >= 0.
+        edge_fraction: Share of samples drawn along edges instead of at vertices, in [0, 1].
+        seed: Seed of the build's random generator (the cache key includes it).
+        cache_dir: Folder of cached roadmaps (``None``: ``$XDG_CACHE_HOME/imu_ipp_ros``).
+    """
+
+    n_vertices: int = 2000
+    k: int = 10
+    rotation_weight: float = 0.2
+    scale: float | None = None
+    distortion: float = 0.3
+    edge_checks: int = 3
+    q_lower: Array = field(
+        default_factory=lambda: np.array([-np.pi, -np.pi, -np.pi, -np.pi, -np.pi, -np.pi])
+    )
+    q_upper: Array = field(
+        default_factory=lambda: np.array([np.pi, 0.0, np.pi, np.pi, np.pi, np.pi])
+    )
+    workspace_lower: Array = field(default_factory=lambda: np.array([-0.8, -0.8, 0.05]))
+    workspace_upper: Array = field(default_factory=lambda: np.array([0.8, 0.8, 0.9]))
+    position_noise: float = 0.01
+    rotation_noise: float = 0.02
+    edge_fraction: float = 0.5
+    seed: int = 0
+    cache_dir: str | None = None
+
+    def __post_init__(self) -> None:
+        for key, minimum in (("n_vertices", 2), ("k", 1), ("edge_checks", 1)):
+            value = getattr(self, key)
+            if int(value) != value or value < minimum:
+                raise ConfigError(f"roadmap.{key} must be an integer >= {minimum}, got {value!r}")
+            object.__setattr__(self, key, int(value))
+        object.__setattr__(
+            self,
+            "rotation_weight",
+            _positive(self.rotation_weight, "roadmap.rotation_weight", "[m/rad]"),
+        )
+        if self.scale is not None:
+            object.__setattr__(self, "scale", _positive(self.scale, "roadmap.scale", "[rad/m]"))
+        object.__setattr__(
+            self, "distortion", _positive(self.distortion, "roadmap.distortion", "[rad]")
+        )
+        for lo, hi, size in (("q_lower", "q_upper", 6), ("workspace_lower", "workspace_upper", 3)):
+            a = _vector(getattr(self, lo), f"roadmap.{lo}", size)
+            b = _vector(getattr(self, hi), f"roadmap.{hi}", size)
+            if np.any(a >= b):
+                raise ConfigError(
+                    f"roadmap.{lo} must be < roadmap.{hi} per entry, got {a.tolist()} and "
+                    f"{b.tolist()}"
+                )
+            object.__setattr__(self, lo, a)
+            object.__setattr__(self, hi, b)
+        for key in ("position_noise", "rotation_noise"):
+            value = float(getattr(self, key))
+            if not np.isfinite(value) or value < 0.0:
+                raise ConfigError(f"roadmap.{key} must be >= 0, got {getattr(self, key)!r}")
+            object.__setattr__(self, key, value)
+        fraction = float(self.edge_fraction)
+        if not 0.0 <= fraction <= 1.0:
+            raise ConfigError(
+                f"roadmap.edge_fraction must be in [0, 1], got {self.edge_fraction!r}"
+            )
+        object.__setattr__(self, "edge_fraction", fraction)
+        object.__setattr__(self, "seed", int(self.seed))
+
+    def fingerprint(self) -> dict[str, Any]:
+        """The fields that change the built roadmap (everything but ``cache_dir``), JSON-ready."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == "cache_dir":
+                continue
+            value = getattr(self, f.name)
+            out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+        return out
+
+
+@dataclass(frozen=True)
+class ArmSettings:
+    """Everything ``config/arm.yaml`` holds."""
+
+    arm: ArmConfig
+    joint_trajectory: JointTrajectoryConfig
+    roadmap: RoadmapConfig
+
+
+def _section(data: Mapping[str, Any], key: str, allowed: set[str]) -> dict[str, Any]:
+    section = data.get(key, {}) or {}
+    if not isinstance(section, Mapping):
+        raise ConfigError(f"{key} must be a mapping, got {section!r}")
+    unknown = sorted(set(section) - allowed)
+    if unknown:
+        raise ConfigError(f"{key} has unknown keys {unknown}; allowed: {sorted(allowed)}")
+    return dict(section)
+
+
+def _names(cls: type) -> set[str]:
+    return {f.name for f in fields(cls)}
+
+
+def settings_from_dict(data: Mapping[str, Any]) -> ArmSettings:
+    """Build the settings from the parsed YAML mapping (see ``config/arm.yaml``)."""
+    top = {"mount", "camera", "payload", "limits", "collision_margin", "home", "obstacles",
+           "joint_trajectory", "roadmap"}  # fmt: skip
+    unknown = sorted(set(data) - top)
+    if unknown:
+        raise ConfigError(f"arm config has unknown keys {unknown}; allowed: {sorted(top)}")
+    mount = _section(data, "mount", {"T_tool0_imu"})
+    camera = _section(data, "camera", {"T_imu_camera"})
+    payload_spec = data.get("payload")
+    payload = None
+    if payload_spec is not None:
+        if not isinstance(payload_spec, Mapping):
+            raise ConfigError(f"payload must be a mapping, got {payload_spec!r}")
+        try:
+            payload = Box(name="payload", **payload_spec)
+        except TypeError as err:
+            raise ConfigError(f"payload: {err}") from err
+    obstacles_spec = data.get("obstacles", {}) or {}
+    if not isinstance(obstacles_spec, Mapping):
+        raise ConfigError(f"obstacles must be a mapping name -> spec, got {obstacles_spec!r}")
+    arm_kwargs: dict[str, Any] = {
+        "limits": JointLimits(**_section(data, "limits", _names(JointLimits))),
+        "payload": payload,
+        "obstacles": tuple(obstacle_from_dict(str(k), v) for k, v in obstacles_spec.items()),
+    }
+    if "T_tool0_imu" in mount:
+        arm_kwargs["T_tool0_imu"] = mount["T_tool0_imu"]
+    if "T_imu_camera" in camera:
+        arm_kwargs["T_imu_camera"] = camera["T_imu_camera"]
+    for key in ("collision_margin", "home"):
+        if key in data:
+            arm_kwargs[key] = data[key]
+    return ArmSettings(
+        arm=ArmConfig(**arm_kwargs),
+        joint_trajectory=JointTrajectoryConfig(
+            **_section(data, "joint_trajectory", _names(JointTrajectoryConfig))
+        ),
+        roadmap=RoadmapConfig(**_section(data, "roadmap", _names(RoadmapConfig))),
+    )
+
+
+def load_arm_settings(path: str | Path) -> ArmSettings:
+    """Read and validate an arm YAML file (``config/arm.yaml``).
+
+    Raises:
+        ConfigError: the file is missing, not YAML, or holds an invalid or unknown value.
+    """
+    file = Path(path)
+    try:
+        data = yaml.safe_load(file.read_text())
+    except OSError as err:
+        raise ConfigError(f"arm config {file} cannot be read: {err}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f"arm config {file} is not valid YAML: {err}") from err
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"arm config {file} must hold a mapping, got {type(data).__name__}")
+    return settings_from_dict(data)

@@ -1,0 +1,285 @@
+"""SE(3) IMU trajectory -> timed UR5 joint trajectory, with the checks that make it executable.
+
+Per sample: closed-form IK, taking the branch nearest the previous sample's configuration (the
+first is seeded by ``q_start``). Joint rates come from the IMU Jacobian, not from differencing:
+
+    qdot  = J(q)^-1 [v_W; R omega_I]
+    qddot = J(q)^-1 ([a_W; R omegadot_I] - Jdot(q, qdot) qdot)
+
+(``omegadot`` by differencing the sampled body rates). Between samples the driver follows the
+quintic joint spline through (q, qdot, qddot) at both ends (what ``scaled_joint_trajectory_controller``
+does with positions, velocities and accelerations), so the checks run on that spline at ``substeps``
+points per interval: position limits, speed and acceleration limits, and collisions. Cheap checks run
+first: ik, joint_limit, jump, singularity, velocity, acceleration, then collision.
+
+Velocity and acceleration violations are either rejected or removed by uniform time scaling
+``t -> s t`` (``qdot / s``, ``qddot / s^2``), which keeps the joint path and the spline's shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imu_ipp_ros.core.errors import InputError, KinematicsError
+from imu_ipp_ros.core.trajectory import Trajectory
+
+from .config import JointTrajectoryConfig
+from .ur5 import UR5
+
+Array = NDArray[np.float64]
+
+REASONS = ("ik", "joint_limit", "jump", "singularity", "velocity", "acceleration", "collision")
+"""Every rejection key, in the order the checks run."""
+
+# Quintic Hermite basis: row i holds the power-series coefficients (s^0..s^5) of the basis function
+# multiplying x0, h v0, h^2 a0, x1, h v1, h^2 a1.
+_QUINTIC = np.array(
+    [
+        [1, 0, 0, -10, 15, -6],
+        [0, 1, 0, -6, 8, -3],
+        [0, 0, 0.5, -1.5, 1.5, -0.5],
+        [0, 0, 0, 10, -15, 6],
+        [0, 0, 0, -4, 7, -3],
+        [0, 0, 0, 0.5, -1, 0.5],
+    ],
+    dtype=np.float64,
+)
+_POWERS = np.arange(6)
+
+
+class JointTrajectoryError(KinematicsError):
+    """A sampled trajectory is not executable; ``reason`` is one of :data:`REASONS`.
+
+    Attributes:
+        reason: The failed check's key.
+        index: The sample (or interval start) where it failed.
+    """
+
+    def __init__(self, reason: str, index: int, message: str) -> None:
+        super().__init__(f"{reason} at sample {index}: {message}")
+        self.reason = reason
+        self.index = index
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A timed joint trajectory for the six UR joints.
+
+    Attributes:
+        times: Times from the start, (N,) [s] (``times[0] = 0``).
+        positions: Joint angles, (N, 6) [rad].
+        velocities: Joint rates, (N, 6) [rad/s].
+        accelerations: Joint accelerations, (N, 6) [rad/s^2].
+        joint_names: The UR joint names in column order.
+        t_start: Time of the source SE(3) trajectory's first sample [s].
+        time_scale: Uniform slow-down applied by retiming (1 when none).
+    """
+
+    times: Array
+    positions: Array
+    velocities: Array
+    accelerations: Array
+    joint_names: tuple[str, ...]
+    t_start: float = 0.0
+    time_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.times).shape[0]
+        for name in ("times", "positions", "velocities", "accelerations"):
+            arr = np.array(getattr(self, name), dtype=np.float64, copy=True)
+            expected = (n,) if name == "times" else (n, 6)
+            if arr.shape != expected or not np.all(np.isfinite(arr)):
+                raise InputError(f"{name} must be finite with shape {expected}, got {arr.shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def __len__(self) -> int:
+        return int(self.times.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Length in time [s]."""
+        return float(self.times[-1])
+
+
+def quintic_spline(
+    q: Array, qd: Array, qdd: Array, t: Array, s: Array
+) -> tuple[Array, Array, Array]:
+    """The quintic Hermite spline through (q, qdot, qddot) samples, at fractions ``s`` of each interval.
+
+    Args:
+        q, qd, qdd: Samples (N, D) [rad], [rad/s], [rad/s^2].
+        t: Sample times (N,) [s].
+        s: Fractions in [0, 1] (S,) of every interval.
+
+    Returns:
+        Positions, velocities, accelerations, each (N - 1, S, D).
+    """
+    h = np.diff(t)[:, None, None]
+    coef = np.stack(
+        [q[:-1], h[:, 0] * qd[:-1], h[:, 0] ** 2 * qdd[:-1], q[1:], h[:, 0] * qd[1:],
+         h[:, 0] ** 2 * qdd[1:]],
+        axis=1,
+    )  # fmt: skip
+    poly = np.einsum("bp,nbd->npd", _QUINTIC, coef)  # (N-1, 6 powers, D)
+    sp = s[:, None] ** _POWERS  # (S, 6)
+    dsp = np.where(_POWERS > 0, _POWERS * s[:, None] ** np.maximum(_POWERS - 1, 0), 0.0)
+    ddsp = np.where(
+        _POWERS > 1, _POWERS * (_POWERS - 1) * s[:, None] ** np.maximum(_POWERS - 2, 0), 0.0
+    )
+    x = np.einsum("sp,npd->nsd", sp, poly)
+    dx = np.einsum("sp,npd->nsd", dsp, poly) / h
+    ddx = np.einsum("sp,npd->nsd", ddsp, poly) / h**2
+    return x, dx, ddx
+
+
+def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array) -> Array:
+    """IK of every sample, each nearest the previous configuration; (N, 6) [rad]."""
+    T = np.zeros((len(traj), 4, 4))
+    T[:, :3, :3] = traj.R
+    T[:, :3, 3] = traj.p
+    T[:, 3, 3] = 1.0
+    sols = ur5.ik_branches(T, q_ref[5])
+    out = np.empty((len(traj), 6))
+    prev = q_ref
+    for i in range(len(traj)):
+        if not sols.valid[i].any():
+            raise JointTrajectoryError(
+                "ik",
+                i,
+                f"IMU pose at {traj.p[i].round(4).tolist()} m is {sols.violation[i]:.4f} m "
+                "outside the UR5 workspace",
+            )
+        q, inside = ur5.nearest_representation(sols.q[i], prev)
+        ok = sols.valid[i] & inside
+        if not ok.any():
+            raise JointTrajectoryError(
+                "joint_limit", i, "every IK solution of the pose violates the joint limits"
+            )
+        dist = np.where(ok, np.linalg.norm(np.where(ok[:, None], q - prev, 0.0), axis=1), np.inf)
+        prev = q[int(np.argmin(dist))]
+        out[i] = prev
+    return out
+
+
+def _joint_rates(ur5: UR5, traj: Trajectory, Q: Array, singular_cond: float) -> tuple[Array, Array]:
+    """Joint velocities and accelerations from the IMU twist and acceleration; (N, 6) each."""
+    n = len(traj)
+    if n >= 3:
+        omega_dot = np.gradient(traj.omega, traj.t, axis=0, edge_order=2)
+    elif n == 2:
+        omega_dot = np.repeat(np.diff(traj.omega, axis=0) / np.diff(traj.t)[:, None], 2, axis=0)
+    else:
+        omega_dot = np.zeros((1, 3))
+    twist = np.concatenate([traj.v, np.einsum("nij,nj->ni", traj.R, traj.omega)], axis=1)
+    accel = np.concatenate([traj.a, np.einsum("nij,nj->ni", traj.R, omega_dot)], axis=1)
+    qd = np.empty((n, 6))
+    qdd = np.empty((n, 6))
+    for i in range(n):
+        J = ur5.jacobian(Q[i])
+        cond = np.linalg.cond(J)
+        if not cond < singular_cond:
+            raise JointTrajectoryError(
+                "singularity", i, f"Jacobian condition number {cond:.3g} >= {singular_cond:.3g}"
+            )
+        qd[i] = np.linalg.solve(J, twist[i])
+        qdd[i] = np.linalg.solve(J, accel[i] - ur5.acceleration_drift(Q[i], qd[i]))
+    return qd, qdd
+
+
+def _time_scale(ratio_v: float, ratio_a: float, config: JointTrajectoryConfig) -> float:
+    """The uniform slow-down that brings both ratios to <= 1, or a rejection."""
+    if ratio_v <= 1.0 and ratio_a <= 1.0:
+        return 1.0
+    reason = "velocity" if ratio_v >= np.sqrt(ratio_a) else "acceleration"
+    needed = max(ratio_v, np.sqrt(ratio_a)) * (1.0 + 1e-9)
+    detail = f"peak joint speed {ratio_v:.3g}x and acceleration {ratio_a:.3g}x the limits"
+    if not config.retime:
+        raise JointTrajectoryError(reason, 0, detail)
+    if needed > config.max_time_scale:
+        raise JointTrajectoryError(
+            reason,
+            0,
+            f"{detail}: needs a {needed:.3g}x slow-down, more than max_time_scale "
+            f"{config.max_time_scale:.3g}",
+        )
+    return float(needed)
+
+
+def to_joint_trajectory(
+    ur5: UR5,
+    traj: Trajectory,
+    q_start: Array | None = None,
+    config: JointTrajectoryConfig | None = None,
+) -> JointTrajectory:
+    """Convert an SE(3) IMU trajectory into an executable, checked joint trajectory.
+
+    Args:
+        ur5: The arm.
+        traj: IMU poses ``p`` (N, 3) [m], ``R`` (N, 3, 3) (``R_WI``) in ``base_link``, with
+            ``v``, ``a`` (in W) and ``omega`` (in I) consistent with them.
+        q_start: The configuration the arm is in at the first sample (6,) [rad]; ``ur5.home``
+            seeds the first IK when ``None`` (then no start jump is checked).
+        config: Checks and retiming options (defaults when ``None``).
+
+    Returns:
+        The joint trajectory, times from the first sample.
+
+    Raises:
+        JointTrajectoryError: a check failed; ``reason`` says which (one of :data:`REASONS`).
+    """
+    cfg = JointTrajectoryConfig() if config is None else config
+    ref = ur5.home if q_start is None else np.asarray(q_start, dtype=np.float64)
+    if ref.shape != (6,) or not np.all(np.isfinite(ref)):
+        raise InputError(f"q_start must be 6 finite joint angles [rad], got {q_start!r}")
+    Q = _select_branches(ur5, traj, ref)
+    steps = np.abs(np.diff(np.vstack([ref[None], Q]) if q_start is not None else Q, axis=0))
+    if steps.size and steps.max() > cfg.max_jump:
+        k = int(np.argmax(steps.max(axis=1)))
+        i = k if q_start is not None else k + 1
+        raise JointTrajectoryError(
+            "jump",
+            i,
+            f"joint {ur5.joint_names[int(np.argmax(steps[k]))]} moves {steps[k].max():.3f} rad "
+            f"in one step, more than max_jump {cfg.max_jump:.3f} rad",
+        )
+    qd, qdd = _joint_rates(ur5, traj, Q, cfg.singular_cond)
+    t = traj.t - traj.t[0]
+    if len(t) >= 2:
+        s = np.arange(1, cfg.substeps + 1) / (cfg.substeps + 1)
+        xs, dxs, ddxs = quintic_spline(Q, qd, qdd, t, s)
+        outside = (xs < ur5.lower) | (xs > ur5.upper)
+        if outside.any():
+            k = int(np.flatnonzero(outside.any(axis=(1, 2)))[0])
+            raise JointTrajectoryError(
+                "joint_limit", k, "the joint spline leaves the joint limits between samples"
+            )
+        dense = np.vstack([np.concatenate([Q[:-1, None, :], xs], axis=1).reshape(-1, 6), Q[-1:]])
+        dense_qd = np.vstack([dxs.reshape(-1, 6), qd])
+        dense_qdd = np.vstack([ddxs.reshape(-1, 6), qdd])
+    else:
+        dense, dense_qd, dense_qdd = Q, qd, qdd
+    # The samples are the spline's knots, so these maxima cover the whole executed motion.
+    ratio_v = float(np.max(np.abs(dense_qd) / ur5.velocity_limit))
+    ratio_a = float(np.max(np.abs(dense_qdd) / ur5.acceleration_limit))
+    scale = _time_scale(ratio_v, ratio_a, cfg)
+    per_interval = cfg.substeps + 1
+    for j, q in enumerate(dense):
+        if ur5.in_collision(q):
+            raise JointTrajectoryError(
+                "collision",
+                j // per_interval,
+                f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}",
+            )
+    return JointTrajectory(
+        times=t * scale,
+        positions=Q,
+        velocities=qd / scale,
+        accelerations=qdd / scale**2,
+        joint_names=ur5.joint_names,
+        t_start=float(traj.t[0]),
+        time_scale=scale,
+    )

@@ -1,0 +1,186 @@
+"""Environment obstacles around the UR5 (table, boxes, keep-out zones) as coal collision geometry.
+
+All obstacles are fixed in ``base_link`` (the arm's world frame ``W``). Each is a small frozen
+dataclass validated on construction; :func:`obstacle_from_dict` reads one from its YAML mapping.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import coal
+import numpy as np
+from numpy.typing import NDArray
+
+from imu_ipp_ros.core.errors import ConfigError
+
+Array = NDArray[np.float64]
+
+
+def _vector(value: Any, name: str, size: int = 3) -> Array:
+    """A read-only finite float64 vector of ``size`` entries, else ConfigError naming ``name``."""
+    try:
+        arr = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be {size} numbers, got {value!r}") from err
+    if arr.size != size or not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be {size} finite numbers, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def rotation_from_rpy(rpy: Array) -> Array:
+    """Rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (URDF convention), shape (3, 3)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box obstacle.
+
+    Attributes:
+        name: Identifier used in collision messages.
+        size: Edge lengths along the box axes, (3,) [m], each > 0.
+        center: Box centre in ``base_link``, (3,) [m].
+        rpy: Box orientation as URDF roll, pitch, yaw, (3,) [rad].
+        ignore_links: Robot links never checked against this obstacle.
+    """
+
+    name: str
+    size: Array
+    center: Array
+    rpy: Array = field(default_factory=lambda: np.zeros(3))
+    ignore_links: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        size = _vector(self.size, f"obstacles.{self.name}.size")
+        if np.any(size <= 0.0):
+            raise ConfigError(
+                f"obstacles.{self.name}.size must be positive edge lengths [m], got {size.tolist()}"
+            )
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "center", _vector(self.center, f"obstacles.{self.name}.center"))
+        object.__setattr__(self, "rpy", _vector(self.rpy, f"obstacles.{self.name}.rpy"))
+        object.__setattr__(self, "ignore_links", tuple(self.ignore_links))
+
+    def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
+        """The coal shape and its pose in ``base_link`` (4, 4)."""
+        T = np.eye(4)
+        T[:3, :3] = rotation_from_rpy(self.rpy)
+        T[:3, 3] = self.center
+        return coal.Box(*self.size), T
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A cylinder obstacle (e.g. the keep-out volume of a hanging cable).
+
+    Attributes:
+        name: Identifier used in collision messages.
+        radius: Radius [m], > 0.
+        length: Length along the cylinder's z axis [m], > 0.
+        center: Centre in ``base_link``, (3,) [m].
+        rpy: Orientation as URDF roll, pitch, yaw, (3,) [rad].
+        ignore_links: Robot links never checked against this obstacle.
+    """
+
+    name: str
+    radius: float
+    length: float
+    center: Array
+    rpy: Array = field(default_factory=lambda: np.zeros(3))
+    ignore_links: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for key in ("radius", "length"):
+            value = float(getattr(self, key))
+            if not np.isfinite(value) or value <= 0.0:
+                raise ConfigError(f"obstacles.{self.name}.{key} must be > 0 [m], got {value}")
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "center", _vector(self.center, f"obstacles.{self.name}.center"))
+        object.__setattr__(self, "rpy", _vector(self.rpy, f"obstacles.{self.name}.rpy"))
+        object.__setattr__(self, "ignore_links", tuple(self.ignore_links))
+
+    def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
+        """The coal shape and its pose in ``base_link`` (4, 4)."""
+        T = np.eye(4)
+        T[:3, :3] = rotation_from_rpy(self.rpy)
+        T[:3, 3] = self.center
+        return coal.Cylinder(self.radius, self.length), T
+
+
+@dataclass(frozen=True)
+class HalfSpace:
+    """The solid half-space ``{x : normal . x <= offset}`` (a table top seen from above).
+
+    Attributes:
+        name: Identifier used in collision messages.
+        normal: Outward normal in ``base_link``, (3,), normalized on construction.
+        offset: Signed distance of the boundary plane from the origin along ``normal`` [m].
+        ignore_links: Robot links never checked against this obstacle (e.g. the base bolted to it).
+    """
+
+    name: str
+    normal: Array
+    offset: float
+    ignore_links: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        normal = _vector(self.normal, f"obstacles.{self.name}.normal")
+        norm = float(np.linalg.norm(normal))
+        if norm < 1e-9:
+            raise ConfigError(f"obstacles.{self.name}.normal must be non-zero, got {normal}")
+        unit = normal / norm
+        unit.setflags(write=False)
+        object.__setattr__(self, "normal", unit)
+        offset = float(self.offset)
+        if not np.isfinite(offset):
+            raise ConfigError(f"obstacles.{self.name}.offset must be finite [m], got {offset}")
+        object.__setattr__(self, "offset", offset)
+        object.__setattr__(self, "ignore_links", tuple(self.ignore_links))
+
+    def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
+        """The coal shape and its pose in ``base_link`` (4, 4) (identity: the shape is global)."""
+        return coal.Halfspace(self.normal, self.offset), np.eye(4)
+
+
+Obstacle = Box | Cylinder | HalfSpace
+
+_KINDS: dict[str, type[Box] | type[Cylinder] | type[HalfSpace]] = {
+    "box": Box,
+    "cylinder": Cylinder,
+    "halfspace": HalfSpace,
+}
+
+
+def obstacle_from_dict(name: str, spec: Mapping[str, Any]) -> Obstacle:
+    """Build one obstacle from its YAML mapping ``{type: box|cylinder|halfspace, ...}``.
+
+    Raises:
+        ConfigError: unknown type, missing or unknown keys, or invalid values (negative sizes, ...).
+    """
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"obstacles.{name} must be a mapping, got {spec!r}")
+    kind = spec.get("type")
+    if kind not in _KINDS:
+        raise ConfigError(f"obstacles.{name}.type must be one of {sorted(_KINDS)}, got {kind!r}")
+    cls = _KINDS[kind]
+    fields = set(cls.__dataclass_fields__) - {"name"}
+    kwargs = {k: v for k, v in spec.items() if k != "type"}
+    unknown = sorted(set(kwargs) - fields)
+    if unknown:
+        raise ConfigError(f"obstacles.{name} has unknown keys {unknown}; allowed: {sorted(fields)}")
+    try:
+        return cls(name=name, **kwargs)
+    except TypeError as err:
+        raise ConfigError(f"obstacles.{name}: {err}") from err

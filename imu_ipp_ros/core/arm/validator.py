@@ -1,0 +1,65 @@
+"""The planner's validity hook for the UR5: accept an SE(3) edge only if the arm can execute it.
+
+:class:`ArmEdgeValidator` implements ``planning.validity.EdgeValidator``: it converts each sampled
+edge with :func:`joint_trajectory.to_joint_trajectory` and counts the rejections by reason, so the
+planner can report how many sampled trajectories it discarded and why (the paper's "in practice a
+majority of trajectories were within the subspace").
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from imu_ipp_ros.core.planning.validity import EdgeVerdict
+from imu_ipp_ros.core.trajectory import Trajectory
+
+from .config import JointTrajectoryConfig
+from .joint_trajectory import REASONS, JointTrajectoryError, to_joint_trajectory
+from .ur5 import UR5
+
+
+class ArmEdgeValidator:
+    """Checks edges against the UR5 and keeps a tally of the verdicts.
+
+    Args:
+        ur5: The arm.
+        config: Joint trajectory checks (retiming is off for planning: the edge's timing is what
+            the covariance forecast assumed). Defaults when ``None``.
+    """
+
+    def __init__(self, ur5: UR5, config: JointTrajectoryConfig | None = None) -> None:
+        self.ur5 = ur5
+        self.config = JointTrajectoryConfig() if config is None else config
+        self.counts: Counter[str] = Counter()
+
+    def __call__(self, traj: Trajectory, q_start: np.ndarray | None) -> EdgeVerdict:
+        """Check one edge; ``q_end`` of an accepted edge is the configuration at its last sample."""
+        try:
+            joint = to_joint_trajectory(self.ur5, traj, q_start, self.config)
+        except JointTrajectoryError as err:
+            self.counts[err.reason] += 1
+            return EdgeVerdict(err.reason)
+        self.counts["ok"] += 1
+        q_end = joint.positions[-1].copy()
+        q_end.setflags(write=False)
+        return EdgeVerdict(None, q_end)
+
+    @property
+    def checked(self) -> int:
+        """Edges checked since the last :meth:`reset`."""
+        return sum(self.counts.values())
+
+    @property
+    def rejected(self) -> int:
+        """Edges rejected since the last :meth:`reset`."""
+        return self.checked - self.counts["ok"]
+
+    def summary(self) -> dict[str, int]:
+        """Counts per verdict: ``ok`` and every rejection reason (zeros included)."""
+        return {key: self.counts[key] for key in ("ok", *REASONS)}
+
+    def reset(self) -> None:
+        """Forget the tally."""
+        self.counts.clear()
