@@ -9,8 +9,9 @@ sensors:
   accel_noise_std: 0.0196  # paper [m/s^2] per sample
   gyro_noise_std: 0.0017   # paper [rad/s] per sample
   range_noise_std: 0.02    # paper [m]
-  range_every: 2           # a range update every 2nd IMU sample (10 Hz): a typical UWB rate, and it
-                           # halves the cost of the filter's updates (the slowest part of a run)
+  range_every: 4           # not in the paper: a range update every 4th IMU sample (5 Hz), a usual UWB
+                           # rate; a filter update costs twice a prediction, so this keeps a 600 s
+                           # run near 15 s (the forecast uses the same schedule)
   max_range_m: 6.0         # not in the paper: range sensors are limited; 6 m covers the prior's loop
                            # from every landmark but not the far corners of the planning box, so
                            # localization drifts where the planner leaves the mapped region
@@ -74,15 +75,28 @@ cost:                      # imu_ipp_ros.core.cost.CostConfig (the method sets c
                            # sqrt(tr P_b) is 0.02 (the initial value is about 0.17)
 
 planning:
-  horizon_s: 10.0          # not in the paper: the greedy planner plans 10 s, the filter runs along
-                           # it, then it replans from the filter's covariance (closed loop)
-  greedy_samples: 5        # paper: five sampled points per step
-  rrt_nodes: 3000          # paper: RRT* limited to 3000 nodes, no goal
-  step_radius_m: 2.0       # not in the paper: candidate poses within 2 m of the current one
-  rotation_step_rad: 1.0   # not in the paper: and within 1 rad of its orientation
   bounds_min: [-10.0, -10.0, 0.5]  # not in the paper: the free-flying box [m], larger than the map
-  bounds_max: [10.0, 10.0, 5.0]
-  waypoint_segments: 5     # GP vs min snap: waypoints connected per stretch before the next stretch
+  bounds_max: [10.0, 10.0, 5.0]    # (landmarks within +-3 m), so the planner can leave their range
+  max_angle_rad: 3.141592653589793 # a free flyer: any orientation
+  step_radius_m: 2.0       # GP vs min snap: waypoints 1-2 m apart (a 1.5-3 s segment at v_max, a_max)
+  rotation_step_rad: 1.0   # and up to 1 rad of rotation each: excites the gyro and the accel axes
+  waypoint_segments: 5     # waypoints connected per stretch before the next stretch is drawn
+
+greedy:                    # imu_ipp_ros.core.planning.greedy.GreedyConfig
+  candidates: 5            # paper: five sampled points per step
+  duration: 10.0           # not in the paper: closed-loop horizon [s]: plan 10 s greedily from the
+                           # filter's covariance, fly it with the filter running, replan
+  max_step: 2.0            # not in the paper: candidates within 2 m (weighted 6-D) of the current
+                           # pose; the arm default (0.15 m) is for a UR5, not a free flyer
+  orientation_weight: 1.0  # 1 rad of rotation counts as 1 m, so steps rotate as well as translate
+
+rrt_star:                  # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
+  max_nodes: 3000          # paper: RRT* limited to 3000 nodes, grown without a goal
+  max_step: 2.0            # as greedy.max_step: edges of at most 2 m (weighted 6-D)
+  orientation_weight: 1.0  # as greedy.orientation_weight
+  k: 10                    # near-set cap (the theoretical k_rrt log n would connect every node)
+  extraction: info_rate    # paper eq. (ipp): the branch of most information gain per second
+  budget: 60.0             # not in the paper: a branch lasts at most 60 s; RRT* replans after it
 
 study:
   record_rate_hz: 2.0      # error series stored at 2 Hz (the filter runs at 20 Hz); metrics use them

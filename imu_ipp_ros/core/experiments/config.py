@@ -25,6 +25,8 @@ from ..connectors import ConnectorConfig
 from ..cost import CostConfig
 from ..errors import ConfigError
 from ..gp import GPConfig
+from ..planning.greedy import GreedyConfig
+from ..planning.rrt_star import RRTStarConfig
 
 __all__ = [
     "METHODS",
@@ -200,36 +202,40 @@ class PriorConfig:
 
 @dataclass(frozen=True)
 class PlanningConfig:
-    """Closed-loop planning: what the planners sample and how often they replan.
+    """Where the planners may go, and the waypoints of the GP-vs-min-snap study.
+
+    The planners' own settings are the ``greedy`` and ``rrt_star`` sections (``GreedyConfig``,
+    ``RRTStarConfig`` of :mod:`imu_ipp_ros.core.planning`); ``greedy.duration`` is the closed-loop
+    horizon (plan that long, fly it with the filter, replan), and RRT* replans when its extracted
+    branch has been flown.
 
     Attributes:
-        horizon_s: the greedy planner plans this far ahead, then replans from the filter [s].
-        greedy_samples: candidates per greedy step (paper: 5).
-        rrt_nodes: RRT* node budget (paper: 3000).
-        step_radius_m: candidate poses lie within this distance of the current one [m].
-        rotation_step_rad: candidate orientations lie within this angle of the current one [rad].
         bounds_min: lower corner of the sampling box in W [m].
         bounds_max: upper corner of the sampling box in W [m].
-        waypoint_segments: waypoints per stretch of the GP-vs-min-snap study [-].
+        max_angle_rad: sampled orientations stay within this angle of level (``R = I``) [rad].
+        step_radius_m: GP-vs-min-snap: each waypoint lies 0.5–1 times this far from the last [m].
+        rotation_step_rad: and within this angle of its orientation [rad].
+        waypoint_segments: waypoints connected per stretch (the filter then catches up) [-].
     """
 
-    horizon_s: float = 10.0
-    greedy_samples: int = 5
-    rrt_nodes: int = 3000
-    step_radius_m: float = 2.0
-    rotation_step_rad: float = 1.0
     bounds_min: tuple[float, float, float] = (-10.0, -10.0, 0.5)
     bounds_max: tuple[float, float, float] = (10.0, 10.0, 5.0)
+    max_angle_rad: float = math.pi
+    step_radius_m: float = 2.0
+    rotation_step_rad: float = 1.0
     waypoint_segments: int = 5
 
     def __post_init__(self) -> None:
-        for name in ("horizon_s", "step_radius_m", "rotation_step_rad"):
+        for name in ("max_angle_rad", "step_radius_m", "rotation_step_rad"):
             _positive(f"planning.{name}", getattr(self, name))
-        for name in ("greedy_samples", "rrt_nodes", "waypoint_segments"):
-            if getattr(self, name) < 1:
-                raise ConfigError(
-                    f"planning.{name} must be an integer >= 1, got {getattr(self, name)}"
-                )
+        if self.max_angle_rad > math.pi + 1e-12:
+            raise ConfigError(
+                f"planning.max_angle_rad must be in (0, pi], got {self.max_angle_rad}"
+            )
+        if self.waypoint_segments < 1:
+            raise ConfigError(
+                f"planning.waypoint_segments must be an integer >= 1, got {self.waypoint_segments}"
+            )
         lo = tuple(float(x) for x in self.bounds_min)
         hi = tuple(float(x) for x in self.bounds_max)
         if len(lo) != 3 or len(hi) != 3 or not all(a < b for a, b in zip(lo, hi, strict=True)):
@@ -290,6 +296,8 @@ class ExperimentConfig:
     gp: GPConfig = field(default_factory=GPConfig)
     cost: CostConfig = field(default_factory=CostConfig)
     planning: PlanningConfig = field(default_factory=PlanningConfig)
+    greedy: GreedyConfig = field(default_factory=GreedyConfig)
+    rrt_star: RRTStarConfig = field(default_factory=RRTStarConfig)
 
     def __post_init__(self) -> None:
         if self.study.duration_s <= self.prior.duration_s:

@@ -97,7 +97,7 @@ def method_series(records: Sequence[Mapping[str, Any]]) -> MethodSeries:
 def method_summary(series: MethodSeries) -> dict[str, Any]:
     """The ``summary.json`` entry of one method (schema in the module docstring)."""
     mask = series.planned
-    out: dict[str, Any] = {"completed_runs": len(series.runs)}
+    out: dict[str, Any] = {"completed_runs": len(series.runs), "run_indices": list(series.runs)}
     for name, key in (
         ("position_error_m", "position_rmse_m"),
         ("accel_bias_error", "accel_bias_rmse"),

@@ -35,6 +35,7 @@ __all__ = [
     "SerialExecutor",
     "StudyResult",
     "build_summary",
+    "check_out_dir",
     "connect_scheduler",
     "execute_task",
     "local_executor",
@@ -230,8 +231,19 @@ def build_summary(
     }
 
 
-def _prepare_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> list[dict[str, Any]]:
-    """Create ``out_dir`` or, for a resume, check it belongs to this study and load its records."""
+def check_out_dir(
+    experiment: str, config: ExperimentConfig, seed: int, out_dir: str | Path, resume: bool
+) -> None:
+    """Check, without writing anything, that a study can start (or resume) in ``out_dir``.
+
+    Raises:
+        ExperimentError: a fresh study would overwrite runs, or a resumed one finds no study or
+            one with other arguments.
+    """
+    _check_out_dir(Path(out_dir), _manifest(experiment, config, seed), resume)
+
+
+def _check_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> None:
     runs_path = out_dir / RUNS_FILE
     manifest_path = out_dir / MANIFEST_FILE
     if not resume:
@@ -240,10 +252,7 @@ def _prepare_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> l
                 f"{runs_path} already holds runs; pass --resume to finish that study or choose "
                 f"another --out"
             )
-        out_dir.mkdir(parents=True, exist_ok=True)
-        _write_json(manifest_path, manifest)
-        runs_path.write_text("")
-        return []
+        return
     if not manifest_path.is_file():
         raise ExperimentError(
             f"--resume: {manifest_path} not found; nothing to resume in {out_dir}"
@@ -256,6 +265,17 @@ def _prepare_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> l
                 f"({_short(old.get(key))} there, {_short(manifest[key])} now); use the same "
                 f"arguments and --config, or another --out"
             )
+
+
+def _prepare_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> list[dict[str, Any]]:
+    """Create ``out_dir`` or, for a resume, check it belongs to this study and load its records."""
+    _check_out_dir(out_dir, manifest, resume)
+    runs_path = out_dir / RUNS_FILE
+    if not resume:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _write_json(out_dir / MANIFEST_FILE, manifest)
+        runs_path.write_text("")
+        return []
     records = read_records(runs_path)
     # Rewrite without a truncated tail so appended lines stay valid JSON lines.
     runs_path.write_text("".join(json.dumps(r) + "\n" for r in records))

@@ -19,6 +19,7 @@ sees the same biases and the same noise samples at the same instants, whatever i
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,10 +29,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import so3
-from ..connectors import BoundaryConnector
+from ..connectors import BoundaryConnector, ConnectorConfig
 from ..errors import ExperimentError
 from ..eskf import ESKF, NominalState
-from ..gp import GPConnector
+from ..gp import GPConfig, GPConnector
 from ..imu import ImuNoise
 from ..sensors import Measurement, RangeSensor
 from ..trajectory import KinematicState, Trajectory
@@ -308,14 +309,23 @@ class RunSimulator:
 
 
 def make_connector(name: str, config: ExperimentConfig) -> BoundaryConnector:
-    """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits."""
-    if name == "gp":
-        return GPConnector(config.connector, config.gp)
-    if name == "minsnap":
-        from ..minsnap import MinSnapConnector
+    """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits.
 
-        return MinSnapConnector(config.connector)
-    raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
+    Connectors are stateless apart from their cache of weight matrices, so one instance per
+    configuration is shared by all the runs a worker process executes.
+    """
+    if name not in ("gp", "minsnap"):
+        raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
+    return _connector(name, config.connector, config.gp)
+
+
+@functools.lru_cache(maxsize=8)
+def _connector(name: str, connector: ConnectorConfig, gp: GPConfig) -> BoundaryConnector:
+    if name == "gp":
+        return GPConnector(connector, gp)
+    from ..minsnap import MinSnapConnector
+
+    return MinSnapConnector(connector)
 
 
 def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
