@@ -195,7 +195,8 @@ class BoundaryConnector(ABC):
         """Segment duration [s] from the trapezoid allocation (``time_allocation``) on the distance
         and on the rotation angle (plus the start's braking distances), at least ``min_duration``,
         rounded up to a multiple of ``1 / rate_hz``."""
-        return float(self.durations_for(start, goal_p, goal_R)[0])
+        p = _vectors(goal_p, (3,), "goal_p")[None]
+        return float(self.durations_for(start, p, np.asarray(goal_R, dtype=np.float64)[None])[0])
 
     # -- connection ---------------------------------------------------------------------------
     def connect(

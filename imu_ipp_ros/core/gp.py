@@ -236,12 +236,15 @@ class DerivativeGP:
         return self
 
     # -- prediction ------------------------------------------------------------------------------
-    def posterior_weights(self, times: ArrayLike, order: int) -> tuple[Array, Array]:
+    def posterior_weights(
+        self, times: ArrayLike, order: int, *, diagonal: bool = False
+    ) -> tuple[Array, Array]:
         """``W`` (m, n) with ``mean = W @ values`` and the posterior covariance (m, m).
 
         Both in physical units: the mean of the ``order``-th derivative at ``times`` [s] is
         ``W @ values`` for any values of the factorized layout; the covariance is independent of
-        the values (GP property).
+        the values (GP property). With ``diagonal`` only the variances (m,) are computed (O(m n²)
+        instead of O(m² n)).
         """
         if self._tau is None:
             raise TrajectoryError("the GP has no observations: call fit() or factorize() first")
@@ -252,12 +255,14 @@ class DerivativeGP:
         tau = (ts - self._t_ref) / self.length_scale
         Ks = _gram(tau, np.full(tau.size, o), self._tau, self._orders, 1.0, self.variance)
         V = scipy.linalg.solve_triangular(self._chol[0], Ks.T, lower=True)
-        prior = se_kernel(tau, o, tau, o, length_scale=1.0, variance=self.variance)
-        cov = prior - V.T @ V
         out_scale = self.length_scale ** (-o)
         W = scipy.linalg.cho_solve(self._chol, Ks.T).T * self._obs_scale[None, :] * out_scale
-        cov = 0.5 * (cov + cov.T) * out_scale**2
-        return W, cov
+        if diagonal:
+            prior_var = se_kernel([0.0], o, [0.0], o, length_scale=1.0, variance=self.variance)
+            return W, (prior_var[0, 0] - np.sum(V * V, axis=0)) * out_scale**2
+        prior = se_kernel(tau, o, tau, o, length_scale=1.0, variance=self.variance)
+        cov = prior - V.T @ V
+        return W, 0.5 * (cov + cov.T) * out_scale**2
 
     def predict(self, times: ArrayLike, order: int = 0) -> tuple[Array, Array]:
         """Posterior mean and covariance of the ``order``-th derivative at ``times`` [s].
@@ -398,9 +403,9 @@ class GPConnector(BoundaryConnector):
         gp.factorize(np.repeat([0.0, 1.0], k), np.tile(orders, 2), self.gp.constraint_noise * std)
         Ws, var = [], []
         for o in range(out):
-            W, cov = gp.posterior_weights(s, o)
+            W, v = gp.posterior_weights(s, o, diagonal=True)
             Ws.append(W)
-            var.append(np.diag(cov))
+            var.append(v)
         return np.stack(Ws), np.stack(var)
 
     def _compute_weights(self, s: Array, duration: float) -> BoundaryWeights:
