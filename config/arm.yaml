@@ -91,20 +91,24 @@ roadmap:
   n_vertices: 2000
   # 10 nearest neighbours give a connected graph on random samples (k > log n) without long edges.
   k: 10
-  # One radian of sensor rotation counts as 0.2 m: about the wrist-to-sensor lever of this mount.
-  rotation_weight: 0.2
+  # One radian of sensor rotation counts as 0.4 m: a 0.4 m move of the sensor costs about as much
+  # joint motion (~1 rad over shoulder, elbow and wrists) as turning it by 1 rad with the wrists.
+  rotation_weight: 0.4
   # null: fit the joint-per-task scale as the median ratio over candidate pairs.
   scale: null
-  # Gromov-Hausdorff distortion bound |d_q - scale * d_x| <= 0.3 rad: an edge may cost at most 0.3
-  # rad more (or less) joint motion than its task-space length predicts.
-  distortion: 0.3
+  # Gromov-Hausdorff distortion bound |d_q - scale * d_x| <= 0.5 rad: an edge may cost at most 0.5
+  # rad more (or less) joint motion than its task-space length predicts. Neighbours are ~0.3 apart
+  # in d_x (2000 poses in 6-D), so this admits ~+-40 % around the fitted scale; it drops the pairs
+  # that need a wrist wound the other way round (d_q ~ 2 pi) and keeps ~98 % of the vertices.
+  distortion: 0.5
   # Collision checks along each edge's straight joint-space path.
   edge_checks: 3
-  # Joint box the vertices are drawn from: elbow up (shoulder lift in [-pi, 0], elbow in [0, pi]),
+  # Joint box the vertices are drawn from: the arm facing the board (shoulder pan within +-pi/2,
+  # which also fixes the shoulder branch), elbow up (shoulder lift in [-pi, 0], elbow in [0, pi]),
   # one wrist branch (wrist 2 in [-pi, 0]) and wrist 3 within +-pi so the camera cable never winds
   # more than half a turn; this keeps one IK branch, so close poses have close configurations.
-  q_lower: [-3.141592653589793, -3.141592653589793, 0.0, -3.141592653589793, -3.141592653589793, -3.141592653589793]
-  q_upper: [3.141592653589793, 0.0, 3.141592653589793, 3.141592653589793, 0.0, 3.141592653589793]
+  q_lower: [-1.5707963267948966, -3.141592653589793, 0.0, -3.141592653589793, -3.141592653589793, -3.141592653589793]
+  q_upper: [1.5707963267948966, 0.0, 3.141592653589793, 3.141592653589793, 0.0, 3.141592653589793]
   # Sensor positions the planner may use [m]: in front of the base, above the table, short of the
   # feature board (the camera needs >= 0.3 m to focus).
   workspace_lower: [0.15, -0.5, 0.1]

@@ -121,8 +121,8 @@ class ArmConfig:
     T_imu_camera: Array = field(default_factory=lambda: np.eye(4))
     payload: Box | None = None
     limits: JointLimits = field(default_factory=JointLimits)
-    collision_margin: float = 0.0
-    home: Array = field(default_factory=lambda: np.array([0.0, -1.2, 1.2, -1.57, -1.57, 0.0]))
+    collision_margin: float = 0.01
+    home: Array = field(default_factory=lambda: np.array([0.0, -1.3, 1.6, -1.87, -1.5708, 0.0]))
     obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self) -> None:
@@ -157,10 +157,10 @@ class JointTrajectoryConfig:
         singular_cond: Jacobian condition number above which a sample counts as singular.
     """
 
-    max_jump: float = 0.35
+    max_jump: float = 0.5
     substeps: int = 4
     retime: bool = False
-    max_time_scale: float = 4.0
+    max_time_scale: float = 3.0
     singular_cond: float = 1e6
 
     def __post_init__(self) -> None:
@@ -213,9 +213,9 @@ class RoadmapConfig:
 
     n_vertices: int = 2000
     k: int = 10
-    rotation_weight: float = 0.2
+    rotation_weight: float = 0.4
     scale: float | None = None
-    distortion: float = 0.3
+    distortion: float = 0.5
     edge_checks: int = 3
     q_lower: Array = field(
         default_factory=lambda: np.array([-np.pi, -np.pi, -np.pi, -np.pi, -np.pi, -np.pi])

@@ -123,7 +123,7 @@ class UR5:
         *,
         limits: JointLimits | None = None,
         payload: Box | None = None,
-        collision_margin: float = 0.0,
+        collision_margin: float = 0.01,
         home: ArrayLike | None = None,
         T_imu_camera: ArrayLike | None = None,
         description_dir: str | Path | None = None,
