@@ -133,6 +133,7 @@ def _sample_vertices(ur5: UR5, cfg: RoadmapConfig, rng: np.random.Generator) -> 
             f"roadmap joint box [{cfg.q_lower.tolist()}, {cfg.q_upper.tolist()}] does not overlap "
             f"the joint limits [{ur5.lower.tolist()}, {ur5.upper.tolist()}]"
         )
+    w_lo, w_hi = cfg.workspace_lower, cfg.workspace_upper
     kept: list[Array] = []
     count, draws = 0, 0
     while count < cfg.n_vertices:
@@ -144,7 +145,7 @@ def _sample_vertices(ur5: UR5, cfg: RoadmapConfig, rng: np.random.Generator) -> 
         Q = rng.uniform(lo, hi, (_BATCH, 6))
         draws += _BATCH
         P = ur5.fk_many(Q)[:, :3, 3]
-        inside = np.all((P >= cfg.workspace_lower) & (P <= cfg.workspace_upper), axis=1)
+        inside = np.all((w_lo <= P) & (P <= w_hi), axis=1)
         Q = Q[inside]
         Q = Q[~ur5.in_collision_many(Q)]
         kept.append(Q)
