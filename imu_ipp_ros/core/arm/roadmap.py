@@ -144,8 +144,8 @@ def _sample_vertices(ur5: UR5, cfg: RoadmapConfig, rng: np.random.Generator) -> 
             )
         Q = rng.uniform(lo, hi, (_BATCH, 6))
         draws += _BATCH
-        P = ur5.fk_many(Q)[:, :3, 3]
-        inside = np.all((w_lo <= P) & (P <= w_hi), axis=1)
+        pos = ur5.fk_many(Q)[:, :3, 3]
+        inside = np.all((pos >= w_lo) & (pos <= w_hi), axis=1)
         Q = Q[inside]
         Q = Q[~ur5.in_collision_many(Q)]
         kept.append(Q)
