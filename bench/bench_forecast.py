@@ -1,0 +1,90 @@
+"""Forecast throughput: predict + one range update (6 landmarks in range), 21-dim error state.
+
+Prints filter steps per second of :class:`imu_ipp_ros.core.forecast.Forecaster` batched over 64
+trajectories and for a single trajectory, and of a plain numpy loop doing ``F @ P @ F.T + Q`` (dense
+21×21, one trajectory at a time) on the same number of steps, measured in the same run.
+Run: ``.venv/bin/python bench/bench_forecast.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from imu_ipp_ros.core import so3
+from imu_ipp_ros.core.forecast import Forecaster
+from imu_ipp_ros.core.imu import ImuNoise
+from imu_ipp_ros.core.sensors import RangeSensor
+from imu_ipp_ros.core.trajectory import Trajectory
+
+RATE_HZ = 20.0
+STEPS = 200
+REPEATS = 3
+
+
+def planned_trajectory(rng: np.random.Generator, n: int) -> Trajectory:
+    """A smooth excited trajectory near the origin, sampled at 20 Hz (n samples)."""
+    t = np.arange(n) / RATE_HZ
+    amp = rng.uniform(0.1, 0.3, 3)
+    freq = rng.uniform(0.5, 1.5, 3)
+    tt = t[:, None]
+    p = amp * np.sin(freq * tt)
+    v = amp * freq * np.cos(freq * tt)
+    a = -amp * freq**2 * np.sin(freq * tt)
+    phi = 0.5 * np.sin(freq * tt + 1.0)
+    dphi = 0.5 * freq * np.cos(freq * tt + 1.0)
+    omega = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
+    return Trajectory(t, p, v, a, so3.exp(phi), omega)
+
+
+def best_time(fn: object, repeats: int = REPEATS) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()  # type: ignore[operator]
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    # Six landmarks around the workspace, all within the 10 m maximum range.
+    angles = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    landmarks = np.stack([2 * np.cos(angles), 2 * np.sin(angles), 0.5 * np.ones(6)], axis=1)
+    sensor = RangeSensor(landmarks, noise_std=0.02, max_range=10.0)
+    forecaster = Forecaster(ImuNoise(), [sensor])
+    P0 = np.diag(np.full(21, 1e-2))
+    extrinsics = (np.array([0.05, 0.0, 0.02]), np.eye(3))
+
+    rows = []
+    for batch in (64, 1):
+        trajs = [planned_trajectory(rng, STEPS + 1) for _ in range(batch)]
+        result = forecaster.forecast(P0, trajs, extrinsics=extrinsics)
+        assert result.steps == batch * STEPS
+        seconds = best_time(
+            lambda trajs=trajs: forecaster.forecast(P0, trajs, extrinsics=extrinsics)
+        )
+        rows.append((f"forecast, batch {batch}", batch * STEPS / seconds))
+
+    # Baseline: dense F @ P @ F.T + Q, one 21x21 step at a time, same number of steps as batch 64.
+    F = np.eye(21) + 1e-3 * rng.standard_normal((21, 21))
+    Q = np.diag(np.full(21, 1e-6))
+    n_plain = 64 * STEPS
+
+    def plain() -> None:
+        P = P0.copy()
+        for _ in range(n_plain):
+            P = F @ P @ F.T + Q
+
+    plain_rate = n_plain / best_time(plain)
+    rows.append(("plain numpy F @ P @ F.T + Q", plain_rate))
+
+    print(f"{'case':<34}{'steps/s':>14}{'x plain':>10}")
+    for name, rate in rows:
+        print(f"{name:<34}{rate:>14,.0f}{rate / plain_rate:>10.2f}")
+    print("(forecast step = predict + one range update with 6 landmarks in range, 21-dim state)")
+
+
+if __name__ == "__main__":
+    main()

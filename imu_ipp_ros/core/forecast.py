@@ -1,0 +1,292 @@
+"""Covariance forecast along planned trajectories (paper §Covariance Propagation, eqs. 15-16),
+batched over many trajectories in one call: the planner's hot path.
+
+For every trajectory the forecast runs the ESKF's covariance recursion without a mean update: the
+simulated IMU is the noise-free reading of the planned motion (``f = R_WIᵀ (a - g)``, ``ω``): the
+filter subtracts its own bias estimate from what it reads, so only this bias-corrected reading
+enters ``F``; and the simulated exteroceptive measurements equal their predictions (zero
+innovation, so the error injection and the reset are the identity). The linearisation points are
+the filter's own nominal states: the trajectory's first state dead-reckoned with
+:func:`imu.strapdown_step`. Hence the forecast equals the full :class:`eskf.ESKF` covariance on the
+same trajectory and measurement schedule (tested to 1e-9 relative).
+
+Speed comes from structure, not from a different model:
+
+* ``F`` differs from the identity only in rows ``δr, δv, δθ`` over columns ``δr .. δb_ω`` (9×15), so
+  ``F P Fᵀ`` costs a (9×15)(15×21) and a (9×15)(15×9) product per step instead of two 21³ products.
+* All quantities that do not depend on ``P`` (nominal states, ``F`` blocks, ``Q``, the measurement
+  information ``Y = Hcᵀ W Hc``) are computed for a whole chunk of steps at once, vectorized.
+* The update uses the information form restricted to the columns the sensors touch (``c``, 9 for
+  range): ``P⁺ = P - U (I + Y P_cc)⁻¹ Y Uᵀ`` with ``U = P[:, c]``, which is the Kalman update
+  ``P - P Hᵀ (H P Hᵀ + R)⁻¹ H P`` (push-through identity) at a cost independent of the number of
+  landmarks. Invisible landmarks get zero weight in ``Y``, which is the same as omitting their rows.
+* Trajectories are sorted by length, so the still-running ones are a contiguous prefix of the batch
+  and shorter ones simply stop (no padded work).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import so3
+from .errors import ConfigError, EstimationError, InputError
+from .eskf import check_covariance, noise_covariance, transition_blocks
+from .imu import ImuNoise
+from .sensors import STATE_DIM, Sensor
+from .trajectory import GRAVITY_W, Trajectory
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+_POSITION = slice(0, 3)
+_BIAS = slice(9, 15)
+
+
+@dataclass(frozen=True)
+class ForecastResult:
+    """Forecast covariances of a batch of trajectories.
+
+    Attributes:
+        P: error-state covariance at each trajectory's last sample, (B, 21, 21).
+        variances: diagonal of the covariance at every sample, (B, N, 21), N = the longest
+            trajectory's sample count; padded with the last value past a trajectory's end.
+        lengths: samples per trajectory, (B,).
+        steps: filter steps actually computed (sum of ``lengths - 1``).
+    """
+
+    P: Array
+    variances: Array
+    lengths: IntArray
+    steps: int
+
+    @property
+    def bias_trace(self) -> Array:
+        """``tr(P_b)`` over both biases at every sample, (B, N) [(m/s^2)^2 + (rad/s)^2]."""
+        return self.variances[:, :, _BIAS].sum(axis=-1)
+
+    @property
+    def position_trace(self) -> Array:
+        """``tr(P_r)`` at every sample, (B, N) [m^2]."""
+        return self.variances[:, :, _POSITION].sum(axis=-1)
+
+
+class Forecaster:
+    """Batched covariance forecast (see the module docstring).
+
+    Args:
+        noise: IMU noise parameters (as used by the filter).
+        sensors: exteroceptive sensors whose predicted measurements update the covariance.
+        chunk_steps: steps whose ``P``-independent terms are precomputed together (memory bound:
+            about ``B · chunk_steps · 2 kB``).
+    """
+
+    def __init__(
+        self, noise: ImuNoise, sensors: Sequence[Sensor] = (), *, chunk_steps: int = 128
+    ) -> None:
+        if chunk_steps < 1:
+            raise ConfigError(f"chunk_steps must be >= 1, got {chunk_steps!r}")
+        self.noise = noise
+        self.sensors = tuple(sensors)
+        self.chunk_steps = int(chunk_steps)
+        cols = sorted({c for s in self.sensors for c in s.state_columns})
+        self._cols = np.array(cols, dtype=np.int64)
+        n_rows = sum(s.noise_var.size for s in self.sensors)
+        self._rows = min(n_rows, len(cols))
+
+    def forecast(
+        self,
+        P0: ArrayLike,
+        trajectories: Sequence[Trajectory],
+        *,
+        update_every: int = 1,
+        extrinsics: tuple[ArrayLike, ArrayLike] | None = None,
+    ) -> ForecastResult:
+        """Propagate ``P0`` along every trajectory, one filter step per sample interval.
+
+        Args:
+            P0: initial covariance, (21, 21) shared or (B, 21, 21) one per trajectory.
+            trajectories: B planned trajectories (lengths may differ).
+            update_every: apply the sensor updates after every ``update_every``-th step.
+            extrinsics: ``(c (3,), R_IS (3, 3))`` of the sensors (zero and identity if omitted).
+
+        Raises:
+            InputError: for an empty batch or a ``P0`` batch of the wrong size.
+            CovarianceError: for a ``P0`` that is not symmetric positive definite.
+        """
+        B = len(trajectories)
+        if B == 0:
+            raise InputError("forecast() needs at least one trajectory, got 0")
+        if update_every < 1:
+            raise ConfigError(f"update_every must be >= 1, got {update_every!r}")
+        c, R_IS = (np.zeros(3), np.eye(3)) if extrinsics is None else extrinsics
+        c = np.asarray(c, dtype=np.float64)
+        R_IS = np.asarray(R_IS, dtype=np.float64)
+        P_init = np.asarray(P0, dtype=np.float64)
+        if P_init.ndim == 2:
+            P_init = np.broadcast_to(P_init, (B, STATE_DIM, STATE_DIM))
+        if P_init.shape != (B, STATE_DIM, STATE_DIM):
+            raise InputError(f"P0 must have shape (21, 21) or ({B}, 21, 21), got {np.shape(P0)}")
+        lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
+        order = np.argsort(-lengths, kind="stable")
+        P = np.stack([check_covariance(P_init[i], f"P0[{i}]") for i in order])
+        n_max = int(lengths.max())
+        steps_sorted = lengths[order] - 1
+        nominal = _Nominal.build([trajectories[i] for i in order], n_max)
+
+        variances = np.empty((B, n_max, STATE_DIM))
+        variances[:, 0] = np.diagonal(P, axis1=1, axis2=2)
+        # active[k]: trajectories (a prefix of the sorted batch) that take step k.
+        active = np.searchsorted(-steps_sorted, -np.arange(n_max - 1), side="left")
+        eye_m = np.eye(self._rows)
+        Pflat = P.reshape(B, STATE_DIM * STATE_DIM)  # a view: diagonal = every 22nd entry
+        stride = STATE_DIM + 1
+        bias_diag = slice(9 * stride, 15 * stride, stride)
+        cols = self._cols
+        for k0 in range(0, n_max - 1, self.chunk_steps):
+            k1 = min(k0 + self.chunk_steps, n_max - 1)
+            pre = self._precompute(nominal, int(active[k0]), k0, k1, c, R_IS)
+            for k in range(k0, k1):
+                b = int(active[k])
+                j = k - k0
+                Pb = P[:b]
+                # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
+                FP = pre.top[:b, j] @ Pb[:, :15, :]
+                TT = FP[:, :, :15] @ pre.top_t[:b, j]
+                TT += pre.Q[:b, j]
+                Pb[:, :9, :9] = TT
+                Pb[:, :9, :9] += np.swapaxes(TT, 1, 2)
+                Pb[:, :9, :9] *= 0.5
+                Pb[:, :9, 9:] = FP[:, :, 9:]
+                Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
+                Pflat[:b, bias_diag] += pre.q_bias[:b, j]
+                if pre.W is not None and pre.WT is not None and (k + 1) % update_every == 0:
+                    # Update (eq. 16) with whitened rows W: P -= Vᵀ S⁻¹ V, V = W P[c, :].
+                    Wk = pre.W[:b, j]
+                    Vt = Wk @ Pb[:, cols, :]
+                    S = Vt[:, :, cols] @ pre.WT[:b, j]
+                    S += eye_m
+                    Zt = _cholesky_left_solve(S, Vt)
+                    Pb -= np.ascontiguousarray(np.swapaxes(Zt, 1, 2)) @ Zt
+                variances[:b, k + 1] = Pflat[:b, ::stride]
+                variances[b:, k + 1] = variances[b:, k]
+        P = 0.5 * (P + np.swapaxes(P, 1, 2))
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(B)
+        return ForecastResult(P[inverse], variances[inverse], lengths, int(steps_sorted.sum()))
+
+    def _precompute(
+        self, nominal: _Nominal, b: int, k0: int, k1: int, c: Array, R_IS: Array
+    ) -> _Chunk:
+        """``F`` blocks, ``Q`` and sensor information for steps ``k0 .. k1-1`` of the first ``b``."""
+        R = nominal.R[:b, k0:k1]
+        dt = nominal.dt[:b, k0:k1]
+        blocks = transition_blocks(
+            R,
+            nominal.f[:b, k0:k1],
+            nominal.w[:b, k0:k1],
+            nominal.f[:b, k0 + 1 : k1 + 1],
+            nominal.w[:b, k0 + 1 : k1 + 1],
+            dt,
+        )
+        top_t = np.ascontiguousarray(np.swapaxes(blocks.top, -1, -2))
+        # Rows δr, δv, δθ of G for η_f, η_ω equal the F columns δb_f, δb_ω (see TransitionBlocks).
+        GT = top_t[..., 9:15, :]
+        sigma = noise_covariance(self.noise, dt)[..., :6]
+        Q = (blocks.top[..., 9:15] * sigma[..., None, :]) @ GT
+        W = None
+        if self.sensors:
+            n = b * (k1 - k0)
+            r_end = nominal.r[:b, k0 + 1 : k1 + 1].reshape(n, 3)
+            R_end = nominal.R[:b, k0 + 1 : k1 + 1].reshape(n, 3, 3)
+            rows = []
+            for sensor in self.sensors:
+                H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
+                rows.append(H[:, :, self._cols] * np.sqrt(visible / noise_var)[..., None])
+            W = np.concatenate(rows, axis=1)
+            if W.shape[1] > self._cols.size:
+                # More rows than columns: replace them by the square root of the information
+                # Y = Wᵀ W (same Wᵀ W, so the same update), m = len(cols) rows.
+                lam, vec = np.linalg.eigh(np.swapaxes(W, 1, 2) @ W)
+                W = np.sqrt(np.clip(lam, 0.0, None))[..., None] * np.swapaxes(vec, 1, 2)
+            W = W.reshape(b, k1 - k0, self._rows, self._cols.size)
+        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[6:12]
+        WT = None if W is None else np.ascontiguousarray(np.swapaxes(W, -1, -2))
+        return _Chunk(blocks.top, top_t, Q, q_bias, W, WT)
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    top: Array  # (b, C, 9, 15)
+    top_t: Array  # (b, C, 15, 9), contiguous (numpy's batched matmul is slow on transposed views)
+    Q: Array  # (b, C, 9, 9)
+    q_bias: Array  # (b, C, 6): bias random-walk variances of the step
+    W: Array | None  # (b, C, rows, m): whitened measurement rows over the touched columns
+    WT: Array | None  # (b, C, m, rows), contiguous
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    """The filter's nominal states along each (sorted, padded) trajectory, (B, N, ...)."""
+
+    r: Array
+    R: Array
+    f: Array
+    w: Array
+    dt: Array
+
+    @staticmethod
+    def build(trajectories: Sequence[Trajectory], n_max: int) -> _Nominal:
+        B = len(trajectories)
+        f = np.empty((B, n_max, 3))
+        w = np.empty((B, n_max, 3))
+        dt = np.ones((B, max(n_max - 1, 0)))
+        r = np.empty((B, n_max, 3))
+        v = np.empty((B, n_max, 3))
+        R = np.empty((B, n_max, 3, 3))
+        for i, tr in enumerate(trajectories):
+            n = len(tr)
+            f[i, :n] = tr.specific_force()
+            w[i, :n] = tr.omega
+            f[i, n:] = f[i, n - 1]
+            w[i, n:] = w[i, n - 1]
+            dt[i, : n - 1] = np.diff(tr.t)
+            r[i, 0], v[i, 0], R[i, 0] = tr.p[0], tr.v[0], tr.R[0]
+        if n_max > 1:
+            Phi = so3.exp(0.5 * (w[:, :-1] + w[:, 1:]) * dt[..., None])
+            for k in range(n_max - 1):
+                R[:, k + 1] = R[:, k] @ Phi[:, k]
+            a = np.einsum("bnij,bnj->bni", R, f) + GRAVITY_W
+            d = dt[..., None]
+            dv = 0.5 * (a[:, :-1] + a[:, 1:]) * d
+            v[:, 1:] = v[:, :1] + np.cumsum(dv, axis=1)
+            dr = v[:, :-1] * d + (a[:, :-1] / 3.0 + a[:, 1:] / 6.0) * d * d
+            r[:, 1:] = r[:, :1] + np.cumsum(dr, axis=1)
+        return _Nominal(r, R, f, w, dt)
+
+
+def _cholesky_left_solve(S: Array, V: Array) -> Array:
+    """``Z = L⁻¹ V`` with ``S = L Lᵀ`` (batched Cholesky), so that ``Vᵀ S⁻¹ V = Zᵀ Z``.
+
+    The triangular solve is a row loop over the small ``m`` with every operation vectorized over
+    the batch (numpy has no batched triangular solve; per-matrix LAPACK calls cost more here).
+
+    Args:
+        S: symmetric positive definite matrices, (b, m, m) (here ``I + W P_cc Wᵀ`` ≥ I).
+        V: right-hand sides, (b, m, n).
+
+    Raises:
+        EstimationError: when ``S`` is not positive definite (a non-finite covariance).
+    """
+    try:
+        L = np.linalg.cholesky(S)
+    except np.linalg.LinAlgError:
+        raise EstimationError("forecast innovation covariance is not positive definite") from None
+    Z = np.empty_like(V)
+    Z[:, 0] = V[:, 0] / L[:, 0, 0, None]
+    for j in range(1, S.shape[-1]):
+        Z[:, j] = (V[:, j] - (L[:, j : j + 1, :j] @ Z[:, :j])[:, 0]) / L[:, j, j, None]
+    return Z
