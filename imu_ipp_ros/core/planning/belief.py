@@ -1,0 +1,269 @@
+"""Edge evaluation for the planners: connect + validity + covariance forecast + cost, batched.
+
+The planners (:mod:`.rrt_star`, :mod:`.greedy`) are generic over an :class:`EdgeModel`: given ``B``
+start nodes and ``B`` goal poses it returns ``B`` scored edges (or rejection reasons). The real one is
+:class:`BeliefEdgeModel`: a connector (GP or minimum snap, CONTRACTS.md) joins the start node's full
+kinematic state to the goal pose, an :class:`~.validity.EdgeValidator` may reject the sampled poses,
+and one batched :meth:`Forecaster.forecast` call propagates every start covariance along its edge
+(paper §Covariance Propagation, eqs. pred1/upd2); :func:`~imu_ipp_ros.core.cost.edge_cost` scores it
+(eqs. utility_fxn/planning_cost).
+
+The belief of a node is its kinematic state (the mean of ``r, v, R`` along a plan is the planned
+trajectory itself; the bias and extrinsics means do not change in a forecast) and its 21×21
+covariance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..cost import CostConfig, bias_trace, edge_cost, position_trace
+from ..errors import PlanningError, TrajectoryError
+from ..trajectory import KinematicState, Trajectory
+from .validity import EdgeValidator
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class NodeData:
+    """What a tree node (or the greedy planner's current node) holds.
+
+    Attributes:
+        state: full kinematic state of the IMU at the node (p, v, a, R_WI, ω, t).
+        P: error-state covariance at the node, (21, 21), or ``None`` for a belief-free model.
+        q: arm configuration at the node, (n_joints,) [rad], or ``None`` without an arm.
+    """
+
+    state: KinematicState
+    P: Array | None = None
+    q: Array | None = None
+
+
+@dataclass(frozen=True)
+class Edge:
+    """One evaluated, accepted edge.
+
+    Attributes:
+        trajectory: the sampled connecting trajectory; first sample = the start state.
+        cost: the edge cost ``c(Connect(x_start, x_end))`` (eq. planning_cost).
+        P_end: forecast covariance at the edge's end, (21, 21), or ``None`` (belief-free model).
+        q_end: arm configuration at the edge's end, (n_joints,) [rad], or ``None``.
+        bias_trace: ``tr(P_b)`` after each filter step of the edge, (len(trajectory) − 1,), or
+            ``None`` for a belief-free model.
+        position_trace: ``tr(P_r)`` after each filter step, like ``bias_trace`` [m^2].
+    """
+
+    trajectory: Trajectory
+    cost: float
+    P_end: Array | None = None
+    q_end: Array | None = None
+    bias_trace: Array | None = None
+    position_trace: Array | None = None
+
+    @cached_property
+    def end(self) -> NodeData:
+        """The node data at the edge's end (built on first use: most edges are never kept)."""
+        return NodeData(self.trajectory.final_state, self.P_end, self.q_end)
+
+
+class EdgeModel(Protocol):
+    """Connects and scores edges in batches; ``filter_steps`` counts the forecast steps computed."""
+
+    filter_steps: int
+
+    def edges(
+        self,
+        starts: Sequence[NodeData],
+        goal_p: Array,
+        goal_R: Array,
+        trajectories: Sequence[Trajectory | None] | None = None,
+        revalidate: Sequence[bool] | None = None,
+    ) -> list[Edge | str]:
+        """Evaluate edge ``i`` from ``starts[i]`` to the pose ``(goal_p[i], goal_R[i])``.
+
+        Args:
+            starts: B start nodes.
+            goal_p: goal positions, (B, 3) [m].
+            goal_R: goal orientations ``R_WI``, (B, 3, 3).
+            trajectories: optional precomputed trajectories (e.g. re-timed copies); ``None`` entries
+                are connected.
+            revalidate: per edge, whether to run the validity hook (default: all).
+
+        Returns:
+            Per edge, an :class:`Edge` or the rejection reason (a short key).
+        """
+        ...
+
+
+def check_covariance(P: ArrayLike, name: str = "start covariance") -> Array:
+    """``P`` as a read-only symmetric positive definite (21, 21) float64 matrix.
+
+    Raises:
+        PlanningError: when ``P`` has the wrong shape, holds NaN/inf, is not symmetric or is not
+            positive definite (the message gives the smallest eigenvalue).
+    """
+    arr = np.array(P, dtype=np.float64)
+    if arr.shape != (21, 21):
+        raise PlanningError(f"{name} must have shape (21, 21), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise PlanningError(f"{name} holds {int(np.sum(~np.isfinite(arr)))} NaN/inf entries")
+    asym = float(np.max(np.abs(arr - arr.T)))
+    if asym > 1e-9 * max(1.0, float(np.max(np.abs(arr)))):
+        raise PlanningError(f"{name} is not symmetric: max |P - Pᵀ| = {asym:.3g}")
+    arr = 0.5 * (arr + arr.T)
+    try:
+        np.linalg.cholesky(arr)
+    except np.linalg.LinAlgError:
+        lam = float(np.linalg.eigvalsh(arr)[0])
+        raise PlanningError(
+            f"{name} is not positive definite: smallest eigenvalue {lam:.3g}"
+        ) from None
+    arr.setflags(write=False)
+    return arr
+
+
+class BeliefEdgeModel:
+    """Edges scored by the forecast covariance: the paper's planning cost.
+
+    Args:
+        connector: anything with ``connect_many(start, goal_p, goal_R)`` (CONTRACTS.md), e.g.
+            ``GPConnector`` or ``MinSnapConnector``; ``connect_pairs(starts, goal_p, goal_R)`` is used
+            when it exists.
+        forecaster: a ``Forecaster`` (batched covariance propagation).
+        cost: how an edge is scored.
+        validator: optional edge validity hook; it receives the arm configuration of the start node.
+        extrinsics: ``(c (3,) [m], R_IS (3, 3))`` passed to the forecast, or ``None`` for its default.
+        update_every: exteroceptive update every this many filter steps.
+    """
+
+    def __init__(
+        self,
+        connector: Any,
+        forecaster: Any,
+        cost: CostConfig,
+        validator: EdgeValidator | None = None,
+        extrinsics: tuple[Array, Array] | None = None,
+        update_every: int = 1,
+    ) -> None:
+        self.connector = connector
+        self.forecaster = forecaster
+        self.cost = cost
+        self.validator = validator
+        self.extrinsics = extrinsics
+        self.update_every = int(update_every)
+        self.filter_steps = 0
+
+    # -- connect ----------------------------------------------------------------------------
+    def _connect(
+        self, starts: Sequence[NodeData], goal_p: Array, goal_R: Array, todo: list[int]
+    ) -> dict[int, Trajectory | str]:
+        """Connect the edges ``todo``; one batched call per distinct start (or one in total)."""
+        out: dict[int, Trajectory | str] = {}
+        pairs = getattr(self.connector, "connect_pairs", None)
+        if pairs is not None:
+            groups = [todo]
+        else:
+            by_start: dict[int, list[int]] = {}
+            for i in todo:
+                by_start.setdefault(id(starts[i]), []).append(i)
+            groups = list(by_start.values())
+        for group in groups:
+            try:
+                if pairs is not None:
+                    trajs = pairs([starts[i].state for i in group], goal_p[group], goal_R[group])
+                else:
+                    trajs = self.connector.connect_many(
+                        starts[group[0]].state, goal_p[group], goal_R[group]
+                    )
+            except TrajectoryError:
+                # One ill-posed segment fails its batch: retry one by one to isolate it.
+                trajs = []
+                for i in group:
+                    try:
+                        trajs.append(
+                            self.connector.connect_many(starts[i].state, goal_p[[i]], goal_R[[i]])[
+                                0
+                            ]
+                        )
+                    except TrajectoryError:
+                        trajs.append("connect")
+            out.update(zip(group, trajs, strict=True))
+        return out
+
+    # -- the EdgeModel protocol --------------------------------------------------------------
+    def edges(
+        self,
+        starts: Sequence[NodeData],
+        goal_p: Array,
+        goal_R: Array,
+        trajectories: Sequence[Trajectory | None] | None = None,
+        revalidate: Sequence[bool] | None = None,
+    ) -> list[Edge | str]:
+        """Connect, validate, forecast (one batched call) and score B edges; see :class:`EdgeModel`."""
+        B = len(starts)
+        given = list(trajectories) if trajectories is not None else [None] * B
+        todo = [i for i in range(B) if given[i] is None]
+        connected = self._connect(starts, goal_p, goal_R, todo) if todo else {}
+        result: list[Edge | str] = ["pending"] * B
+        trajs: list[Trajectory | None] = [None] * B
+        q_end: list[Array | None] = [None] * B
+        for i in range(B):
+            traj = given[i] or connected[i]
+            if isinstance(traj, str):
+                result[i] = traj
+                continue
+            q_end[i] = starts[i].q
+            if self.validator is not None and (revalidate is None or revalidate[i]):
+                verdict = self.validator(traj, starts[i].q)
+                if not verdict.ok:
+                    result[i] = str(verdict.reason)
+                    continue
+                q_end[i] = verdict.q_end
+            trajs[i] = traj
+        live = [i for i in range(B) if trajs[i] is not None]
+        if not live:
+            return result
+        P0 = np.stack([_require_P(starts[i]) for i in live])
+        kwargs: dict[str, Any] = {"update_every": self.update_every}
+        if self.extrinsics is not None:
+            kwargs["extrinsics"] = self.extrinsics
+        fc = self.forecaster.forecast(P0, [trajs[i] for i in live], **kwargs)
+        self.filter_steps += int(fc.steps)
+        costs = edge_cost(P0, fc.P, self.cost)
+        for j, i in enumerate(live):
+            kept = trajs[i]
+            assert kept is not None
+            n = len(kept) - 1
+            result[i] = Edge(
+                trajectory=kept,
+                cost=float(costs[j]),
+                P_end=fc.P[j],
+                q_end=q_end[i],
+                bias_trace=_per_step(fc.bias_trace[j], n, fc.lengths[j]),
+                position_trace=_per_step(fc.position_trace[j], n, fc.lengths[j]),
+            )
+        return result
+
+
+def _require_P(node: NodeData) -> Array:
+    if node.P is None:
+        raise PlanningError("the belief edge model needs a covariance on every start node")
+    return node.P
+
+
+def _per_step(trace: Array, n_steps: int, length: int) -> Array:
+    """The last ``n_steps`` values of a forecast trace row: the value after each step."""
+    row = np.asarray(trace[: int(length)], dtype=np.float64)
+    return row[row.size - n_steps :] if n_steps else row[:0]
+
+
+def initial_traces(P: Array) -> tuple[float, float]:
+    """``(tr(P_b), tr(P_r))`` of one covariance: the first sample of a plan's trace arrays."""
+    return float(bias_trace(P)[0]), float(position_trace(P)[0])

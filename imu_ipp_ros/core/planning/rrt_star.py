@@ -1,0 +1,595 @@
+"""Belief RRT* without a goal (paper §Path Planning), with exact re-propagation after rewiring.
+
+The tree grows over 6-D poses (position and orientation, :mod:`.sampling`) from the start node. A new
+sample is steered toward its nearest node, its near set is the ``k`` nearest nodes (or those inside a
+shrinking radius, capped at ``k``) in the weighted metric ``sqrt(|Δp|² + (w·angle)²)``, and it joins
+the tree under the candidate parent of least ``Cost(parent) + c(Connect(parent, x))`` (eq. before
+§Covariance Propagation). All candidate edges of one sample are evaluated in one
+:meth:`EdgeModel.edges` call (one batched forecast).
+
+Rewiring. An edge's trajectory starts from its parent's full kinematic state and its covariance from
+the parent's covariance, so both depend on the whole branch; the paper's additive cost ignores that.
+Here, when ``x_new`` offers a near node ``x`` a cheaper edge, the whole subtree of ``x`` is
+re-propagated, level by level (one batched call per depth level): trajectories whose start state is
+unchanged up to time are re-timed, others re-connected, every edge is re-forecast and re-scored (and
+re-validated when the arm configuration at its start changed). The rewire is accepted only if no
+node of the subtree ends with a higher recomputed cost and every edge stays valid — the recomputed
+costs decide, never the stale ones. This keeps one belief per node with the property RRBT (Bry & Roy
+2011) enforces by belief dominance: a rewire never makes any node worse, and every stored covariance
+equals a fresh forecast along the node's current branch.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError, PlanningError
+from ..trajectory import KinematicState, Trajectory
+from .belief import Edge, EdgeModel, NodeData, check_covariance, initial_traces
+from .sampling import PoseBounds, PoseSampler, mixture_sampler, pose_distance, steer
+
+Array = NDArray[np.float64]
+
+K_RRT_6D = 1.1 * 2.0**7 * np.e * (1.0 + 1.0 / 6.0)
+"""OMPL's ``k_rrt = 1.1·2^(d+1)·e·(1 + 1/d)`` for d = 6 (≈ 446): ``k = k_rrt·log n`` is the
+theoretical near-set size of RRT* (Karaman & Frazzoli 2011), larger than any tree we grow."""
+
+Extraction = Literal["info_rate", "lowest_cost_leaf"]
+
+
+@dataclass(frozen=True)
+class RRTStarConfig:
+    """Parameters of the belief RRT*.
+
+    Attributes:
+        max_nodes: node budget including the start (paper: 3000); ≥ 2.
+        near: ``"k_nearest"`` or ``"radius"`` (shrinking ``γ (log n / n)^(1/6)``, capped at ``k``).
+        k: near-set cap (the theoretical ``k_rrt log n`` makes every node a neighbour); ≥ 1.
+        radius_gamma: ``γ`` of the shrinking radius [m, weighted metric]; > 0.
+        orientation_weight: metres one radian of orientation counts for in the metric [m/rad]; ≥ 0.
+        max_step: steering distance: samples farther than this from their nearest node are pulled
+            in to it [m, weighted metric]; > 0.
+        min_step: samples closer than this to their nearest node are dropped [m]; ≥ 0.
+        roadmap_probability: probability of drawing a sample from the roadmap sampler, [0, 1].
+        rewire: whether to rewire (False gives a belief RRT with best-parent choice).
+        extraction: ``"info_rate"`` — the branch maximizing information gain per unit time with
+            duration ≤ ``budget`` (paper eq. ipp) — or ``"lowest_cost_leaf"``.
+        budget: the duration budget ``B`` of eq. (ipp) [s]; > 0.
+        min_duration: ``info_rate`` only considers branches lasting at least this long [s], in
+            [0, budget). The information rate is largest on the first segments (the bias trace
+            falls fastest at first), so without it eq. (ipp) returns a one-edge plan.
+        max_failed_samples: consecutive samples that add no node before planning stops (and, when
+            the tree is still only the start, raises :class:`PlanningError`); ≥ 1.
+        max_samples_factor: at most ``factor × max_nodes`` samples are drawn; ≥ 1.
+        batch: samples evaluated together (one batched forecast for all their candidate parents,
+            one for all their rewires); their near sets come from the tree before the batch, so a
+            sample cannot take another of its batch as parent. 1 is the sequential RRT*; the batch
+            grows to this size as ``n / 8`` once the tree has a few nodes; ≥ 1.
+    """
+
+    max_nodes: int = 3000
+    near: Literal["k_nearest", "radius"] = "k_nearest"
+    k: int = 10
+    radius_gamma: float = 1.0
+    orientation_weight: float = 0.1
+    max_step: float = 0.15
+    min_step: float = 1e-3
+    roadmap_probability: float = 0.0
+    rewire: bool = True
+    extraction: Extraction = "info_rate"
+    budget: float = 60.0
+    min_duration: float = 0.0
+    max_failed_samples: int = 200
+    max_samples_factor: float = 10.0
+    batch: int = 8
+
+    def __post_init__(self) -> None:
+        checks: list[tuple[str, object, bool, str]] = [
+            ("max_nodes", self.max_nodes, int(self.max_nodes) >= 2, "an integer ≥ 2"),
+            ("near", self.near, self.near in ("k_nearest", "radius"), "'k_nearest' or 'radius'"),
+            ("k", self.k, int(self.k) >= 1, "an integer ≥ 1"),
+            ("radius_gamma", self.radius_gamma, self.radius_gamma > 0, "> 0"),
+            ("orientation_weight", self.orientation_weight, self.orientation_weight >= 0, "≥ 0"),
+            ("max_step", self.max_step, self.max_step > 0, "> 0"),
+            ("min_step", self.min_step, 0 <= self.min_step < self.max_step, "in [0, max_step)"),
+            (
+                "roadmap_probability",
+                self.roadmap_probability,
+                0.0 <= self.roadmap_probability <= 1.0,
+                "in [0, 1]",
+            ),
+            (
+                "extraction",
+                self.extraction,
+                self.extraction in ("info_rate", "lowest_cost_leaf"),
+                "'info_rate' or 'lowest_cost_leaf'",
+            ),
+            ("budget", self.budget, self.budget > 0, "> 0 s"),
+            (
+                "min_duration",
+                self.min_duration,
+                0 <= self.min_duration < self.budget,
+                "in [0, budget)",
+            ),
+            ("max_failed_samples", self.max_failed_samples, self.max_failed_samples >= 1, "≥ 1"),
+            ("max_samples_factor", self.max_samples_factor, self.max_samples_factor >= 1, "≥ 1"),
+            ("batch", self.batch, int(self.batch) >= 1, "an integer ≥ 1"),
+        ]
+        for name, value, ok, allowed in checks:
+            if not ok:
+                err = PlanningError if name == "max_nodes" else ConfigError
+                raise err(f"rrt_star.{name} must be {allowed}, got {value!r}")
+
+
+@dataclass
+class PlanStats:
+    """Counters of one planning run."""
+
+    samples: int = 0
+    nodes: int = 1
+    edges_evaluated: int = 0
+    rewires: int = 0
+    rewires_rejected: int = 0
+    repropagated_edges: int = 0
+    filter_steps: int = 0
+    seconds: float = 0.0
+    rejections: Counter[str] = field(default_factory=Counter)
+
+
+@dataclass(frozen=True)
+class TreeSnapshot:
+    """The tree after planning, for visualization and checks.
+
+    Attributes:
+        p: node positions, (n, 3) [m]; R: node orientations ``R_WI``, (n, 3, 3).
+        parent: parent index per node, (n,), −1 for the start.
+        cost: ``Cost(x)`` per node, (n,); insert_cost: the cost when the node was added, (n,).
+        t: time at each node [s], (n,).
+        P: covariance per node, (n, 21, 21), or ``None`` for a belief-free model.
+        edges: the edge into each node (``None`` for the start).
+    """
+
+    p: Array
+    R: Array
+    parent: NDArray[np.int_]
+    cost: Array
+    insert_cost: Array
+    t: Array
+    P: Array | None
+    edges: tuple[Edge | None, ...]
+
+    def branch(self, i: int) -> list[int]:
+        """Node indices from the start to node ``i``."""
+        out = [int(i)]
+        while self.parent[out[-1]] >= 0:
+            out.append(int(self.parent[out[-1]]))
+        return out[::-1]
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A plan: waypoints, the concatenated trajectory, forecast traces along it, the tree.
+
+    Attributes:
+        waypoint_positions: positions of the plan's nodes incl. the start, (M, 3) [m].
+        waypoint_rotations: their orientations ``R_WI``, (M, 3, 3).
+        trajectory: the concatenated trajectory through the waypoints.
+        bias_trace: ``tr(P_b)`` at each trajectory sample, (N,), or ``None`` (belief-free model).
+        position_trace: ``tr(P_r)`` at each trajectory sample, (N,) [m^2], or ``None``.
+        cost: the plan's cost (sum of its edge costs).
+        P_end: covariance at the plan's end, (21, 21), or ``None``.
+        end: node data at the plan's end (where the next plan starts).
+        tree: the tree (RRT*) or ``None`` (greedy).
+        nodes: tree indices of the waypoints (RRT*) or ``None``.
+        stats: counters.
+    """
+
+    waypoint_positions: Array
+    waypoint_rotations: Array
+    trajectory: Trajectory
+    bias_trace: Array | None
+    position_trace: Array | None
+    cost: float
+    P_end: Array | None
+    end: NodeData
+    tree: TreeSnapshot | None
+    nodes: tuple[int, ...] | None
+    stats: PlanStats
+
+
+def assemble_plan(
+    start: NodeData,
+    edges: list[Edge],
+    cost: float,
+    stats: PlanStats,
+    tree: TreeSnapshot | None = None,
+    nodes: tuple[int, ...] | None = None,
+) -> PlanResult:
+    """Concatenate a chain of edges from ``start`` into a :class:`PlanResult`."""
+    if not edges:
+        raise PlanningError("a plan needs at least one edge")
+    traj = Trajectory.concatenate([e.trajectory for e in edges])
+    bias = pos = None
+    if start.P is not None and all(e.bias_trace is not None for e in edges):
+        b0, r0 = initial_traces(start.P)
+        bias = np.concatenate([[b0], *[e.bias_trace for e in edges]])
+        pos = np.concatenate([[r0], *[e.position_trace for e in edges]])
+    states = [start.state, *[e.end.state for e in edges]]
+    return PlanResult(
+        waypoint_positions=np.array([s.p for s in states]),
+        waypoint_rotations=np.array([s.R for s in states]),
+        trajectory=traj,
+        bias_trace=bias,
+        position_trace=pos,
+        cost=float(cost),
+        P_end=edges[-1].end.P,
+        end=edges[-1].end,
+        tree=tree,
+        nodes=nodes,
+        stats=stats,
+    )
+
+
+def check_start(start: NodeData, bounds: PoseBounds) -> NodeData:
+    """Validate the start node before any work: covariance SPD and finite, pose inside the bounds."""
+    if not bounds.contains(start.state.p[None], start.state.R[None])[0]:
+        raise PlanningError(
+            f"start pose p = {np.round(start.state.p, 4).tolist()} m lies outside the bounds "
+            f"[{bounds.lower.tolist()}, {bounds.upper.tolist()}] m / {bounds.max_angle:.3g} rad"
+        )
+    if start.P is None:
+        return start
+    return NodeData(start.state, check_covariance(start.P), start.q)
+
+
+class _Tree:
+    """Preallocated node arrays plus per-node Python objects (data, edge, children)."""
+
+    def __init__(self, capacity: int, start: NodeData) -> None:
+        self.p = np.empty((capacity, 3))
+        self.R = np.empty((capacity, 3, 3))
+        self.cost = np.empty(capacity)
+        self.insert_cost = np.empty(capacity)
+        self.parent = np.full(capacity, -1, dtype=int)
+        self.p[0], self.R[0] = start.state.p, start.state.R
+        self.cost[0] = self.insert_cost[0] = 0.0
+        self.data: list[NodeData] = [start]
+        self.edges: list[Edge | None] = [None]
+        self.children: list[list[int]] = [[]]
+        self.n = 1
+
+    def add(self, parent: int, edge: Edge, cost: float) -> int:
+        i = self.n
+        self.p[i], self.R[i] = edge.end.state.p, edge.end.state.R
+        self.cost[i] = self.insert_cost[i] = cost
+        self.parent[i] = parent
+        self.data.append(edge.end)
+        self.edges.append(edge)
+        self.children.append([])
+        self.children[parent].append(i)
+        self.n += 1
+        return i
+
+    def ancestors(self, i: int) -> set[int]:
+        out = set()
+        while i >= 0:
+            out.add(i)
+            i = int(self.parent[i])
+        return out
+
+    def snapshot(self) -> TreeSnapshot:
+        n = self.n
+        Ps = [d.P for d in self.data]
+        P = None if any(x is None for x in Ps) else np.stack(Ps)  # type: ignore[arg-type]
+        return TreeSnapshot(
+            p=self.p[:n].copy(),
+            R=self.R[:n].copy(),
+            parent=self.parent[:n].copy(),
+            cost=self.cost[:n].copy(),
+            insert_cost=self.insert_cost[:n].copy(),
+            t=np.array([d.state.t for d in self.data]),
+            P=P,
+            edges=tuple(self.edges),
+        )
+
+
+def _same_motion(a: KinematicState, b: KinematicState, tol: float = 1e-9) -> bool:
+    """Whether two states are equal up to their time (so a trajectory from one can be re-timed)."""
+    return bool(
+        np.allclose(a.p, b.p, atol=tol, rtol=0)
+        and np.allclose(a.v, b.v, atol=tol, rtol=0)
+        and np.allclose(a.a, b.a, atol=tol, rtol=0)
+        and np.allclose(a.R, b.R, atol=tol, rtol=0)
+        and np.allclose(a.omega, b.omega, atol=tol, rtol=0)
+    )
+
+
+def _same_q(a: Array | None, b: Array | None) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.allclose(a, b, atol=1e-12, rtol=0))
+
+
+class BeliefRRTStar:
+    """The belief RRT*; one instance plans once (:meth:`plan`).
+
+    Args:
+        model: scores edges (:class:`~.belief.BeliefEdgeModel`, or any :class:`EdgeModel`).
+        bounds: sampled region.
+        config: parameters.
+        roadmap: optional pose sampler to bias samples toward (used with
+            ``config.roadmap_probability``).
+    """
+
+    def __init__(
+        self,
+        model: EdgeModel,
+        bounds: PoseBounds,
+        config: RRTStarConfig,
+        roadmap: PoseSampler | None = None,
+    ) -> None:
+        self.model = model
+        self.bounds = bounds
+        self.config = config
+        self.sampler = mixture_sampler(bounds.sample, roadmap, config.roadmap_probability)
+        self.stats = PlanStats()
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _evaluate(
+        self,
+        starts: list[NodeData],
+        goal_p: Array,
+        goal_R: Array,
+        trajectories: list[Trajectory | None] | None = None,
+        revalidate: list[bool] | None = None,
+    ) -> list[Edge | str]:
+        out = self.model.edges(starts, goal_p, goal_R, trajectories, revalidate)
+        self.stats.edges_evaluated += len(starts)
+        return out
+
+    def _near(self, tree: _Tree, dist: Array) -> NDArray[np.int_]:
+        """Indices of the near set (sorted by distance; the nearest is always included)."""
+        n = tree.n
+        k = min(self.config.k, n)
+        idx = np.argpartition(dist, k - 1)[:k] if k < n else np.arange(n)
+        idx = idx[np.argsort(dist[idx], kind="stable")]
+        if self.config.near == "radius":
+            radius = self.config.radius_gamma * (np.log(n + 1) / (n + 1)) ** (1.0 / 6.0)
+            keep = dist[idx] <= radius
+            keep[0] = True
+            idx = idx[keep]
+        return idx
+
+    # -- rewiring --------------------------------------------------------------------------
+    def _try_rewire(self, tree: _Tree, new: int, target: int, edge: Edge) -> bool:
+        """Re-parent ``target`` under ``new`` if no node of its subtree gets worse (see module doc)."""
+        tol = 1e-12
+        cost = {target: tree.cost[new] + edge.cost}
+        if not cost[target] < tree.cost[target] - tol * (1.0 + abs(tree.cost[target])):
+            return False
+        data = {target: edge.end}
+        edges = {target: edge}
+        frontier = [target]
+        while frontier:
+            kids = [c for f in frontier for c in tree.children[f]]
+            if not kids:
+                break
+            starts: list[NodeData] = []
+            trajs: list[Trajectory | None] = []
+            reval: list[bool] = []
+            for c in kids:
+                old_start, new_start = tree.data[int(tree.parent[c])], data[int(tree.parent[c])]
+                old_edge = tree.edges[c]
+                assert old_edge is not None
+                if _same_motion(old_start.state, new_start.state):
+                    trajs.append(old_edge.trajectory.shifted(new_start.state.t - old_start.state.t))
+                    reval.append(not _same_q(old_start.q, new_start.q))
+                else:
+                    trajs.append(None)
+                    reval.append(True)
+                starts.append(new_start)
+            results = self._evaluate(
+                starts,
+                tree.p[kids],
+                tree.R[kids],
+                trajs,
+                reval,
+            )
+            self.stats.repropagated_edges += len(kids)
+            for c, res in zip(kids, results, strict=True):
+                if isinstance(res, str):
+                    self.stats.rejections[f"rewire_breaks_{res}"] += 1
+                    return False
+                cost[c] = cost[int(tree.parent[c])] + res.cost
+                if cost[c] > tree.cost[c] + tol * (1.0 + abs(tree.cost[c])):
+                    self.stats.rejections["rewire_worsens_descendant"] += 1
+                    return False
+                data[c], edges[c] = res.end, res
+            frontier = kids
+        old_parent = int(tree.parent[target])
+        tree.children[old_parent].remove(target)
+        tree.children[new].append(target)
+        tree.parent[target] = new
+        for i, c_i in cost.items():
+            tree.cost[i] = c_i
+            tree.data[i] = data[i]
+            tree.edges[i] = edges[i]
+        return True
+
+    def _rewire(self, tree: _Tree, added: list[tuple[int, NDArray[np.int_]]]) -> None:
+        """Offer every node just added as the new parent of its near nodes (one batched call).
+
+        An offer is applied only while the offering node's belief is still the one it was
+        evaluated with (a rewire earlier in the batch may have re-propagated it) and while the
+        target is not one of its ancestors (no cycles).
+        """
+        jobs = []
+        for new, near in added:
+            banned = tree.ancestors(new)
+            targets = [int(i) for i in near if int(i) not in banned]
+            if targets:
+                jobs.append((new, targets, tree.data[new]))
+        if not jobs:
+            return
+        results = self._evaluate(
+            [data for _, targets, data in jobs for _ in targets],
+            np.concatenate([tree.p[targets] for _, targets, _ in jobs]),
+            np.concatenate([tree.R[targets] for _, targets, _ in jobs]),
+        )
+        offset = 0
+        for new, targets, data in jobs:
+            chunk = results[offset : offset + len(targets)]
+            offset += len(targets)
+            offers = []
+            for i, res in zip(targets, chunk, strict=True):
+                if isinstance(res, str):
+                    self.stats.rejections[res] += 1
+                elif tree.cost[new] + res.cost < tree.cost[i]:
+                    offers.append((tree.cost[new] + res.cost - tree.cost[i], i, res))
+            if not offers:
+                continue
+            if tree.data[new] is not data:
+                self.stats.rejections["rewire_stale"] += len(offers)
+                continue
+            for _gain, i, res in sorted(offers, key=lambda o: (o[0], o[1])):
+                if i in tree.ancestors(new):
+                    self.stats.rejections["rewire_cycle"] += 1
+                elif self._try_rewire(tree, new, i, res):
+                    self.stats.rewires += 1
+                else:
+                    self.stats.rewires_rejected += 1
+
+    # -- main loop -------------------------------------------------------------------------
+    def _candidates(
+        self, tree: _Tree, ps: Array, Rs: Array
+    ) -> list[tuple[Array, Array, NDArray[np.int_]]]:
+        """Steered sample poses and their near sets (against the tree as it is now)."""
+        cfg = self.config
+        n = tree.n
+        jobs = []
+        for ps_j, Rs_j in zip(ps, Rs, strict=True):
+            dist = pose_distance(ps_j, Rs_j, tree.p[:n], tree.R[:n], cfg.orientation_weight)
+            nearest = int(np.argmin(dist))
+            if dist[nearest] < cfg.min_step:
+                self.stats.rejections["too_close"] += 1
+                continue
+            p_new, R_new = steer(
+                tree.p[nearest], tree.R[nearest], ps_j, Rs_j, cfg.max_step, cfg.orientation_weight
+            )
+            dist = pose_distance(p_new, R_new, tree.p[:n], tree.R[:n], cfg.orientation_weight)
+            jobs.append((p_new, R_new, self._near(tree, dist)))
+        return jobs
+
+    def plan(self, start: NodeData, rng: np.random.Generator) -> PlanResult:
+        """Grow the tree from ``start`` up to the node budget and extract the plan.
+
+        Samples are processed in batches of up to ``config.batch``: their near sets are taken in
+        the tree as it is before the batch, all their candidate edges are evaluated in one call,
+        then they are inserted (and their rewires evaluated in one more call) in order.
+
+        Raises:
+            PlanningError: bad start (covariance NaN / not PD, pose outside the bounds), or no edge
+                could be added (the message counts the rejections by reason).
+        """
+        t0 = time.perf_counter()
+        cfg = self.config
+        start = check_start(start, self.bounds)
+        tree = _Tree(cfg.max_nodes, start)
+        failed = 0
+        max_samples = int(cfg.max_samples_factor * cfg.max_nodes)
+        while (
+            tree.n < cfg.max_nodes
+            and self.stats.samples < max_samples
+            and (failed < cfg.max_failed_samples)
+        ):
+            m = min(cfg.batch, max(1, tree.n // 8), cfg.max_nodes - tree.n)
+            ps, Rs = self.sampler(rng, m)
+            self.stats.samples += m
+            jobs = self._candidates(tree, ps, Rs)
+            if not jobs:
+                failed += m
+                continue
+            results = self._evaluate(
+                [tree.data[int(i)] for _, _, near in jobs for i in near],
+                np.concatenate([np.broadcast_to(p, (near.size, 3)) for p, _, near in jobs]),
+                np.concatenate([np.broadcast_to(R, (near.size, 3, 3)) for _, R, near in jobs]),
+            )
+            added = []
+            offset = 0
+            for _p, _R, near in jobs:
+                chunk = results[offset : offset + near.size]
+                offset += near.size
+                best, best_cost, best_edge = -1, np.inf, None
+                for i, res in zip(near, chunk, strict=True):
+                    if isinstance(res, str):
+                        self.stats.rejections[res] += 1
+                        continue
+                    c = tree.cost[int(i)] + res.cost
+                    if c < best_cost:
+                        best, best_cost, best_edge = int(i), c, res
+                if best_edge is None:
+                    failed += 1
+                    continue
+                failed = 0
+                added.append((tree.add(best, best_edge, best_cost), near))
+            if cfg.rewire and added:
+                self._rewire(tree, added)
+        if tree.n == 1:
+            raise PlanningError(self._rejection_message(self.stats.samples))
+        self.stats.nodes = tree.n
+        self.stats.filter_steps = self.model.filter_steps
+        snap = tree.snapshot()
+        end = self._extract(snap)
+        branch = snap.branch(end)
+        chain = [snap.edges[i] for i in branch[1:]]
+        self.stats.seconds = time.perf_counter() - t0
+        return assemble_plan(
+            start,
+            chain,  # type: ignore[arg-type]
+            float(snap.cost[end]),
+            self.stats,
+            tree=snap,
+            nodes=tuple(branch),
+        )
+
+    def _rejection_message(self, samples: int) -> str:
+        total = sum(self.stats.rejections.values())
+        reasons = ", ".join(f"{k}: {v}" for k, v in self.stats.rejections.most_common())
+        return (
+            f"no edge could be added to the tree after {samples} samples: {total} of "
+            f"{self.stats.edges_evaluated} edges evaluated were rejected ({reasons or 'none'})"
+        )
+
+    def _extract(self, snap: TreeSnapshot) -> int:
+        """Index of the plan's end node (see :attr:`RRTStarConfig.extraction`)."""
+        if self.config.extraction == "lowest_cost_leaf":
+            leaves = np.setdiff1d(np.arange(1, snap.p.shape[0]), snap.parent)
+            return int(leaves[np.argmin(snap.cost[leaves])])
+        duration = snap.t - snap.t[0]
+        lo = max(self.config.min_duration, 0.0)
+        ok = (duration > 0) & (duration >= lo) & (duration <= self.config.budget)
+        if not ok.any():
+            raise PlanningError(
+                f"no branch lasts between {lo} s and the budget of {self.config.budget} s "
+                f"(branches last {float(duration[1:].min()):.3g} to {float(duration.max()):.3g} s)"
+            )
+        rate = np.where(ok, -snap.cost / np.where(ok, duration, 1.0), -np.inf)
+        return int(np.argmax(rate))
+
+
+def plan_rrt_star(
+    start: NodeData,
+    model: EdgeModel,
+    bounds: PoseBounds,
+    config: RRTStarConfig,
+    rng: np.random.Generator,
+    roadmap: PoseSampler | None = None,
+) -> PlanResult:
+    """Plan once with :class:`BeliefRRTStar` (see there)."""
+    return BeliefRRTStar(model, bounds, config, roadmap).plan(start, rng)

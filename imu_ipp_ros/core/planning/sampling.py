@@ -1,0 +1,171 @@
+"""6-D pose sampling for the planners: positions in a box, orientations in a cone, roadmap bias.
+
+A *pose sampler* (CONTRACTS.md) is a callable ``(rng, n) -> (p (n, 3), R (n, 3, 3))``; ``R`` is
+``R_WI``. :class:`PoseBounds` describes the sampled region: an axis-aligned box for the position and a
+geodesic ball ``angle(R_refᵀ R) ≤ max_angle`` for the orientation, sampled uniformly with respect to
+the Haar measure restricted to the ball (``max_angle = π`` is uniform on SO(3)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .. import so3
+from ..errors import ConfigError, PlanningError
+
+Array = NDArray[np.float64]
+PoseSampler = Callable[[np.random.Generator, int], tuple[Array, Array]]
+
+
+def _vec3(x: ArrayLike, name: str) -> Array:
+    arr = np.array(x, dtype=np.float64).reshape(-1)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise PlanningError(f"{name} must be 3 finite numbers, got {np.asarray(x).tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class PoseBounds:
+    """The sampled region of IMU poses in W.
+
+    Attributes:
+        lower: lower corner of the position box, (3,) [m].
+        upper: upper corner of the position box, (3,) [m]; every component > ``lower``.
+        R_ref: the reference orientation ``R_WI``, (3, 3).
+        max_angle: largest rotation angle away from ``R_ref``, in (0, π] [rad].
+    """
+
+    lower: Array
+    upper: Array
+    R_ref: Array = field(default_factory=lambda: np.eye(3))
+    max_angle: float = float(np.pi)
+
+    def __post_init__(self) -> None:
+        lower = _vec3(self.lower, "bounds.lower")
+        upper = _vec3(self.upper, "bounds.upper")
+        if np.any(upper <= lower):
+            axis = int(np.argmax(upper <= lower))
+            raise PlanningError(
+                f"bounds are empty or inverted on axis {'xyz'[axis]}: lower {lower[axis]:.6g} m "
+                f"must be < upper {upper[axis]:.6g} m"
+            )
+        R_ref = np.array(self.R_ref, dtype=np.float64)
+        so3.check_rotation(R_ref, "bounds.R_ref")
+        R_ref.setflags(write=False)
+        if not (np.isfinite(self.max_angle) and 0 < self.max_angle <= np.pi + 1e-12):
+            raise ConfigError(f"bounds.max_angle must be in (0, π] rad, got {self.max_angle}")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "R_ref", R_ref)
+        object.__setattr__(self, "max_angle", float(min(self.max_angle, np.pi)))
+
+    def contains(self, p: ArrayLike, R: ArrayLike | None = None, tol: float = 1e-9) -> NDArray:
+        """Whether positions (n, 3) (and orientations (n, 3, 3)) lie inside the bounds, (n,)."""
+        P = np.atleast_2d(np.asarray(p, dtype=np.float64))
+        inside = np.all((self.lower - tol <= P) & (self.upper + tol >= P), axis=1)
+        if R is not None:
+            inside &= rotation_angle(self.R_ref, R) <= self.max_angle + tol
+        return inside
+
+    def sample(self, rng: np.random.Generator, n: int) -> tuple[Array, Array]:
+        """``n`` poses: uniform in the box, Haar-uniform in the orientation ball (a pose sampler)."""
+        p = rng.uniform(self.lower, self.upper, size=(n, 3))
+        return p, self.R_ref @ _ball_rotations(rng, n, self.max_angle)
+
+
+def _ball_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
+    """Haar-uniform rotations with angle ≤ ``max_angle``: the angle density is ∝ 1 − cos θ."""
+    axis = rng.standard_normal((n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    # Inverse CDF of θ on [0, max_angle]: F(θ) ∝ θ − sin θ; Newton from a cube-root start.
+    target = rng.uniform(0.0, 1.0, n) * (max_angle - np.sin(max_angle))
+    theta = np.minimum(np.cbrt(6.0 * target), max_angle)
+    for _ in range(30):
+        f = theta - np.sin(theta) - target
+        step = f / np.maximum(1.0 - np.cos(theta), 1e-300)
+        theta = np.clip(theta - step, 0.0, max_angle)
+        if np.all(np.abs(f) < 1e-13):
+            break
+    return so3.exp(axis * theta[:, None])
+
+
+def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> Array:
+    """Geodesic angle ``|log(R_aᵀ R_b)|`` [rad], broadcast over leading dims, via the trace."""
+    Ra = np.asarray(R_a, dtype=np.float64)
+    Rb = np.asarray(R_b, dtype=np.float64)
+    cos = 0.5 * (np.einsum("...ij,...ij->...", Ra, Rb) - 1.0)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def mixture_sampler(
+    uniform: PoseSampler, roadmap: PoseSampler | None, roadmap_probability: float
+) -> PoseSampler:
+    """A pose sampler that draws from ``roadmap`` with ``roadmap_probability``, else ``uniform``.
+
+    Raises:
+        ConfigError: when the probability is outside [0, 1], or > 0 without a roadmap.
+    """
+    if not (0.0 <= roadmap_probability <= 1.0):
+        raise ConfigError(f"roadmap_probability must be in [0, 1], got {roadmap_probability}")
+    if roadmap is None:
+        if roadmap_probability > 0:
+            raise ConfigError(
+                f"roadmap_probability is {roadmap_probability} but no roadmap sampler was given"
+            )
+        return uniform
+
+    def sample(rng: np.random.Generator, n: int) -> tuple[Array, Array]:
+        from_map = rng.uniform(size=n) < roadmap_probability
+        p, R = uniform(rng, n)
+        m = int(from_map.sum())
+        if m:
+            p = p.copy()
+            R = R.copy()
+            p[from_map], R[from_map] = roadmap(rng, m)
+        return p, R
+
+    return sample
+
+
+def pose_distance(
+    p: Array, R: Array, p_all: Array, R_all: Array, orientation_weight: float
+) -> Array:
+    """Weighted 6-D distance ``sqrt(|Δp|² + (w·angle)²)`` from one pose to many, (n,) [m].
+
+    Args:
+        p: query position (3,) [m]; R: query orientation (3, 3).
+        p_all: positions (n, 3) [m]; R_all: orientations (n, 3, 3).
+        orientation_weight: ``w`` [m/rad], how many metres one radian counts for.
+    """
+    d_p = np.sum((p_all - p) ** 2, axis=1)
+    if orientation_weight == 0.0:
+        return np.sqrt(d_p)
+    cos = 0.5 * (R_all.reshape(-1, 9) @ R.reshape(9) - 1.0)
+    angle = np.arccos(np.clip(cos, -1.0, 1.0))
+    return np.sqrt(d_p + (orientation_weight * angle) ** 2)
+
+
+def steer(
+    p_from: Array,
+    R_from: Array,
+    p_to: Array,
+    R_to: Array,
+    max_step: float,
+    orientation_weight: float,
+) -> tuple[Array, Array]:
+    """Move from one pose toward another by at most ``max_step`` in the weighted 6-D metric.
+
+    Position is interpolated linearly and orientation along the geodesic with the same fraction
+    ``s = max_step / d``, so the result stays inside any position box that holds both poses.
+    """
+    d = float(pose_distance(p_from, R_from, p_to[None], R_to[None], orientation_weight)[0])
+    if d <= max_step:
+        return p_to, R_to
+    s = max_step / d
+    phi = so3.log(R_from.T @ R_to)
+    return p_from + s * (p_to - p_from), so3.normalize_rotation(R_from @ so3.exp(s * phi))
