@@ -162,7 +162,7 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
     if np.any(bad):
         idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
         raise RotationError(
-            f"{name}{list(idx) if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "
+            f"{name}{[int(i) for i in idx] if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "
             f"det = {det[idx]:.6g} (expected orthonormal with det +1 within {tol:g})"
         )
     return R
