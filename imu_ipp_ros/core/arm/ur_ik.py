@@ -43,8 +43,9 @@ class IKSolutions:
         valid: Whether each of the 8 branches exists, shape (N, 8).
         violation: How far each pose lies outside the workspace, shape (N,) [m]; 0 when reachable.
             The largest of: the wrist centre's distance inside the shoulder-offset cylinder
-            (radius d4), the flange's excess over the wrist-2 circle (radius d6), and the
-            shoulder-to-wrist distance beyond |a2| + |a3| (or short of ||a2| - |a3||).
+            (radius d4); its distance from the shoulder beyond |a2| + |a3| + d5; the flange's
+            excess over the wrist-2 circle (radius d6); and the wrist-1 centre's distance from the
+            shoulder beyond |a2| + |a3| (or short of ||a2| - |a3||).
     """
 
     q: Array
@@ -78,6 +79,10 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     p05x, p05y = px - D6 * r02, py - D6 * r12
     rho = np.hypot(p05x, p05y)
     v_cyl = D4 - rho
+    # Necessary for any branch: the wrist centre within |a2| + |a3| + d5 of the shoulder axis point.
+    v_reach = np.hypot(np.sqrt(np.maximum(rho**2 - D4**2, 0.0)), pz - D6 * r22 - D1) - (
+        abs(A2) + abs(A3) + D5
+    )
     ratio1 = D4 / np.maximum(rho, 1e-300)
     acos1 = np.arccos(np.clip(ratio1, -1.0, 1.0))
     psi = np.arctan2(p05y, p05x)
@@ -152,7 +157,7 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     ).reshape(n, 8, 6)
     valid = np.broadcast_to(ok3[..., None], shape).reshape(n, 8)
     q = np.where(valid[..., None], _wrap(q), np.nan)
-    violation = np.maximum(0.0, np.maximum(v_cyl, v_wrist))
+    violation = np.maximum(0.0, np.maximum(np.maximum(v_cyl, v_wrist), v_reach))
     violation = np.where(np.isfinite(v_elbow), np.maximum(violation, v_elbow), violation)
     violation = np.where(valid.any(axis=1), 0.0, np.maximum(violation, 0.0))
     return IKSolutions(q=q, valid=valid, violation=violation)
