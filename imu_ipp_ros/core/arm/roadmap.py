@@ -158,7 +158,7 @@ def _free_path(ur5: UR5, q1: Array, q2: Array, checks: int) -> NDArray[np.bool_]
     s = np.arange(1, checks + 1) / (checks + 1)
     Q = q1[:, None, :] + s[None, :, None] * (q2 - q1)[:, None, :]
     hit = ur5.in_collision_many(Q.reshape(-1, 6)).reshape(len(q1), checks)
-    return ~hit.any(axis=1)
+    return np.asarray(~hit.any(axis=1), dtype=bool)
 
 
 def build_roadmap(ur5: UR5, config: RoadmapConfig) -> Roadmap:

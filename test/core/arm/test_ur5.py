@@ -230,7 +230,7 @@ def test_obstacles_with_negative_sizes_are_rejected() -> None:
         Box("crate", [0.3, -0.2, 0.1], [0.5, 0.0, 0.2])
     with pytest.raises(ConfigError, match=r"obstacles.cable.radius must be > 0 \[m\], got -0.05"):
         Cylinder("cable", -0.05, 0.5, [0.0, 0.0, 0.0])
-    with pytest.raises(ConfigError, match="obstacles.floor.normal must be non-zero"):
+    with pytest.raises(ConfigError, match=r"obstacles\.floor\.normal must be non-zero"):
         HalfSpace("floor", [0.0, 0.0, 0.0], 0.0)
     with pytest.raises(ConfigError, match=r"obstacles.x.type must be one of"):
         obstacle_from_dict("x", {"type": "sphere", "radius": 1.0})
