@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from joint_motion import JointMotion
 
 from imu_ipp_ros.core.arm.config import ArmSettings, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
@@ -46,3 +47,14 @@ def free_q(arm: UR5) -> np.ndarray:
 def q_high() -> np.ndarray:
     """A collision-free configuration with the sensor well above the table (6,) [rad]."""
     return Q_HIGH.copy()
+
+
+@pytest.fixture(scope="session")
+def motion(arm: UR5) -> JointMotion:
+    """A collision-free joint motion around ``Q_HIGH`` within all limits (peak 1.0 rad/s)."""
+    return JointMotion(
+        arm,
+        Q_HIGH,
+        np.array([0.3, 0.2, 0.2, 0.3, 0.3, 0.5]),
+        np.array([1.0, 1.3, 0.7, 1.1, 0.9, 1.5]),
+    )

@@ -1,0 +1,169 @@
+"""SE(3) -> joint trajectories: recovery of a known joint motion, limits, retiming, rejections."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from joint_motion import JointMotion
+
+from imu_ipp_ros.core.arm.config import ArmSettings, JointLimits, JointTrajectoryConfig
+from imu_ipp_ros.core.arm.joint_trajectory import (
+    JointTrajectoryError,
+    quintic_spline,
+    to_joint_trajectory,
+)
+from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.errors import InputError
+from imu_ipp_ros.core.trajectory import Trajectory
+
+RETIME = JointTrajectoryConfig(retime=True)
+
+
+def faster(motion: JointMotion, factor: float) -> JointMotion:
+    """The same joint path traversed ``factor`` times faster."""
+    return JointMotion(motion.arm, motion.q0, motion.amp, motion.w * factor)
+
+
+def assert_within_limits(arm: UR5, joint: object) -> None:
+    q, qd, qdd = joint.positions, joint.velocities, joint.accelerations  # type: ignore[attr-defined]
+    assert np.all(q >= arm.lower) and np.all(q <= arm.upper)
+    assert np.all(np.abs(qd) <= arm.velocity_limit)
+    assert np.all(np.abs(qdd) <= arm.acceleration_limit)
+
+
+def test_joint_trajectory_recovers_the_joint_motion_that_made_the_poses(
+    arm: UR5, motion: JointMotion
+) -> None:
+    """Positions, velocities (Jacobian) and accelerations (with Jdot qdot) match the true motion."""
+    t = np.linspace(0.0, 2.0, 201)
+    joint = to_joint_trajectory(arm, motion.trajectory(t), motion.q0)
+    np.testing.assert_allclose(joint.times, t)
+    np.testing.assert_allclose(joint.positions, motion.q(t), atol=1e-9)
+    np.testing.assert_allclose(joint.velocities, motion.qd(t), atol=1e-6)
+    np.testing.assert_allclose(joint.accelerations, motion.qdd(t), atol=5e-3)
+    assert joint.joint_names == arm.joint_names
+    assert joint.time_scale == 1.0
+
+
+def test_every_sample_of_produced_trajectories_is_within_the_limits(arm: UR5) -> None:
+    """For random motions (some retimed), every accepted sample is within q, qdot, qddot limits."""
+    rng = np.random.default_rng(11)
+    q0 = np.array([0.0, -1.7, 1.5, -1.4, -1.57, 0.0])
+    accepted = 0
+    for _ in range(12):
+        m = JointMotion(arm, q0, rng.uniform(0.05, 0.3, 6), rng.uniform(0.5, 6.0, 6))
+        try:
+            joint = to_joint_trajectory(arm, m.trajectory(np.linspace(0, 1.0, 41)), q0, RETIME)
+        except JointTrajectoryError:
+            continue
+        accepted += 1
+        assert_within_limits(arm, joint)
+    assert accepted >= 6
+
+
+def test_retiming_preserves_the_path_and_meets_the_binding_limit(
+    arm: UR5, motion: JointMotion
+) -> None:
+    """A 5x faster copy is slowed uniformly: same joint path, rates scaled, peak at the limit."""
+    n = 81
+    slow = to_joint_trajectory(arm, motion.trajectory(np.linspace(0, 2.0, n)), motion.q0)
+    fast_motion = faster(motion, 5.0)
+    t_fast = np.linspace(0, 0.4, n)
+    joint = to_joint_trajectory(arm, fast_motion.trajectory(t_fast), motion.q0, RETIME)
+    assert 1.0 < joint.time_scale <= RETIME.max_time_scale
+    np.testing.assert_allclose(joint.positions, slow.positions, atol=1e-9)
+    np.testing.assert_allclose(joint.times, t_fast * joint.time_scale)
+    np.testing.assert_allclose(
+        joint.velocities, fast_motion.qd(t_fast) / joint.time_scale, atol=1e-5
+    )
+    assert_within_limits(arm, joint)
+    # Uniform scaling is the smallest slow-down: some limit (incl. between samples) is met exactly.
+    peak_v = np.max(np.abs(joint.velocities) / arm.velocity_limit)
+    peak_a = np.max(np.abs(joint.accelerations) / arm.acceleration_limit)
+    assert max(peak_v, peak_a) > 0.95
+
+
+def test_limit_violations_are_rejected_without_retiming(arm: UR5, motion: JointMotion) -> None:
+    """Wide pan sweep -> "velocity"; small but jerky -> "acceleration"; too fast to retime."""
+    sweep = JointMotion(arm, motion.q0, np.array([2.5, 0, 0, 0, 0, 0]), np.full(6, 1.5))
+    with pytest.raises(
+        JointTrajectoryError, match=r"velocity at sample 0: peak joint speed 1\.19x"
+    ):
+        to_joint_trajectory(arm, sweep.trajectory(np.linspace(0, 1.0, 101)), motion.q0)
+    t = np.linspace(0, 0.4, 41)
+    jerky = JointMotion(arm, motion.q0, np.full(6, 0.01), np.full(6, 30.0))
+    with pytest.raises(JointTrajectoryError, match="acceleration") as info:
+        to_joint_trajectory(arm, jerky.trajectory(np.linspace(0, 0.4, 161)), motion.q0)
+    assert info.value.reason == "acceleration"
+    with pytest.raises(JointTrajectoryError, match="more than max_time_scale 3"):
+        to_joint_trajectory(arm, faster(motion, 30.0).trajectory(t / 10), motion.q0, RETIME)
+
+
+def test_unreachable_colliding_and_jumping_trajectories_are_rejected_by_reason(
+    arm: UR5, motion: JointMotion
+) -> None:
+    """Out of reach -> "ik"; pose inside the table -> "collision"; start far away -> "jump"."""
+    t = np.linspace(0, 1.0, 11)
+    with pytest.raises(
+        JointTrajectoryError, match=r"ik at sample 0: .* m outside the UR5 workspace"
+    ):
+        to_joint_trajectory(arm, Trajectory.stationary(t, [0.0, 0.0, 2.0]), None)
+    into_table = np.array([0.0, -0.3, 1.6, -1.87, -1.5708, 0.0])
+    T = arm.fk(into_table)
+    with pytest.raises(JointTrajectoryError, match=r"collision at sample 0: .*table") as info:
+        to_joint_trajectory(arm, Trajectory.stationary(t, T[:3, 3], T[:3, :3]), into_table)
+    assert info.value.reason == "collision"
+    q_far = motion.q0 + np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    with pytest.raises(JointTrajectoryError, match=r"jump at sample 0: joint wrist_3_joint moves"):
+        to_joint_trajectory(arm, motion.trajectory(t), q_far)
+
+
+def test_joint_limit_and_singularity_are_rejected(
+    settings: ArmSettings, motion: JointMotion
+) -> None:
+    """Wrist 3 confined to +-0.1 rad -> "joint_limit"; a wrist singularity -> "singularity"."""
+    lower = np.array([-6.28, -6.28, -3.14, -6.28, -6.28, -0.1])
+    narrow = UR5.from_config(
+        dataclasses.replace(settings.arm, limits=JointLimits(lower=lower, upper=-lower))
+    )
+    t = np.linspace(0, 2.0, 41)
+    with pytest.raises(JointTrajectoryError, match="joint_limit") as info:
+        to_joint_trajectory(narrow, motion.trajectory(t), motion.q0)
+    assert info.value.reason == "joint_limit"
+    q_singular = np.array([0.0, -1.7, 1.5, -1.4, 0.0, 0.0])
+    arm = UR5.from_config(settings.arm)
+    T = arm.fk(q_singular)
+    with pytest.raises(JointTrajectoryError, match="singularity at sample 0: Jacobian condition"):
+        to_joint_trajectory(arm, Trajectory.stationary(t, T[:3, 3], T[:3, :3]), q_singular)
+
+
+def test_quintic_spline_reproduces_quintic_polynomials() -> None:
+    """Through exact (q, qdot, qddot) samples of a quintic, the spline equals it between samples."""
+    rng = np.random.default_rng(5)
+    c = rng.normal(size=(6, 2))
+    t = np.array([0.0, 0.3, 0.55, 1.0])
+
+    def poly(x: np.ndarray, d: int) -> np.ndarray:
+        return np.stack([np.polyval(np.polyder(c[:, j], d), x) for j in range(2)], axis=-1)
+
+    s = np.linspace(0, 1, 7)
+    x, dx, ddx = quintic_spline(poly(t, 0), poly(t, 1), poly(t, 2), t, s)
+    times = t[:-1, None] + s[None, :] * np.diff(t)[:, None]
+    np.testing.assert_allclose(x, poly(times, 0), atol=1e-12)
+    np.testing.assert_allclose(dx, poly(times, 1), atol=1e-10)
+    np.testing.assert_allclose(ddx, poly(times, 2), atol=1e-9)
+
+
+def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: JointMotion) -> None:
+    """A q_start of the wrong shape and non-positive config values raise clear errors."""
+    from imu_ipp_ros.core.errors import ConfigError
+
+    traj = motion.trajectory(np.linspace(0, 1, 5))
+    with pytest.raises(InputError, match="q_start must be 6 finite joint angles"):
+        to_joint_trajectory(arm, traj, np.zeros(5))
+    with pytest.raises(ConfigError, match=r"joint_trajectory.max_jump must be > 0 \[rad\]"):
+        JointTrajectoryConfig(max_jump=-0.1)
+    with pytest.raises(ConfigError, match=r"joint_trajectory\.max_time_scale must be >= 1"):
+        JointTrajectoryConfig(max_time_scale=0.5)
