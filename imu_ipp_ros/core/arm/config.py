@@ -33,6 +33,7 @@ JOINT_NAMES = (
 """The UR joint names in driver order (DESIGN.md)."""
 
 _TWO_PI = 2.0 * np.pi
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def check_se3(T: Any, name: str, tol: float = 1e-6) -> Array:
@@ -48,7 +49,7 @@ def check_se3(T: Any, name: str, tol: float = 1e-6) -> Array:
         raise ConfigError(f"{name} must be a 4x4 matrix, got {T!r}") from err
     if M.shape != (4, 4) or not np.all(np.isfinite(M)):
         raise ConfigError(f"{name} must be a finite 4x4 matrix, got shape {M.shape}: {T!r}")
-    if not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+    if np.abs(M[3] - _LAST_ROW).max() > tol:
         raise ConfigError(f"{name} last row must be [0, 0, 0, 1], got {M[3].tolist()}")
     R = M[:3, :3]
     ortho = float(np.abs(R.T @ R - np.eye(3)).max())

@@ -95,34 +95,29 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     v_wrist = np.min(np.abs(numer), axis=1) - D6
     acos5 = np.arccos(np.clip(numer / D6, -1.0, 1.0))
     q5 = np.stack([acos5, -acos5], axis=2)  # (N, 2, 2)
-    ok5 = ok1[:, :, None] & (np.abs(numer) <= D6 * (1.0 + 1e-12))[:, :, None]
-    ok5 = np.broadcast_to(ok5, q5.shape)
+    ok5 = np.repeat(ok1[:, :, None] & (np.abs(numer) <= D6 * (1.0 + 1e-12))[:, :, None], 2, axis=2)
     s5, c5 = np.sin(q5), np.cos(q5)
 
+    # Rotation columns projected on the q1 direction (c1, s1): X, Y, Z = r0k c1 + r1k s1, and the
+    # same on (s1, -c1) for q6; each (N, 2, 1) to broadcast over the q5 branches.
+    X = (r00[:, None] * c1 + r10[:, None] * s1)[:, :, None]
+    Y = (r01[:, None] * c1 + r11[:, None] * s1)[:, :, None]
+    Z = (r02[:, None] * c1 + r12[:, None] * s1)[:, :, None]
+    num6 = -(r01[:, None] * s1 - r11[:, None] * c1)[:, :, None]
+    den6 = (r00[:, None] * s1 - r10[:, None] * c1)[:, :, None]
+
     # Wrist 3 q6.
-    s1b, c1b = s1[:, :, None], c1[:, :, None]
-    num6 = -(r01[:, None, None] * s1b - r11[:, None, None] * c1b)
-    den6 = r00[:, None, None] * s1b - r10[:, None, None] * c1b
     singular = np.abs(s5) < _WRIST_SINGULAR
     sgn = np.where(s5 >= 0.0, 1.0, -1.0)
     q6 = np.where(singular, seed6[:, None, None], np.arctan2(sgn * num6, sgn * den6))
     s6, c6 = np.sin(q6), np.cos(q6)
 
     # The planar RRR chain q2, q3, q4.
-    def rr(name: Array) -> Array:
-        return name[:, None, None]
-
-    x04x = -s5 * (rr(r02) * c1b + rr(r12) * s1b) - c5 * (
-        s6 * (rr(r01) * c1b + rr(r11) * s1b) - c6 * (rr(r00) * c1b + rr(r10) * s1b)
-    )
-    x04y = c5 * (rr(r20) * c6 - rr(r21) * s6) - rr(r22) * s5
-    p13x = (
-        D5 * (s6 * (rr(r00) * c1b + rr(r10) * s1b) + c6 * (rr(r01) * c1b + rr(r11) * s1b))
-        - D6 * (rr(r02) * c1b + rr(r12) * s1b)
-        + rr(px) * c1b
-        + rr(py) * s1b
-    )
-    p13y = rr(pz) - D1 - D6 * rr(r22) + D5 * (rr(r21) * c6 + rr(r20) * s6)
+    r20b, r21b, r22b = r20[:, None, None], r21[:, None, None], r22[:, None, None]
+    x04x = -s5 * Z - c5 * (s6 * Y - c6 * X)
+    x04y = c5 * (r20b * c6 - r21b * s6) - r22b * s5
+    p13x = D5 * (s6 * X + c6 * Y) - D6 * Z + (px[:, None] * c1 + py[:, None] * s1)[:, :, None]
+    p13y = (pz - D1 - D6 * r22)[:, None, None] + D5 * (r21b * c6 + r20b * s6)
     dist13 = np.hypot(p13x, p13y)
     c3 = (p13x**2 + p13y**2 - A2**2 - A3**2) / (2.0 * A2 * A3)
     ok3 = ok5 & (np.abs(c3) <= 1.0 + 1e-12)
@@ -143,20 +138,15 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     x04xb, x04yb = x04x[..., None], x04y[..., None]
     q4 = np.arctan2(c23 * x04yb - s23 * x04xb, x04xb * c23 + x04yb * s23)
 
-    shape = (n, 2, 2, 2)
-    q = np.stack(
-        [
-            np.broadcast_to(q1[:, :, None, None], shape),
-            q2,
-            q3,
-            q4,
-            np.broadcast_to(q5[..., None], shape),
-            np.broadcast_to(q6[..., None], shape),
-        ],
-        axis=-1,
-    ).reshape(n, 8, 6)
-    valid = np.broadcast_to(ok3[..., None], shape).reshape(n, 8)
-    q = np.where(valid[..., None], _wrap(q), np.nan)
+    q = np.empty((n, 2, 2, 2, 6))
+    q[..., 0] = q1[:, :, None, None]
+    q[..., 1] = q2
+    q[..., 2] = q3
+    q[..., 3] = q4
+    q[..., 4] = q5[..., None]
+    q[..., 5] = q6[..., None]
+    valid = np.repeat(ok3[..., None], 2, axis=3).reshape(n, 8)
+    q = np.where(valid[..., None], _wrap(q.reshape(n, 8, 6)), np.nan)
     violation = np.maximum(0.0, np.maximum(np.maximum(v_cyl, v_wrist), v_reach))
     violation = np.where(np.isfinite(v_elbow), np.maximum(violation, v_elbow), violation)
     violation = np.where(valid.any(axis=1), 0.0, np.maximum(violation, 0.0))
