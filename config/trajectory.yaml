@@ -44,7 +44,10 @@ gp:
   # Prior standard deviation of the rotation vector per axis [rad]: ~30 deg, a typical
   # re-orientation between two sampled poses.
   rotation_std: 0.5
-  # Noise std of each boundary constraint relative to the prior std, in normalized time. 1e-6
-  # reproduces the constraints to ~1e-12 (joints continuous far below 1e-6) while keeping the Gram
-  # matrix strictly positive definite without jitter.
-  constraint_noise: 1.0e-6
+  # Noise std of each boundary constraint relative to the prior std, in normalized time. 1e-8
+  # keeps the Gram matrix strictly positive definite without jitter for every allowed l/T
+  # (condition number <= ~1e8 at the largest allowed l/T, 2) while the segment ends reproduce their constraints to
+  # < 1e-10 of the displacement (1e-6 would let l/T = 2 miss them by 4e-6; l/T = 3 would miss by 5e-8 even at 1e-8, so 2 is
+  # the upper bound of the ratio); chained segments are
+  # then continuous far below 1e-6. The connector checks this and refuses a worse setting.
+  constraint_noise: 1.0e-8

@@ -34,6 +34,10 @@ Array = NDArray[np.float64]
 MAX_ORDER = 2
 """Highest derivative order of an observation or a prediction (acceleration)."""
 
+# Largest accepted error of a GP segment's end samples against its constraints, in normalized
+# units (relative to the displacement): keeps chained segments continuous far below 1e-6.
+_CONSTRAINT_TOL = 1e-8
+
 
 class GramJitterWarning(UserWarning):
     """Jitter was added to the diagonal of an ill-conditioned Gram matrix (value in the message)."""
@@ -329,20 +333,20 @@ class GPConfig:
     length_scale: float | None = None
     position_std: float = 0.3
     rotation_std: float = 0.5
-    constraint_noise: float = 1e-6
+    constraint_noise: float = 1e-8
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.length_scale_ratio) and 0.05 <= self.length_scale_ratio <= 3.0):
+        if not (np.isfinite(self.length_scale_ratio) and 0.05 <= self.length_scale_ratio <= 2.0):
             raise ConfigError(
-                f"length_scale_ratio must be in [0.05, 3] (ℓ/T; above 3 the Gram matrix of the "
+                f"length_scale_ratio must be in [0.05, 2] (ℓ/T; above 2 the Gram matrix of the "
                 f"boundary constraints is near singular), got {self.length_scale_ratio}"
             )
         if self.length_scale is not None:
             _positive("length_scale", self.length_scale)
         _positive("position_std", self.position_std)
         _positive("rotation_std", self.rotation_std)
-        if not (np.isfinite(self.constraint_noise) and 0 < self.constraint_noise <= 0.1):
-            raise ConfigError(f"constraint_noise must be in (0, 0.1], got {self.constraint_noise}")
+        if not (np.isfinite(self.constraint_noise) and 0 < self.constraint_noise <= 1e-3):
+            raise ConfigError(f"constraint_noise must be in (0, 1e-3], got {self.constraint_noise}")
 
 
 def load_trajectory_config(path: str | Path) -> tuple[ConnectorConfig, GPConfig]:
@@ -406,6 +410,20 @@ class GPConnector(BoundaryConnector):
             W, v = gp.posterior_weights(s, o, diagonal=True)
             Ws.append(W)
             var.append(v)
+        # The ends must reproduce their constraints (continuity at the joints): row s = 0 of the
+        # order-o map must pick the start's order-o value, row s = 1 the end's.
+        eye = np.eye(2 * k)
+        worst = max(
+            float(np.abs(Ws[o][[0, -1]] - eye[[i, k + i]]).max())
+            for i, o in enumerate(orders)
+            if o < out
+        )
+        if worst > _CONSTRAINT_TOL:
+            raise TrajectoryError(
+                f"GP segment does not reproduce its boundary constraints (error {worst:.3g} > "
+                f"{_CONSTRAINT_TOL:g}) with length_scale/T = {self._length_ratio(duration):.6g} "
+                f"and constraint_noise {self.gp.constraint_noise:g}: lower one of them"
+            )
         return np.stack(Ws), np.stack(var)
 
     def _compute_weights(self, s: Array, duration: float) -> BoundaryWeights:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -269,13 +270,13 @@ def test_bad_trajectory_config_is_a_config_error_naming_the_key(tmp_path: Path) 
     with pytest.raises(ConfigError, match=r"unknown section 'gps'"):
         load_trajectory_config(path)
     path.write_text("gp:\n  length_scale_ratio: 0.0\n")
-    with pytest.raises(ConfigError, match=r"length_scale_ratio must be in \[0.05, 3\].*got 0.0"):
+    with pytest.raises(ConfigError, match=r"length_scale_ratio must be in \[0.05, 2\].*got 0.0"):
         load_trajectory_config(path)
     with pytest.raises(ConfigError, match="cannot read trajectory config"):
         load_trajectory_config(tmp_path / "missing.yaml")
     with pytest.raises(ConfigError, match=r"a_max must be in \(0, 100\], got -1"):
         ConnectorConfig(a_max=-1)
-    with pytest.raises(ConfigError, match=r"constraint_noise must be in \(0, 0.1\], got 0"):
+    with pytest.raises(ConfigError, match=r"constraint_noise must be in \(0, 1e-3\], got 0"):
         GPConfig(constraint_noise=0)
 
 
@@ -289,3 +290,27 @@ def test_gp_with_a_fixed_length_scale_uses_it_for_every_duration() -> None:
     for traj in trajs:
         np.testing.assert_allclose(traj.p[-1], [0.3, 0, 0], atol=1e-9)
     assert not np.allclose(trajs[0].a[:5] * 4, trajs[1].a[:5])  # not a mere time rescaling
+
+
+def test_gp_settings_that_cannot_meet_the_constraints_are_refused_by_name() -> None:
+    """A long length scale with loose constraint noise would break continuity: TrajectoryError."""
+    connector = GPConnector(gp=GPConfig(length_scale_ratio=2.0, constraint_noise=1e-3))
+    with pytest.raises(
+        TrajectoryError, match=r"does not reproduce its boundary constraints .* length_scale/T = 2"
+    ):
+        connector.connect(KinematicState.at_rest([0, 0, 0]), [1, 0, 0], np.eye(3), 1.0)
+
+
+@pytest.mark.parametrize("ratio", [0.05, 0.5, 1.0, 2.0])
+def test_every_allowed_length_scale_ratio_gives_continuous_joints(ratio: float) -> None:
+    """Across the allowed ℓ/T range, start and goal states are met to < 1e-8 without jitter."""
+    rng = np.random.default_rng(12)
+    start = _moving_start(rng)
+    connector = GPConnector(gp=GPConfig(length_scale_ratio=ratio))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        traj = connector.connect(
+            start, [0.3, 0.2, 0.1], so3.exp([0.2, 0.5, -0.3]), 1.5, goal_v=[0.1, 0, 0]
+        )
+    assert max(_jumps(start, traj.state_at(0)).values()) < 1e-8
+    assert np.abs(traj.v[-1] - [0.1, 0, 0]).max() < 1e-8
