@@ -52,3 +52,42 @@ planner_node:
       length_scale_ratio: 0.5
       position_std: 0.3
       rotation_std: 0.5
+
+    # ---- planner_node's node-only keys (imu_ipp_ros.ros.planner_config.PlannerNodeConfig) ---------
+    # Topics are the DESIGN.md defaults; remap them with --ros-args -r old:=new.
+    estimator_profile: imu_ipp    # imu_ipp (full covariance topic), rovio (odometry + biases),
+                                  # openvins (odometry only)
+    openvins_bias_source: shadow_filter  # openvins: bias covariance from a shadow ESKF on /imu
+                                  # updated with the odometry positions, or "prior"
+    shadow_position_std: 0.005    # [m] floor of the shadow filter's position update noise
+    world_frame: base_link        # frame of the estimate, the map and the plan (the UR5 base)
+    max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
+    lead_time: 3.0                # [s] plan the next stretch when the current one has 3 s left:
+                                  # longer than a plan takes (bench/bench_planner_latency.py)
+    start_tolerance: 0.05         # [rad] a trajectory's first point vs the joint state (one 125 Hz
+                                  # tick at pi rad/s is 0.025 rad)
+    tick_period: 0.1              # [s] how often the node checks whether to plan
+    scenario_file: ""             # "" = config/scenario.yaml (IMU noise, extrinsics, bounds, prior)
+    arm_file: ""                  # "" = config/arm.yaml
+    map_source: file              # landmarks from landmarks_file (or the scenario), or "topic"
+                                  # (/estimator/landmarks, e.g. ROVIO's rovio/pcl)
+    landmarks_file: ""            # "" = the scenario's landmarks
+    sensor_model: range           # the forecast simulates ranges (simulation) or "camera" features
+    camera_info_source: topic     # camera intrinsics from CameraInfo, or "parameters" (camera.*)
+    camera:                       # D455 colour stream at 640x480 (used with camera_info_source:
+      fx: 390.0                   # parameters)
+      fy: 390.0
+      cx: 320.0
+      cy: 240.0
+      width: 640
+      height: 480
+      noise_std: 1.0              # [px] feature noise
+    orientation_reference: start  # sample orientations around the IMU's at the first plan
+    seed: 0
+    prior:                        # stds of blocks an estimator does not publish
+      velocity_std: 0.01          # [m/s] when the odometry twist covariance is unknown (zeros)
+      accel_bias_std: 0.1         # [m/s^2] openvins with openvins_bias_source: prior
+      gyro_bias_std: 0.01         # [rad/s]
+      extrinsic_position_std: 1.0e-3  # [m] calibrated lever arm
+      extrinsic_rotation_std: 1.0e-3  # [rad]
+      variance_floor: 1.0e-12     # added to the diagonal so zero-published blocks stay PD

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..cost import CostConfig, bias_trace, edge_cost, position_trace
 from ..errors import PlanningError, TrajectoryError
 from ..trajectory import KinematicState, Trajectory
-from .validity import EdgeValidator
+from .validity import EdgeValidator, EdgeVerdict
 
 Array = NDArray[np.float64]
 
@@ -84,7 +84,7 @@ class EdgeModel(Protocol):
         goal_p: Array,
         goal_R: Array,
         trajectories: Sequence[Trajectory | None] | None = None,
-        revalidate: Sequence[bool] | None = None,
+        verdicts: Sequence[EdgeVerdict | None] | None = None,
     ) -> list[Edge | str]:
         """Evaluate edge ``i`` from ``starts[i]`` to the pose ``(goal_p[i], goal_R[i])``.
 
@@ -94,7 +94,8 @@ class EdgeModel(Protocol):
             goal_R: goal orientations ``R_WI``, (B, 3, 3).
             trajectories: optional precomputed trajectories (e.g. re-timed copies); ``None`` entries
                 are connected.
-            revalidate: per edge, whether to run the validity hook (default: all).
+            verdicts: optional known verdicts (e.g. of a re-timed edge whose start configuration
+                is unchanged); ``None`` entries run the validity hook.
 
         Returns:
             Per edge, an :class:`Edge` or the rejection reason (a short key).
@@ -204,7 +205,7 @@ class BeliefEdgeModel:
         goal_p: Array,
         goal_R: Array,
         trajectories: Sequence[Trajectory | None] | None = None,
-        revalidate: Sequence[bool] | None = None,
+        verdicts: Sequence[EdgeVerdict | None] | None = None,
     ) -> list[Edge | str]:
         """Connect, validate, forecast (one batched call) and score B edges; see :class:`EdgeModel`."""
         B = len(starts)
@@ -220,8 +221,9 @@ class BeliefEdgeModel:
                 result[i] = traj
                 continue
             q_end[i] = starts[i].q
-            if self.validator is not None and (revalidate is None or revalidate[i]):
-                verdict = self.validator(traj, starts[i].q)
+            if self.validator is not None:
+                known = verdicts[i] if verdicts is not None else None
+                verdict = known if known is not None else self.validator(traj, starts[i].q)
                 if not verdict.ok:
                     result[i] = str(verdict.reason)
                     continue

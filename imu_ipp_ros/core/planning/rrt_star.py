@@ -33,6 +33,7 @@ from ..errors import ConfigError, PlanningError
 from ..trajectory import KinematicState, Trajectory
 from .belief import Edge, EdgeModel, NodeData, check_covariance, initial_traces
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, pose_distance, steer
+from .validity import EdgeVerdict
 
 Array = NDArray[np.float64]
 
@@ -61,9 +62,10 @@ class RRTStarConfig:
         extraction: ``"info_rate"`` — the branch maximizing information gain per unit time with
             duration ≤ ``budget`` (paper eq. ipp) — or ``"lowest_cost_leaf"``.
         budget: the duration budget ``B`` of eq. (ipp) [s]; > 0.
-        min_duration: ``info_rate`` only considers branches lasting at least this long [s], in
-            [0, budget). The information rate is largest on the first segments (the bias trace
-            falls fastest at first), so without it eq. (ipp) returns a one-edge plan.
+        min_duration: ``info_rate`` only considers branches lasting at least this long [s] (or
+            the longest within the budget when none does), in [0, budget). The information rate
+            is largest on the first segments (the bias trace falls fastest at first), so without
+            it eq. (ipp) returns a one-edge plan.
         max_failed_samples: consecutive samples that add no node before planning stops (and, when
             the tree is still only the start, raises :class:`PlanningError`); ≥ 1.
         max_samples_factor: at most ``factor × max_nodes`` samples are drawn; ≥ 1.
@@ -347,9 +349,9 @@ class BeliefRRTStar:
         goal_p: Array,
         goal_R: Array,
         trajectories: list[Trajectory | None] | None = None,
-        revalidate: list[bool] | None = None,
+        verdicts: list[EdgeVerdict | None] | None = None,
     ) -> list[Edge | str]:
-        out = self.model.edges(starts, goal_p, goal_R, trajectories, revalidate)
+        out = self.model.edges(starts, goal_p, goal_R, trajectories, verdicts)
         self.stats.edges_evaluated += len(starts)
         return out
 
@@ -382,24 +384,27 @@ class BeliefRRTStar:
                 break
             starts: list[NodeData] = []
             trajs: list[Trajectory | None] = []
-            reval: list[bool] = []
+            known: list[EdgeVerdict | None] = []
             for c in kids:
                 old_start, new_start = tree.data[int(tree.parent[c])], data[int(tree.parent[c])]
                 old_edge = tree.edges[c]
                 assert old_edge is not None
                 if _same_motion(old_start.state, new_start.state):
+                    # Time-invariant connect: the same edge, re-timed; its verdict still holds
+                    # when the arm starts it from the same configuration.
                     trajs.append(old_edge.trajectory.shifted(new_start.state.t - old_start.state.t))
-                    reval.append(not _same_q(old_start.q, new_start.q))
+                    same = _same_q(old_start.q, new_start.q)
+                    known.append(EdgeVerdict(None, old_edge.q_end) if same else None)
                 else:
                     trajs.append(None)
-                    reval.append(True)
+                    known.append(None)
                 starts.append(new_start)
             results = self._evaluate(
                 starts,
                 tree.p[kids],
                 tree.R[kids],
                 trajs,
-                reval,
+                known,
             )
             self.stats.repropagated_edges += len(kids)
             for c, res in zip(kids, results, strict=True):
@@ -572,13 +577,14 @@ class BeliefRRTStar:
             leaves = np.setdiff1d(np.arange(1, snap.p.shape[0]), snap.parent)
             return int(leaves[np.argmin(snap.cost[leaves])])
         duration = snap.t - snap.t[0]
-        lo = max(self.config.min_duration, 0.0)
-        ok = (duration > 0) & (duration >= lo) & (duration <= self.config.budget)
-        if not ok.any():
+        within = (duration > 0) & (duration <= self.config.budget)
+        if not within.any():
             raise PlanningError(
-                f"no branch lasts between {lo} s and the budget of {self.config.budget} s "
-                f"(branches last {float(duration[1:].min()):.3g} to {float(duration.max()):.3g} s)"
+                f"no branch fits the budget of {self.config.budget} s "
+                f"(the shortest lasts {float(duration[1:].min()):.3g} s)"
             )
+        lo = min(self.config.min_duration, float(duration[within].max()))
+        ok = within & (duration >= lo)
         rate = np.where(ok, -snap.cost / np.where(ok, duration, 1.0), -np.inf)
         return int(np.argmax(rate))
 

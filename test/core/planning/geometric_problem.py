@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imu_ipp_ros.core.planning.belief import Edge, NodeData
+from imu_ipp_ros.core.planning.validity import EdgeVerdict
 from imu_ipp_ros.core.trajectory import Trajectory
 
 Array = NDArray[np.float64]
@@ -19,6 +20,7 @@ class StraightLineModel:
     def __init__(self, reject: str | None = None) -> None:
         self.filter_steps = 0
         self.reject = reject
+        self.calls = 0
 
     def edges(
         self,
@@ -26,9 +28,10 @@ class StraightLineModel:
         goal_p: Array,
         goal_R: Array,
         trajectories: Sequence[Trajectory | None] | None = None,
-        revalidate: Sequence[bool] | None = None,
+        verdicts: Sequence[EdgeVerdict | None] | None = None,
     ) -> list[Edge | str]:
         B = len(starts)
+        self.calls += 1
         if self.reject is not None:
             return [self.reject] * B
         p0 = np.array([node.state.p for node in starts])
