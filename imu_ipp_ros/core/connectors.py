@@ -105,13 +105,13 @@ class BoundaryWeights:
         s: (n,) normalized sample times in [0, 1], first 0, last 1.
         position: (3, n, k_p) maps for displacement orders 0, 1, 2 (k_p boundary values).
         rotation: (2, n, k_r) maps for rotation-vector orders 0, 1.
-        position_var: (3, n) normalized posterior variances per order, or None.
+        position_std: (3, n) normalized posterior standard deviations per order, or None.
     """
 
     s: Array
     position: Array
     rotation: Array
-    position_var: Array | None = None
+    position_std: Array | None = None
 
 
 def _vectors(x: ArrayLike | None, shape: tuple[int, ...], name: str) -> Array:
@@ -363,10 +363,10 @@ class BoundaryConnector(ABC):
             scale = Tg[:, None, None]
             phi, dphi = F[0], F[1] / scale
             stds: dict[str, Array] = {}
-            if W.position_var is not None:
-                std = np.sqrt(np.clip(W.position_var, 0.0, None))
+            if W.position_std is not None:
+                shape = (Tg.size, W.s.size, 3)
                 for o, name in enumerate(("p_std", "v_std", "a_std")):
-                    stds[name] = np.repeat((std[o][None, :] / Tg[:, None] ** o)[..., None], 3, -1)
+                    stds[name] = np.broadcast_to(W.position_std[o][None, :, None] / scale**o, shape)
             group = Trajectory.batch(
                 t0[idx, None] + Tg[:, None] * W.s,
                 p0[idx, None] + P[0],

@@ -258,14 +258,14 @@ class DerivativeGP:
             raise NonFiniteError("prediction times contain NaN or inf")
         tau = (ts - self._t_ref) / self.length_scale
         Ks = _gram(tau, np.full(tau.size, o), self._tau, self._orders, 1.0, self.variance)
-        V = scipy.linalg.solve_triangular(self._chol[0], Ks.T, lower=True)
+        A = scipy.linalg.cho_solve(self._chol, Ks.T).T  # K(t*, t) [K(t, t) + Σ_e]⁻¹, scaled
         out_scale = self.length_scale ** (-o)
-        W = scipy.linalg.cho_solve(self._chol, Ks.T).T * self._obs_scale[None, :] * out_scale
+        W = A * self._obs_scale[None, :] * out_scale
         if diagonal:
             prior_var = se_kernel([0.0], o, [0.0], o, length_scale=1.0, variance=self.variance)
-            return W, (prior_var[0, 0] - np.sum(V * V, axis=0)) * out_scale**2
+            return W, (prior_var[0, 0] - np.einsum("ij,ij->i", A, Ks)) * out_scale**2
         prior = se_kernel(tau, o, tau, o, length_scale=1.0, variance=self.variance)
-        cov = prior - V.T @ V
+        cov = prior - A @ Ks.T
         return W, 0.5 * (cov + cov.T) * out_scale**2
 
     def predict(self, times: ArrayLike, order: int = 0) -> tuple[Array, Array]:
@@ -429,4 +429,5 @@ class GPConnector(BoundaryConnector):
     def _compute_weights(self, s: Array, duration: float) -> BoundaryWeights:
         Wp, var = self._posterior(s, duration, self.gp.position_std, self.position_orders, 3)
         Wr, _ = self._posterior(s, duration, self.gp.rotation_std, self.rotation_orders, 2)
-        return BoundaryWeights(s=s, position=Wp, rotation=Wr, position_var=var)
+        std = np.sqrt(np.clip(var, 0.0, None))  # round-off makes the end variances ~ -1e-17
+        return BoundaryWeights(s=s, position=Wp, rotation=Wr, position_std=std)
