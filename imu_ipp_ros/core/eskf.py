@@ -19,7 +19,7 @@ Jacobian ``G_reset = diag(I, I, I - ½[δθ]×, I, I, I, I - ½[δz]×)`` (Solà
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import scipy.linalg
@@ -34,7 +34,7 @@ from .errors import (
     NonFiniteError,
     TimestampError,
 )
-from .imu import ImuNoise, strapdown_step
+from .imu import ImuNoise, strapdown_translation
 from .sensors import STATE_DIM, Measurement, Sensor
 
 Array = NDArray[np.float64]
@@ -78,6 +78,16 @@ class NominalState:
             value = value.copy()
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+
+
+def _trusted(state: NominalState, **changes: Array) -> NominalState:
+    """``state`` with ``changes`` applied, skipping validation (the filter's own finite results)."""
+    out = object.__new__(NominalState)
+    for f in fields(NominalState):
+        value = changes.get(f.name, getattr(state, f.name))
+        value.setflags(write=False)
+        object.__setattr__(out, f.name, value)
+    return out
 
 
 @dataclass(frozen=True)
@@ -331,10 +341,11 @@ class ESKF:
         G = noise_jacobian(blocks)
         Q = (G * noise_covariance(self.noise, dt)) @ G.T
         P = F @ self._P @ F.T + Q
-        r1, v1, _ = strapdown_step(
-            s.r, s.v, s.R, f0 - s.b_f, w0 - s.b_w, f1 - s.b_f, w1 - s.b_w, dt
-        )
-        self._commit(replace(s, r=r1, v=v1, R=so3.normalize_rotation(blocks.R1)), P)
+        R1 = blocks.R1
+        r1, v1 = strapdown_translation(s.r, s.v, s.R, R1, f0 - s.b_f, f1 - s.b_f, dt)
+        # One Newton-Schulz polar step keeps R1 orthonormal to rounding (the Exp products drift).
+        R1 = R1 @ (1.5 * np.eye(3) - 0.5 * (R1.T @ R1))
+        self._commit(_trusted(s, r=r1, v=v1, R=R1), P)
         self._last = (f1, w1)
         self.t += dt
 

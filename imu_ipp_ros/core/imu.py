@@ -188,13 +188,27 @@ def strapdown_step(
         ``(r', v', R')`` at ``t + dt``.
     """
     dt_arr = np.asarray(dt, dtype=np.float64)
-    dt3 = dt_arr[..., None]
-    R1 = R @ so3.exp(0.5 * (w0 + w1) * dt3)
-    a0 = np.einsum("...ij,...j->...i", R, f0) + GRAVITY_W
-    a1 = np.einsum("...ij,...j->...i", R1, f1) + GRAVITY_W
+    R1 = R @ so3.exp(0.5 * (w0 + w1) * dt_arr[..., None])
+    r1, v1 = strapdown_translation(r, v, R, R1, f0, f1, dt_arr)
+    return r1, v1, R1
+
+
+def strapdown_translation(
+    r: Array, v: Array, R0: Array, R1: Array, f0: Array, f1: Array, dt: float | Array
+) -> tuple[Array, Array]:
+    """Position and velocity part of :func:`strapdown_step` given both orientations.
+
+    The world acceleration ``a = R f + g`` is taken linear in time between its values at the ends.
+
+    Returns:
+        ``(r', v')``, (..., 3) each.
+    """
+    dt3 = np.asarray(dt, dtype=np.float64)[..., None]
+    a0 = (R0 @ f0[..., None])[..., 0] + GRAVITY_W
+    a1 = (R1 @ f1[..., None])[..., 0] + GRAVITY_W
     v1 = v + 0.5 * (a0 + a1) * dt3
     r1 = r + v * dt3 + (a0 / 3.0 + a1 / 6.0) * dt3 * dt3
-    return r1, v1, R1
+    return r1, v1
 
 
 def integrate_imu(
