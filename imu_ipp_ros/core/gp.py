@@ -186,12 +186,11 @@ class DerivativeGP:
         """
         t, o, noise = _observations(times, orders, noise_std)
         ell = self.length_scale
-        self._t_ref = float(t.min())
-        self._tau = (t - self._t_ref) / ell
-        self._orders = o
-        self._obs_scale = ell**o
-        G = _gram(self._tau, o, self._tau, o, 1.0, self.variance)
-        G[np.diag_indices_from(G)] += (noise * self._obs_scale) ** 2
+        t_ref = float(t.min())
+        tau = (t - t_ref) / ell
+        obs_scale = ell**o
+        G = _gram(tau, o, tau, o, 1.0, self.variance)
+        G[np.diag_indices_from(G)] += (noise * obs_scale) ** 2
         eig = np.linalg.eigvalsh(G)
         lam_min, lam_max = float(eig[0]), float(eig[-1])
         C = self.max_condition
@@ -215,9 +214,11 @@ class DerivativeGP:
                 stacklevel=2,
             )
             G[np.diag_indices_from(G)] += jitter
+        self._chol = scipy.linalg.cho_factor(G, lower=True)
+        # Only a successful factorization replaces the previous conditioning.
         self.jitter = jitter / self.variance
         self.condition_number = (lam_max + jitter) / (lam_min + jitter)
-        self._chol = scipy.linalg.cho_factor(G, lower=True)
+        self._t_ref, self._tau, self._orders, self._obs_scale = t_ref, tau, o, obs_scale
         self._values = None
 
     def fit(
