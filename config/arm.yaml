@@ -75,9 +75,13 @@ joint_trajectory:
   # A branch flip of the IK moves some joint by >= 1 rad; one 50 ms sample at pi rad/s moves it at
   # most 0.16 rad. 0.5 rad separates the two with margin for slower sampling.
   max_jump: 0.5
-  # Configurations checked between consecutive samples (on the quintic joint spline the driver
-  # follows): 4 sub-steps of a 50 ms sample at pi rad/s are <= 0.04 rad apart (<= 4 cm at the tool).
+  # Points per interval where the quintic joint spline the driver follows is checked against the
+  # position, speed and acceleration limits (cheap, vectorized): 4 catch overshoot between samples.
   substeps: 4
+  # Collision checks along that spline are at most 0.05 rad apart in every joint: with the 0.85 m
+  # reach that is <= ~4 cm of tool motion, and with the 1 cm margin an obstacle thinner than that
+  # between two checks is not a concern for this cell. Slow intervals need no extra checks.
+  collision_step: 0.05
   # The planner's edges are judged at their planned timing (the forecast depends on it), so limits
   # reject instead of retiming; the executed branch is retimed by the caller when asked.
   retime: false

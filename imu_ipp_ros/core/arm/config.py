@@ -151,7 +151,9 @@ class JointTrajectoryConfig:
 
     Attributes:
         max_jump: Largest allowed change of any joint between consecutive samples [rad].
-        substeps: Interpolated configurations checked between consecutive samples (>= 1).
+        substeps: Points per interval where the joint spline's limits are checked (>= 1).
+        collision_step: Largest joint step between consecutive collision-checked configurations
+            along the joint spline [rad] (extra checks only where the arm moves more).
         retime: Slow the trajectory down (uniform time scaling) instead of rejecting it when
             velocity or acceleration limits are exceeded.
         max_time_scale: Largest allowed slow-down factor when retiming (>= 1).
@@ -160,6 +162,7 @@ class JointTrajectoryConfig:
 
     max_jump: float = 0.5
     substeps: int = 4
+    collision_step: float = 0.05
     retime: bool = False
     max_time_scale: float = 3.0
     singular_cond: float = 1e6
@@ -173,6 +176,11 @@ class JointTrajectoryConfig:
                 f"joint_trajectory.substeps must be an integer >= 1, got {self.substeps!r}"
             )
         object.__setattr__(self, "substeps", int(self.substeps))
+        object.__setattr__(
+            self,
+            "collision_step",
+            _positive(self.collision_step, "joint_trajectory.collision_step", "[rad]"),
+        )
         object.__setattr__(self, "retime", bool(self.retime))
         scale = float(self.max_time_scale)
         if not np.isfinite(scale) or scale < 1.0:

@@ -10,7 +10,8 @@ first is seeded by ``q_start``). Joint rates come from the IMU Jacobian, not fro
 quintic joint spline through (q, qdot, qddot) at both ends (what ``scaled_joint_trajectory_controller``
 does with positions, velocities and accelerations), so the checks run on that spline at ``substeps``
 points per interval: position limits, speed and acceleration limits, and collisions. Cheap checks run
-first: ik, joint_limit, jump, singularity, velocity, acceleration, then collision.
+first (ik, joint_limit, jump, singularity, the spline's joint_limit, velocity / acceleration) and the
+collision checks, the expensive part, last.
 
 Velocity and acceleration violations are either rejected or removed by uniform time scaling
 ``t -> s t`` (``qdot / s``, ``qddot / s^2``), which keeps the joint path and the spline's shape.
@@ -105,64 +106,102 @@ class JointTrajectory:
         return float(self.times[-1])
 
 
-def quintic_spline(
-    q: Array, qd: Array, qdd: Array, t: Array, s: Array
+def spline_points(
+    q: Array, qd: Array, qdd: Array, t: Array, k: NDArray[np.int_], s: Array
 ) -> tuple[Array, Array, Array]:
-    """The quintic Hermite spline through (q, qdot, qddot) samples, at fractions ``s`` of each interval.
+    """The quintic Hermite spline through (q, qdot, qddot) samples, in interval ``k`` at fraction ``s``.
 
     Args:
         q, qd, qdd: Samples (N, D) [rad], [rad/s], [rad/s^2].
         t: Sample times (N,) [s].
-        s: Fractions in [0, 1] (S,) of every interval.
+        k: Interval indices in [0, N - 2], (M,).
+        s: Fractions in [0, 1] of those intervals, (M,).
 
     Returns:
-        Positions, velocities, accelerations, each (N - 1, S, D).
+        Positions, velocities, accelerations, each (M, D).
     """
-    h = np.diff(t)[:, None, None]
+    h = (t[k + 1] - t[k])[:, None]
     coef = np.stack(
-        [q[:-1], h[:, 0] * qd[:-1], h[:, 0] ** 2 * qdd[:-1], q[1:], h[:, 0] * qd[1:],
-         h[:, 0] ** 2 * qdd[1:]],
-        axis=1,
-    )  # fmt: skip
-    poly = np.einsum("bp,nbd->npd", _QUINTIC, coef)  # (N-1, 6 powers, D)
-    sp = s[:, None] ** _POWERS  # (S, 6)
-    dsp = np.where(_POWERS > 0, _POWERS * s[:, None] ** np.maximum(_POWERS - 1, 0), 0.0)
-    ddsp = np.where(
-        _POWERS > 1, _POWERS * (_POWERS - 1) * s[:, None] ** np.maximum(_POWERS - 2, 0), 0.0
-    )
-    x = np.einsum("sp,npd->nsd", sp, poly)
-    dx = np.einsum("sp,npd->nsd", dsp, poly) / h
-    ddx = np.einsum("sp,npd->nsd", ddsp, poly) / h**2
-    return x, dx, ddx
+        [q[k], h * qd[k], h**2 * qdd[k], q[k + 1], h * qd[k + 1], h**2 * qdd[k + 1]], axis=1
+    )  # (M, 6 basis, D)
+    sp = s[:, None] ** _POWERS  # (M, 6 powers)
+    dsp = _POWERS * s[:, None] ** np.maximum(_POWERS - 1, 0)
+    ddsp = _POWERS * (_POWERS - 1) * s[:, None] ** np.maximum(_POWERS - 2, 0)
+    x, dx, ddx = (np.einsum("mp,bp,mbd->md", w, _QUINTIC, coef) for w in (sp, dsp, ddsp))
+    return x, dx / h, ddx / h**2
 
 
-def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array) -> Array:
-    """IK of every sample, each nearest the previous configuration; (N, 6) [rad]."""
+def quintic_spline(
+    q: Array, qd: Array, qdd: Array, t: Array, s: Array
+) -> tuple[Array, Array, Array]:
+    """:func:`spline_points` at the same fractions ``s`` (S,) of every interval; each (N - 1, S, D)."""
+    n_int, n_s = len(t) - 1, len(s)
+    k = np.repeat(np.arange(n_int), n_s)
+    out = spline_points(q, qd, qdd, t, k, np.tile(s, n_int))
+    return tuple(x.reshape(n_int, n_s, -1) for x in out)  # type: ignore[return-value]
+
+
+def _nearest_branch(
+    ur5: UR5, q_branches: Array, valid: NDArray[np.bool_], ref: Array, i: int
+) -> Array:
+    """The valid in-limits branch of one sample nearest ``ref``, in its nearest representation."""
+    q, inside = ur5.nearest_representation(q_branches, ref)
+    ok = valid & inside
+    if not ok.any():
+        raise JointTrajectoryError(
+            "joint_limit", i, "every IK solution of the pose violates the joint limits"
+        )
+    dist = np.where(ok, np.linalg.norm(np.where(ok[:, None], q - ref, 0.0), axis=1), np.inf)
+    return q[int(np.argmin(dist))]
+
+
+def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float) -> Array:
+    """IK of every sample, following the branch nearest ``q_ref`` at the first sample; (N, 6).
+
+    The chosen branch is unwrapped along time in one vectorized pass (each step taken modulo 2 pi
+    to its nearest representation). Where it stops existing or steps by more than ``max_jump``
+    (two branches meeting at a singularity), the rest is chosen sample by sample, each the branch
+    nearest the previous configuration.
+    """
     T = np.zeros((len(traj), 4, 4))
     T[:, :3, :3] = traj.R
     T[:, :3, 3] = traj.p
     T[:, 3, 3] = 1.0
     sols = ur5.ik_branches(T, q_ref[5])
-    out = np.empty((len(traj), 6))
-    prev = q_ref
-    for i in range(len(traj)):
-        if not sols.valid[i].any():
-            raise JointTrajectoryError(
-                "ik",
-                i,
-                f"IMU pose at {traj.p[i].round(4).tolist()} m is {sols.violation[i]:.4f} m "
-                "outside the UR5 workspace",
-            )
-        q, inside = ur5.nearest_representation(sols.q[i], prev)
-        ok = sols.valid[i] & inside
-        if not ok.any():
-            raise JointTrajectoryError(
-                "joint_limit", i, "every IK solution of the pose violates the joint limits"
-            )
-        dist = np.where(ok, np.linalg.norm(np.where(ok[:, None], q - prev, 0.0), axis=1), np.inf)
-        prev = q[int(np.argmin(dist))]
-        out[i] = prev
-    return out
+    missing = ~sols.valid.any(axis=1)
+    if missing.any():
+        i = int(np.argmax(missing))
+        raise JointTrajectoryError(
+            "ik",
+            i,
+            f"IMU pose at {traj.p[i].round(4).tolist()} m is {sols.violation[i]:.4f} m "
+            "outside the UR5 workspace",
+        )
+    first = _nearest_branch(ur5, sols.q[0], sols.valid[0], q_ref, 0)
+    branch = int(np.nanargmin(np.abs(_wrap(sols.q[0] - first)).sum(axis=1)))
+    raw = sols.q[:, branch]
+    steps = _wrap(np.diff(raw, axis=0))
+    Q = first + np.vstack([np.zeros((1, 6)), np.cumsum(steps, axis=0)])
+    bad = ~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1, initial=0.0) > max_jump)
+    start = int(np.argmax(bad)) + 1 if bad.any() else len(traj)
+    for i in range(start, len(traj)):
+        Q[i] = _nearest_branch(ur5, sols.q[i], sols.valid[i], Q[i - 1], i)
+    outside = (ur5.lower > Q) | (ur5.upper < Q)
+    if outside.any():
+        i = int(np.argmax(outside.any(axis=1)))
+        j = int(np.argmax(outside[i]))
+        raise JointTrajectoryError(
+            "joint_limit",
+            i,
+            f"{ur5.joint_names[j]} reaches {Q[i, j]:.3f} rad, outside "
+            f"[{ur5.lower[j]:.3f}, {ur5.upper[j]:.3f}]",
+        )
+    return Q
+
+
+def _wrap(x: Array) -> Array:
+    """Angles wrapped into (-pi, pi]."""
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def _joint_rates(ur5: UR5, traj: Trajectory, Q: Array, singular_cond: float) -> tuple[Array, Array]:
@@ -176,18 +215,46 @@ def _joint_rates(ur5: UR5, traj: Trajectory, Q: Array, singular_cond: float) -> 
         omega_dot = np.zeros((1, 3))
     twist = np.concatenate([traj.v, np.einsum("nij,nj->ni", traj.R, traj.omega)], axis=1)
     accel = np.concatenate([traj.a, np.einsum("nij,nj->ni", traj.R, omega_dot)], axis=1)
-    qd = np.empty((n, 6))
-    qdd = np.empty((n, 6))
-    for i in range(n):
-        J = ur5.jacobian(Q[i])
-        cond = np.linalg.cond(J)
-        if not cond < singular_cond:
-            raise JointTrajectoryError(
-                "singularity", i, f"Jacobian condition number {cond:.3g} >= {singular_cond:.3g}"
-            )
-        qd[i] = np.linalg.solve(J, twist[i])
-        qdd[i] = np.linalg.solve(J, accel[i] - ur5.acceleration_drift(Q[i], qd[i]))
+    J = ur5.jacobians(Q)
+    sv = np.linalg.svd(J, compute_uv=False)
+    with np.errstate(divide="ignore"):
+        cond = sv[:, 0] / sv[:, -1]
+    singular = ~(cond < singular_cond)
+    if singular.any():
+        i = int(np.argmax(singular))
+        raise JointTrajectoryError(
+            "singularity", i, f"Jacobian condition number {cond[i]:.3g} >= {singular_cond:.3g}"
+        )
+    qd = np.asarray(np.linalg.solve(J, twist[..., None])[..., 0], dtype=np.float64)
+    rhs = accel - ur5.acceleration_drifts(Q, qd)
+    qdd = np.asarray(np.linalg.solve(J, rhs[..., None])[..., 0], dtype=np.float64)
     return qd, qdd
+
+
+def _collision_checkpoints(
+    Q: Array, qd: Array, qdd: Array, t: Array, xs: Array, step: float
+) -> tuple[Array, Array]:
+    """Configurations to collision-check, in time order: keys ``interval + fraction`` (M,), q (M, 6).
+
+    Every sample, plus points on the joint spline of each interval so that consecutive checked
+    configurations are at most about ``step`` apart in every joint. An interval's joint travel is
+    measured along the spline through its substep points ``xs`` (N - 1, S, 6), so a motion that
+    leaves and comes back between two samples is checked too; one where the arm barely moves is not.
+    """
+    keys = np.arange(len(Q), dtype=np.float64)
+    if len(Q) < 2:
+        return keys, Q
+    path = np.concatenate([Q[:-1, None], xs, Q[1:, None]], axis=1)
+    travel = np.abs(np.diff(path, axis=1)).sum(axis=1).max(axis=1)
+    m = np.maximum(np.ceil(travel / step).astype(int) - 1, 0)
+    if m.sum() == 0:
+        return keys, Q
+    k = np.repeat(np.arange(len(m)), m)
+    s = (np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m) + 1) / (m[k] + 1)
+    x, _, _ = spline_points(Q, qd, qdd, t, k, s)
+    all_keys = np.concatenate([keys, k + s])
+    order = np.argsort(all_keys, kind="stable")
+    return all_keys[order], np.vstack([Q, x])[order]
 
 
 def _time_scale(ratio_v: float, ratio_a: float, config: JointTrajectoryConfig) -> float:
@@ -235,7 +302,7 @@ def to_joint_trajectory(
     ref = ur5.home if q_start is None else np.asarray(q_start, dtype=np.float64)
     if ref.shape != (6,) or not np.all(np.isfinite(ref)):
         raise InputError(f"q_start must be 6 finite joint angles [rad], got {q_start!r}")
-    Q = _select_branches(ur5, traj, ref)
+    Q = _select_branches(ur5, traj, ref, cfg.max_jump)
     steps = np.abs(np.diff(np.vstack([ref[None], Q]) if q_start is not None else Q, axis=0))
     if steps.size and steps.max() > cfg.max_jump:
         k = int(np.argmax(steps.max(axis=1)))
@@ -257,23 +324,22 @@ def to_joint_trajectory(
             raise JointTrajectoryError(
                 "joint_limit", k, "the joint spline leaves the joint limits between samples"
             )
-        dense = np.vstack([np.concatenate([Q[:-1, None, :], xs], axis=1).reshape(-1, 6), Q[-1:]])
         dense_qd = np.vstack([dxs.reshape(-1, 6), qd])
         dense_qdd = np.vstack([ddxs.reshape(-1, 6), qdd])
     else:
-        dense, dense_qd, dense_qdd = Q, qd, qdd
+        xs = np.zeros((0, cfg.substeps, 6))
+        dense_qd, dense_qdd = qd, qdd
     # The samples are the spline's knots, so these maxima cover the whole executed motion.
     ratio_v = float(np.max(np.abs(dense_qd) / ur5.velocity_limit))
     ratio_a = float(np.max(np.abs(dense_qdd) / ur5.acceleration_limit))
     scale = _time_scale(ratio_v, ratio_a, cfg)
-    per_interval = cfg.substeps + 1
-    for j, q in enumerate(dense):
-        if ur5.in_collision(q):
-            raise JointTrajectoryError(
-                "collision",
-                j // per_interval,
-                f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}",
-            )
+    keys, checkpoints = _collision_checkpoints(Q, qd, qdd, t, xs, cfg.collision_step)
+    hit = ur5.first_collision(checkpoints)
+    if hit is not None:
+        q = checkpoints[hit]
+        raise JointTrajectoryError(
+            "collision", int(keys[hit]), f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}"
+        )
     return JointTrajectory(
         times=t * scale,
         positions=Q,

@@ -7,6 +7,13 @@ transform, ``T_W_imu(q) = T_W_tool0(q) T_tool0_imu``; it is added to the Pinocch
 operational frame ``imu`` (and the camera as ``camera``), so Pinocchio gives its placement and
 Jacobian directly.
 
+Collision geometry: the URDF's collision meshes replaced by their convex hulls (coal, qhull), which
+contain the meshes (conservative) and make a full check of all pairs a few tens of microseconds;
+the sensor payload box on the flange; the environment obstacles (``obstacles``). The SRDF's
+disabled pairs (adjacent links) are dropped with ``pin.removeCollisionPairs``, as are pairs that
+cannot change (two bodies on the same joint, a fixed link against a fixed obstacle). Every pair gets
+the configured security margin.
+
 IK is the closed-form UR solution (``ur_ik``: all eight branches), mapped to the joint
 representation nearest the seed inside the limits, filtered for collisions and checked with
 Pinocchio's forward kinematics. Closed form rather than damped least squares: it finds every
@@ -80,6 +87,15 @@ def _joint_vector(q: ArrayLike, name: str = "q") -> Array:
         raise InputError(f"{name} must have shape (6,) [rad], got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} has a NaN or inf: {arr.tolist()}")
+    return arr
+
+
+def _configurations(Q: ArrayLike, name: str = "Q") -> Array:
+    arr = np.asarray(Q, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 6:
+        raise InputError(f"{name} must have shape (N, 6) [rad], got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} has a NaN or inf")
     return arr
 
 
@@ -295,8 +311,34 @@ class UR5:
 
     def fk_many(self, Q: ArrayLike) -> Array:
         """IMU poses for a batch of configurations, (N, 6) [rad] -> (N, 4, 4)."""
-        Qa = np.asarray(Q, dtype=np.float64).reshape(-1, 6)
-        return np.stack([self.fk(q) for q in Qa]) if len(Qa) else np.zeros((0, 4, 4))
+        Qa = _configurations(Q)
+        out = np.empty((len(Qa), 4, 4))
+        for i, q in enumerate(Qa):
+            pin.forwardKinematics(self.model, self.data, q)
+            out[i] = pin.updateFramePlacement(self.model, self.data, self._imu).homogeneous
+        return out
+
+    def jacobians(self, Q: ArrayLike) -> Array:
+        """:meth:`jacobian` for a batch of configurations, (N, 6) -> (N, 6, 6)."""
+        Qa = _configurations(Q)
+        out = np.empty((len(Qa), 6, 6))
+        for i, q in enumerate(Qa):
+            out[i] = pin.computeFrameJacobian(
+                self.model, self.data, q, self._imu, pin.LOCAL_WORLD_ALIGNED
+            )
+        return out
+
+    def acceleration_drifts(self, Q: ArrayLike, Qdot: ArrayLike) -> Array:
+        """:meth:`acceleration_drift` for a batch, (N, 6) and (N, 6) -> (N, 6)."""
+        Qa, Qd = _configurations(Q), _configurations(Qdot, "Qdot")
+        out = np.empty((len(Qa), 6))
+        zero = np.zeros(6)
+        for i in range(len(Qa)):
+            pin.forwardKinematics(self.model, self.data, Qa[i], Qd[i], zero)
+            out[i] = pin.getFrameClassicalAcceleration(
+                self.model, self.data, self._imu, pin.LOCAL_WORLD_ALIGNED
+            ).vector
+        return out
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Jacobian of the IMU frame, ``[v_W; omega_W] = J(q) qdot``, (6, 6).
@@ -440,8 +482,22 @@ class UR5:
 
     def in_collision_many(self, Q: ArrayLike) -> NDArray[np.bool_]:
         """Collision flags for a batch of configurations (N, 6) -> (N,)."""
-        Qa = np.asarray(Q, dtype=np.float64).reshape(-1, 6)
-        return np.fromiter((self.in_collision(q) for q in Qa), dtype=bool, count=len(Qa))
+        Qa = _configurations(Q)
+        args = (self.model, self.data, self.geom, self.geom_data)
+        return np.fromiter(
+            (pin.computeCollisions(*args, q, True) for q in Qa), dtype=bool, count=len(Qa)
+        )
+
+    def first_collision(self, Q: ArrayLike) -> int | None:
+        """Index of the first colliding configuration of a batch (N, 6), ``None`` when all are free.
+
+        Stops at the first hit, so a rejected path costs only the checks up to its collision.
+        """
+        args = (self.model, self.data, self.geom, self.geom_data)
+        for i, q in enumerate(_configurations(Q)):
+            if pin.computeCollisions(*args, q, True):
+                return i
+        return None
 
     def colliding_pairs(self, q: ArrayLike) -> list[tuple[str, str]]:
         """Names of every pair of geometries in collision at ``q`` (empty when free)."""

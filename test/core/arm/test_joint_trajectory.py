@@ -167,3 +167,18 @@ def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: JointMotion) -> 
         JointTrajectoryConfig(max_jump=-0.1)
     with pytest.raises(ConfigError, match=r"joint_trajectory\.max_time_scale must be >= 1"):
         JointTrajectoryConfig(max_time_scale=0.5)
+
+
+def test_collision_between_samples_is_caught_on_the_joint_spline(
+    arm: UR5, motion: JointMotion
+) -> None:
+    """Two free samples whose joint spline dips the tool into the table are rejected for collision,
+    and only because of the dense checks (a huge collision_step lets the edge through)."""
+    dip = JointMotion(arm, motion.q0, np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0]), np.full(6, 1.0))
+    t = np.array([0.0, np.pi])
+    assert not arm.in_collision_many(dip.q(t)).any()
+    traj = dip.trajectory(t)
+    with pytest.raises(JointTrajectoryError, match=r"collision at sample 0: .*table"):
+        to_joint_trajectory(arm, traj, motion.q0)
+    sparse = JointTrajectoryConfig(collision_step=100.0)
+    assert len(to_joint_trajectory(arm, traj, motion.q0, sparse)) == 2
