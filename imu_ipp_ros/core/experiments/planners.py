@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import ExperimentError
 from ..forecast import Forecaster
 from ..planning.belief import BeliefEdgeModel, NodeData
 from ..planning.greedy import plan_greedy
@@ -37,6 +38,8 @@ def information_planner(
     """The greedy or RRT* planner of ``spec``, scoring edges with ``spec.cost_mode``."""
     from .simulate import filter_noise, make_connector, range_sensor
 
+    if spec.cost_mode is None:
+        raise ExperimentError(f"an informative planner needs a cost mode, got {spec}")
     cost = dataclasses.replace(config.cost, mode=spec.cost_mode)
     model = BeliefEdgeModel(
         make_connector(spec.connector, config),

@@ -84,17 +84,39 @@ def execute_task(task: RunTask) -> dict[str, Any]:
 
 
 class SerialExecutor(cf.Executor):
-    """Runs each submitted call at once in this process (``--workers 1``: no process start-up)."""
+    """In-process execution for ``--workers 1`` (no process start-up).
+
+    :func:`run_study` runs the tasks one at a time on it (through :func:`_completed`), so each result
+    is streamed to disk as soon as it exists, as with a pool; :meth:`submit` (the ``Executor``
+    protocol) runs a call at once.
+    """
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
         future: cf.Future[Any] = cf.Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except BaseException as err:
-            if isinstance(err, KeyboardInterrupt | SystemExit):
-                raise
-            future.set_exception(err)
+        future.set_result(fn(*args, **kwargs))
         return future
+
+
+def _completed(
+    executor: cf.Executor, task_fn: Callable[[RunTask], dict[str, Any]], tasks: Sequence[RunTask]
+) -> Iterator[tuple[RunTask, cf.Future[Any]]]:
+    """Yield ``(task, finished future)`` as runs finish; pending runs are cancelled on exit."""
+    if isinstance(executor, SerialExecutor):
+        for task in tasks:
+            future: cf.Future[Any] = cf.Future()
+            try:
+                future.set_result(task_fn(task))
+            except Exception as err:
+                future.set_exception(err)
+            yield task, future
+        return
+    futures = {executor.submit(task_fn, task): task for task in tasks}
+    try:
+        for done in cf.as_completed(futures):
+            yield futures[done], done
+    finally:
+        for pending in futures:
+            pending.cancel()
 
 
 @contextlib.contextmanager
@@ -332,13 +354,11 @@ def run_study(
     started = time.perf_counter()
     runs_path = out / RUNS_FILE
     summary_path = out / SUMMARY_FILE
-    futures = {executor.submit(task_fn, task): task for task in tasks}
     last_write = time.perf_counter()
     bar = tqdm(total=total, initial=total - len(tasks), desc=experiment, disable=not progress)
     try:
         with runs_path.open("a") as sink:
-            for future in cf.as_completed(futures):
-                task = futures[future]
+            for task, future in _completed(executor, task_fn, tasks):
                 try:
                     record = future.result()
                 except Exception as err:
@@ -356,8 +376,6 @@ def run_study(
                     last_write = time.perf_counter()
     finally:
         bar.close()
-        for future in futures:
-            future.cancel()
         summary = build_summary(experiment, config, seed, records)
         _write_json(summary_path, summary)
     ordered = sorted(

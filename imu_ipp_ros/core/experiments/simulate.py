@@ -400,7 +400,7 @@ def simulate_run(
     Raises:
         ExperimentError: for an unknown method; estimation errors of the filter propagate.
     """
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     plan = make_planner(config, method, seed, run_index)
     noise = draw_run_noise(config, seed, run_index)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
@@ -434,4 +434,5 @@ def simulate_run(
     if run_index == 0:
         record["accel_profile"] = {"t": flown.t[keep].tolist(), "a": accel.tolist()}
     record["wall_s"] = time.perf_counter() - started
+    record["cpu_s"] = time.process_time() - cpu_started
     return record
