@@ -29,6 +29,7 @@ from imu_ipp_ros.core.trajectory import Trajectory
 
 from .config import JointTrajectoryConfig
 from .ur5 import UR5
+from .ur_ik import wrap_angle
 
 Array = NDArray[np.float64]
 
@@ -49,6 +50,9 @@ _QUINTIC = np.array(
     dtype=np.float64,
 )
 _POWERS = np.arange(6)
+# Largest entry-wise disagreement between Pinocchio FK of an IK solution and its target pose; the
+# closed form is exact to ~1e-11, the sampled rotations are orthonormal to ~1e-9 (Trajectory checks).
+_IK_CHECK_TOL = 1e-7
 
 
 class JointTrajectoryError(KinematicsError):
@@ -178,14 +182,25 @@ def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float) 
             "outside the UR5 workspace",
         )
     first = _nearest_branch(ur5, sols.q[0], sols.valid[0], q_ref, 0)
-    branch = int(np.nanargmin(np.abs(_wrap(sols.q[0] - first)).sum(axis=1)))
+    branch = int(np.nanargmin(np.abs(wrap_angle(sols.q[0] - first)).sum(axis=1)))
     raw = sols.q[:, branch]
-    steps = _wrap(np.diff(raw, axis=0))
+    steps = wrap_angle(np.diff(raw, axis=0))
     Q = first + np.vstack([np.zeros((1, 6)), np.cumsum(steps, axis=0)])
     bad = ~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1, initial=0.0) > max_jump)
     start = int(np.argmax(bad)) + 1 if bad.any() else len(traj)
     for i in range(start, len(traj)):
         Q[i] = _nearest_branch(ur5, sols.q[i], sols.valid[i], Q[i - 1], i)
+    # The closed form checked against Pinocchio's FK (model and DH parameters must agree).
+    T_fk = ur5.fk_many(Q)
+    err = np.maximum(
+        np.abs(T_fk[:, :3, 3] - traj.p).max(axis=1),
+        np.abs(T_fk[:, :3, :3] - traj.R).max(axis=(1, 2)),
+    )
+    if err.max() > _IK_CHECK_TOL:
+        i = int(np.argmax(err))
+        raise JointTrajectoryError(
+            "ik", i, f"closed-form IK disagrees with Pinocchio FK by {err[i]:.3g} at q = {Q[i]}"
+        )
     outside = (ur5.lower > Q) | (ur5.upper < Q)
     if outside.any():
         i = int(np.argmax(outside.any(axis=1)))
@@ -197,11 +212,6 @@ def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float) 
             f"[{ur5.lower[j]:.3f}, {ur5.upper[j]:.3f}]",
         )
     return Q
-
-
-def _wrap(x: Array) -> Array:
-    """Angles wrapped into (-pi, pi]."""
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def _joint_rates(ur5: UR5, traj: Trajectory, Q: Array, singular_cond: float) -> tuple[Array, Array]:

@@ -387,7 +387,7 @@ class UR5:
             if it fits.
         """
         delta = q_branches - q_ref
-        q = q_ref + (np.pi - np.mod(np.pi - delta, 2.0 * np.pi))
+        q = q_ref + ur_ik.wrap_angle(delta)
         lo, hi = self.lower, self.upper
         alt = q - 2.0 * np.pi * np.sign(q - q_ref)
         q = np.where(((q < lo) | (q > hi)) & (alt >= lo) & (alt <= hi), alt, q)

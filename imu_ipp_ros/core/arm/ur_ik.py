@@ -53,7 +53,7 @@ class IKSolutions:
     violation: Array
 
 
-def _wrap(x: Array) -> Array:
+def wrap_angle(x: Array) -> Array:
     """Angles wrapped into (-pi, pi]."""
     return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
@@ -146,7 +146,7 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     q[..., 4] = q5[..., None]
     q[..., 5] = q6[..., None]
     valid = np.repeat(ok3[..., None], 2, axis=3).reshape(n, 8)
-    q = np.where(valid[..., None], _wrap(q.reshape(n, 8, 6)), np.nan)
+    q = np.where(valid[..., None], wrap_angle(q.reshape(n, 8, 6)), np.nan)
     violation = np.maximum(0.0, np.maximum(np.maximum(v_cyl, v_wrist), v_reach))
     violation = np.where(np.isfinite(v_elbow), np.maximum(violation, v_elbow), violation)
     violation = np.where(valid.any(axis=1), 0.0, np.maximum(violation, 0.0))

@@ -172,6 +172,8 @@ def test_collision_check_flags_the_table_self_contact_and_passes_home(arm: UR5) 
     folded = np.array([0.0, -1.57, 3.1, 0.0, 0.0, 0.0])
     assert arm.in_collision(folded)
     assert any("table" not in pair for pair in arm.colliding_pairs(folded))
+    assert arm.first_collision(np.stack([arm.home, arm.home, into_table, folded])) == 2
+    assert arm.first_collision(np.stack([arm.home, arm.home])) is None
 
 
 def test_limits_are_the_ur5_values(arm: UR5) -> None:
