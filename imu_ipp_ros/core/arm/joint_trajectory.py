@@ -50,9 +50,10 @@ _QUINTIC = np.array(
     dtype=np.float64,
 )
 _POWERS = np.arange(6)
-# Largest entry-wise disagreement between Pinocchio FK of an IK solution and its target pose; the
-# closed form is exact to ~1e-11, the sampled rotations are orthonormal to ~1e-9 (Trajectory checks).
-_IK_CHECK_TOL = 1e-7
+# Largest entry-wise disagreement between Pinocchio FK of an IK solution and its target pose [m] or
+# [-]: the closed form is exact to ~1e-11, but a Trajectory's rotations are only checked to be
+# orthonormal within 1e-6, and IK returns the nearest proper rotation.
+_IK_CHECK_TOL = 5e-6
 
 
 class JointTrajectoryError(KinematicsError):
