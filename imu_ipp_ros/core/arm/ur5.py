@@ -118,6 +118,23 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def _add_payload(
+    geom: pin.GeometryModel, payload: Box, wrist3: int, tool0: int, T_joint_tool0: pin.SE3,
+    links: list[int],
+) -> int:  # fmt: skip
+    """Add the sensor box on the flange, paired with every link not on the wrist-3 joint."""
+    shape, T = payload.geometry()
+    pid = int(
+        geom.addGeometryObject(
+            pin.GeometryObject("payload", wrist3, tool0, T_joint_tool0 * pin.SE3(T), shape)
+        )
+    )
+    for i in links:
+        if geom.geometryObjects[i].parentJoint < wrist3:
+            geom.addCollisionPair(pin.CollisionPair(i, pid))
+    return pid
+
+
 class UR5:
     """The UR5 with the IMU mounted on its flange.
 
@@ -215,28 +232,45 @@ class UR5:
         pin.removeCollisionPairs(model, geom, str(srdf))
         links = list(range(geom.ngeoms))
         if self.config.payload is not None:
-            shape, T = self.config.payload.geometry()
-            pid = geom.addGeometryObject(
-                pin.GeometryObject("payload", wrist3, tool0, T_joint_tool0 * pin.SE3(T), shape)
-            )
-            for i in links:
-                if geom.geometryObjects[i].parentJoint < wrist3:
-                    geom.addCollisionPair(pin.CollisionPair(i, pid))
-            links.append(pid)
-        for obstacle in self.config.obstacles:
-            shape, T = obstacle.geometry()
-            oid = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, pin.SE3(T), shape))
-            for i in links:
-                link = model.frames[geom.geometryObjects[i].parentFrame].name
-                if link not in obstacle.ignore_links and geom.geometryObjects[i].parentJoint > 0:
-                    geom.addCollisionPair(pin.CollisionPair(i, oid))
+            payload = self.config.payload
+            links.append(_add_payload(geom, payload, wrist3, tool0, T_joint_tool0, links))
+        self._add_obstacles(model, geom, links)
         self.model = model
         self.data = model.createData()
         self.geom = geom
         self.geom_data = pin.GeometryData(geom)
         for request in self.geom_data.collisionRequests:
             request.security_margin = self.config.collision_margin
+        if self.in_collision(self.config.home):
+            raise ConfigError(
+                f"home {self.config.home.tolist()} is in collision: "
+                f"{self.colliding_pairs(self.config.home)}"
+            )
         self._fingerprint = self._hash(urdf, srdf)
+
+    def _add_obstacles(self, model: pin.Model, geom: pin.GeometryModel, links: list[int]) -> None:
+        """Add the obstacles, each paired with every moving body not in its ``ignore_links``."""
+        # Moving bodies by the names ignore_links uses: the URDF link, or "payload".
+        bodies = {
+            i: "payload" if geom.geometryObjects[i].name == "payload"
+            else model.frames[geom.geometryObjects[i].parentFrame].name
+            for i in links
+            if geom.geometryObjects[i].parentJoint > 0
+        }  # fmt: skip
+        known = {model.frames[geom.geometryObjects[i].parentFrame].name for i in links}
+        known |= set(bodies.values())
+        for obstacle in self.config.obstacles:
+            unknown = sorted(set(obstacle.ignore_links) - known)
+            if unknown:
+                raise ConfigError(
+                    f"obstacles.{obstacle.name}.ignore_links has unknown links {unknown}; "
+                    f"links with collision geometry: {sorted(known)}"
+                )
+            shape, T = obstacle.geometry()
+            oid = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, pin.SE3(T), shape))
+            for i, body in bodies.items():
+                if body not in obstacle.ignore_links:
+                    geom.addCollisionPair(pin.CollisionPair(i, oid))
 
     def _hash(self, urdf: Path, srdf: Path) -> str:
         h = hashlib.sha256()

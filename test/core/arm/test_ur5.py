@@ -265,3 +265,24 @@ def test_arm_with_configured_obstacles_keeps_home_free_and_cache_key_tracks_conf
     )
     assert not a.in_collision(a.home)
     assert a.fingerprint != moved.fingerprint
+
+
+def test_bad_ignore_links_and_colliding_home_are_config_errors(settings: ArmSettings) -> None:
+    """A misspelt link in ignore_links and a home inside an obstacle are refused at build time."""
+    typo = HalfSpace("table", [0, 0, 1], 0.0, ignore_links=("base_lnk",))
+    with pytest.raises(
+        ConfigError, match=r"obstacles.table.ignore_links has unknown links \['base_lnk'\]"
+    ):
+        UR5(obstacles=[typo])
+    crate = Box("crate", [0.3, 0.3, 0.3], UR5().fk(UR5().home)[:3, 3])
+    with pytest.raises(ConfigError, match=r"home \[.*\] is in collision: .*crate"):
+        UR5(obstacles=[crate])
+
+
+def test_camera_frame_is_the_imu_frame_composed_with_the_extrinsics(
+    arm: UR5, q_high: np.ndarray
+) -> None:
+    """fk_camera(q) = fk(q) T_imu_camera."""
+    np.testing.assert_allclose(
+        arm.fk_camera(q_high), arm.fk(q_high) @ arm.config.T_imu_camera, atol=1e-12
+    )
