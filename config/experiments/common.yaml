@@ -12,9 +12,8 @@ sensors:
   range_every: 4           # not in the paper: a range update every 4th IMU sample (5 Hz), a usual UWB
                            # rate; a filter update costs twice a prediction, so this keeps a 600 s
                            # run near 15 s (the forecast uses the same schedule)
-  max_range_m: 6.0         # not in the paper: range sensors are limited; 6 m covers the prior's loop
-                           # from every landmark but not the far corners of the planning box, so
-                           # localization drifts where the planner leaves the mapped region
+  max_range_m: 4.0         # not in the paper: range sensors are limited (UWB-like); with the beacon
+                           # layout below, most of the planning box is out of reach
   lever_arm_m: [0.05, 0.0, 0.0]  # not in the paper: a small known lever arm (as on a real rig), so
                                  # ranges also depend on attitude
 
@@ -26,18 +25,19 @@ truth:
   gyro_bias_rw_std: 1.0e-5   # not in the paper: [rad/s/sqrt(s)]
 
 landmarks:
-  # Not in the paper: eight range beacons on the corners of a 6 m x 6 m x 2 m box around the prior's
-  # loop (the map the prior exploration built). The planning box (planning.bounds_*) is larger, so
-  # the planner can fly out of range and localization then drifts, as in the paper's metre-level errors.
+  # Not in the paper: a cluster of four range beacons around the prior's loop (the map the prior
+  # exploration built: at least two in reach everywhere on the loop) and four isolated beacons 9 m
+  # out. With max_range_m = 4 m most of the planning box is out of reach, so localization there is
+  # inertial only and drifts with the bias and attitude errors, as in the paper's metre-level errors.
   positions:
-    - [-3.0, -3.0, 0.5]
-    - [3.0, -3.0, 0.5]
-    - [3.0, 3.0, 0.5]
-    - [-3.0, 3.0, 0.5]
-    - [-3.0, -3.0, 2.5]
-    - [3.0, -3.0, 2.5]
-    - [3.0, 3.0, 2.5]
-    - [-3.0, 3.0, 2.5]
+    - [-2.0, -2.0, 0.5]
+    - [2.0, -2.0, 2.5]
+    - [2.0, 2.0, 0.5]
+    - [-2.0, 2.0, 2.5]
+    - [-9.0, 0.0, 1.5]
+    - [9.0, 0.0, 1.5]
+    - [0.0, 9.0, 1.5]
+    - [0.0, -9.0, 1.5]
 
 prior:
   duration_s: 20.0         # not in the paper: long enough for the filter to settle on the map, short
@@ -75,8 +75,8 @@ cost:                      # imu_ipp_ros.core.cost.CostConfig (the method sets c
                            # sqrt(tr P_b) is 0.02 (the initial value is about 0.17)
 
 planning:
-  bounds_min: [-10.0, -10.0, 0.5]  # not in the paper: the free-flying box [m], larger than the map
-  bounds_max: [10.0, 10.0, 5.0]    # (landmarks within +-3 m), so the planner can leave their range
+  bounds_min: [-12.0, -12.0, 0.5]  # not in the paper: the free-flying box [m], much larger than the
+  bounds_max: [12.0, 12.0, 5.0]    # beacons' reach, so the planner can leave it
   max_angle_rad: 3.141592653589793 # a free flyer: any orientation
   step_radius_m: 2.0       # GP vs min snap: waypoints 1-2 m apart (a 1.5-3 s segment at v_max, a_max)
   rotation_step_rad: 1.0   # and up to 1 rad of rotation each: excites the gyro and the accel axes

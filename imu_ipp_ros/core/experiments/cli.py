@@ -13,7 +13,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import signal
 import sys
+import threading
 from collections.abc import Iterator
 from concurrent.futures import Executor
 from pathlib import Path
@@ -45,6 +47,23 @@ def write_study_outputs(result: StudyResult) -> list[Path]:
     table = result.out_dir / "table.md"
     table.write_text(study_table(study, result.summary, result.records))
     return [*paths, table]
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """Treat SIGTERM like Ctrl-C (partial summary written, ``--resume`` finishes) while running."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextlib.contextmanager
@@ -91,7 +110,7 @@ def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -
     for name in names:
         check_out_dir(name, configs[name], args.seed, dirs[name], args.resume)
     results: list[StudyResult] = []
-    with _executor(args) as executor:
+    with _terminate_as_interrupt(), _executor(args) as executor:
         for name in names:
             try:
                 result = run_study(
