@@ -9,6 +9,7 @@ Run: ``.venv/bin/python bench/bench_forecast.py``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from imu_ipp_ros.core.trajectory import Trajectory
 
 RATE_HZ = 20.0
 STEPS = 200
-REPEATS = 3
+REPEATS = 5
 
 
 def planned_trajectory(rng: np.random.Generator, n: int) -> Trajectory:
@@ -38,12 +39,17 @@ def planned_trajectory(rng: np.random.Generator, n: int) -> Trajectory:
     return Trajectory(t, p, v, a, so3.exp(phi), omega)
 
 
-def best_time(fn: object, repeats: int = REPEATS) -> float:
-    best = np.inf
+def interleaved_best(
+    cases: dict[str, Callable[[], object]], repeats: int = REPEATS
+) -> dict[str, float]:
+    """Best wall time [s] of each case over ``repeats`` rounds, the cases alternating within a round
+    (so a load change on the shared machine hits every case alike)."""
+    best = dict.fromkeys(cases, np.inf)
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()  # type: ignore[operator]
-        best = min(best, time.perf_counter() - start)
+        for name, fn in cases.items():
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
     return best
 
 
@@ -57,17 +63,11 @@ def main() -> None:
     P0 = np.diag(np.full(21, 1e-2))
     extrinsics = (np.array([0.05, 0.0, 0.02]), np.eye(3))
 
-    rows = []
-    for batch in (64, 1):
-        trajs = [planned_trajectory(rng, STEPS + 1) for _ in range(batch)]
-        result = forecaster.forecast(P0, trajs, extrinsics=extrinsics)
-        assert result.steps == batch * STEPS
-        seconds = best_time(
-            lambda trajs=trajs: forecaster.forecast(P0, trajs, extrinsics=extrinsics)
-        )
-        rows.append((f"forecast, batch {batch}", batch * STEPS / seconds))
+    trajs = {batch: [planned_trajectory(rng, STEPS + 1) for _ in range(batch)] for batch in (64, 1)}
+    for batch, group in trajs.items():
+        assert forecaster.forecast(P0, group, extrinsics=extrinsics).steps == batch * STEPS
 
-    # Baseline: dense F @ P @ F.T + Q, one 21x21 step at a time, same number of steps as batch 64.
+    # Baseline: dense F @ P @ F.T + Q, one 21x21 step at a time, as many steps as batch 64.
     F = np.eye(21) + 1e-3 * rng.standard_normal((21, 21))
     Q = np.diag(np.full(21, 1e-6))
     n_plain = 64 * STEPS
@@ -77,8 +77,17 @@ def main() -> None:
         for _ in range(n_plain):
             P = F @ P @ F.T + Q
 
-    plain_rate = n_plain / best_time(plain)
-    rows.append(("plain numpy F @ P @ F.T + Q", plain_rate))
+    best = interleaved_best(
+        {
+            "forecast, batch 64": lambda: forecaster.forecast(P0, trajs[64], extrinsics=extrinsics),
+            "forecast, batch 1": lambda: forecaster.forecast(P0, trajs[1], extrinsics=extrinsics),
+            "plain numpy F @ P @ F.T + Q": plain,
+        }
+    )
+    steps = {"forecast, batch 64": 64 * STEPS, "forecast, batch 1": STEPS}
+    steps["plain numpy F @ P @ F.T + Q"] = n_plain
+    rows = [(name, steps[name] / seconds) for name, seconds in best.items()]
+    plain_rate = rows[-1][1]
 
     print(f"{'case':<34}{'steps/s':>14}{'x plain':>10}")
     for name, rate in rows:

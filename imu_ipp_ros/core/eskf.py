@@ -149,7 +149,14 @@ class TransitionBlocks:
 
 
 def transition_blocks(
-    R: Array, f0: Array, w0: Array, f1: Array, w1: Array, dt: Array
+    R: Array,
+    f0: Array,
+    w0: Array,
+    f1: Array,
+    w1: Array,
+    dt: Array,
+    *,
+    Phi: Array | None = None,
 ) -> TransitionBlocks:
     """The non-identity part of ``F`` (see :class:`TransitionBlocks`), batched.
 
@@ -158,11 +165,13 @@ def transition_blocks(
         f0, f1: bias-corrected specific force at both ends, (..., 3) [m/s^2].
         w0, w1: bias-corrected body rate at both ends, (..., 3) [rad/s].
         dt: step length, (...,) [s].
+        Phi: ``Exp(φ)`` with ``φ = (w0 + w1) dt / 2`` when the caller already has it, (..., 3, 3).
     """
     dt = np.asarray(dt, dtype=np.float64)
     d1 = dt[..., None, None]
     phi = 0.5 * (w0 + w1) * dt[..., None]
-    Phi = so3.exp(phi)
+    if Phi is None:
+        Phi = so3.exp(phi)
     J = so3.right_jacobian(phi)
     R1 = R @ Phi
     PhiT = np.swapaxes(Phi, -1, -2)

@@ -137,8 +137,9 @@ class Forecaster:
         steps_sorted = lengths[order] - 1
         nominal = _Nominal.build([trajectories[i] for i in order], n_max)
 
-        variances = np.empty((B, n_max, STATE_DIM))
-        variances[:, 0] = np.diagonal(P, axis1=1, axis2=2)
+        # Time-major buffers: each step reads and writes contiguous memory.
+        variances = np.empty((n_max, B, STATE_DIM))
+        variances[0] = np.diagonal(P, axis1=1, axis2=2)
         # active[k]: trajectories (a prefix of the sorted batch) that take step k.
         active = np.searchsorted(-steps_sorted, -np.arange(n_max - 1), side="left")
         eye_m = np.eye(self._rows)
@@ -154,43 +155,44 @@ class Forecaster:
                 j = k - k0
                 Pb = P[:b]
                 # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
-                FP = pre.top[:b, j] @ Pb[:, :15, :]
-                TT = FP[:, :, :15] @ pre.top_t[:b, j]
-                TT += pre.Q[:b, j]
+                FP = pre.top[j, :b] @ Pb[:, :15, :]
+                TT = FP[:, :, :15] @ pre.top_t[j, :b]
+                TT += pre.Q[j, :b]
                 Pb[:, :9, :9] = TT
                 Pb[:, :9, :9] += np.swapaxes(TT, 1, 2)
                 Pb[:, :9, :9] *= 0.5
                 Pb[:, :9, 9:] = FP[:, :, 9:]
                 Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
-                Pflat[:b, bias_diag] += pre.q_bias[:b, j]
+                Pflat[:b, bias_diag] += pre.q_bias[j, :b]
                 if pre.W is not None and pre.WT is not None and (k + 1) % update_every == 0:
                     # Update (eq. 16) with whitened rows W: P -= Vᵀ S⁻¹ V, V = W P[c, :].
-                    Wk = pre.W[:b, j]
-                    Vt = Wk @ Pb[:, cols, :]
-                    S = Vt[:, :, cols] @ pre.WT[:b, j]
+                    Vt = pre.W[j, :b] @ Pb[:, cols, :]
+                    S = Vt[:, :, cols] @ pre.WT[j, :b]
                     S += eye_m
                     Zt = _cholesky_left_solve(S, Vt)
                     Pb -= np.ascontiguousarray(np.swapaxes(Zt, 1, 2)) @ Zt
-                variances[:b, k + 1] = Pflat[:b, ::stride]
-                variances[b:, k + 1] = variances[b:, k]
+                variances[k + 1, :b] = Pflat[:b, ::stride]
+                variances[k + 1, b:] = variances[k, b:]
         P = 0.5 * (P + np.swapaxes(P, 1, 2))
         inverse = np.empty_like(order)
         inverse[order] = np.arange(B)
-        return ForecastResult(P[inverse], variances[inverse], lengths, int(steps_sorted.sum()))
+        variances = np.ascontiguousarray(np.swapaxes(variances, 0, 1)[inverse])
+        return ForecastResult(P[inverse], variances, lengths, int(steps_sorted.sum()))
 
     def _precompute(
         self, nominal: _Nominal, b: int, k0: int, k1: int, c: Array, R_IS: Array
     ) -> _Chunk:
         """``F`` blocks, ``Q`` and sensor information for steps ``k0 .. k1-1`` of the first ``b``."""
-        R = nominal.R[:b, k0:k1]
-        dt = nominal.dt[:b, k0:k1]
+        R = nominal.R[k0:k1, :b]
+        dt = nominal.dt[k0:k1, :b]
         blocks = transition_blocks(
             R,
-            nominal.f[:b, k0:k1],
-            nominal.w[:b, k0:k1],
-            nominal.f[:b, k0 + 1 : k1 + 1],
-            nominal.w[:b, k0 + 1 : k1 + 1],
+            nominal.f[k0:k1, :b],
+            nominal.w[k0:k1, :b],
+            nominal.f[k0 + 1 : k1 + 1, :b],
+            nominal.w[k0 + 1 : k1 + 1, :b],
             dt,
+            Phi=nominal.Phi[k0:k1, :b],
         )
         top_t = np.ascontiguousarray(np.swapaxes(blocks.top, -1, -2))
         # Rows δr, δv, δθ of G for η_f, η_ω equal the F columns δb_f, δb_ω (see TransitionBlocks).
@@ -200,8 +202,8 @@ class Forecaster:
         W = None
         if self.sensors:
             n = b * (k1 - k0)
-            r_end = nominal.r[:b, k0 + 1 : k1 + 1].reshape(n, 3)
-            R_end = nominal.R[:b, k0 + 1 : k1 + 1].reshape(n, 3, 3)
+            r_end = nominal.r[k0 + 1 : k1 + 1, :b].reshape(n, 3)
+            R_end = nominal.R[k0 + 1 : k1 + 1, :b].reshape(n, 3, 3)
             rows = []
             for sensor in self.sensors:
                 H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
@@ -212,7 +214,7 @@ class Forecaster:
                 # Y = Wᵀ W (same Wᵀ W, so the same update), m = len(cols) rows.
                 lam, vec = np.linalg.eigh(np.swapaxes(W, 1, 2) @ W)
                 W = np.sqrt(np.clip(lam, 0.0, None))[..., None] * np.swapaxes(vec, 1, 2)
-            W = W.reshape(b, k1 - k0, self._rows, self._cols.size)
+            W = W.reshape(k1 - k0, b, self._rows, self._cols.size)
         q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[6:12]
         WT = None if W is None else np.ascontiguousarray(np.swapaxes(W, -1, -2))
         return _Chunk(blocks.top, top_t, Q, q_bias, W, WT)
@@ -220,52 +222,54 @@ class Forecaster:
 
 @dataclass(frozen=True)
 class _Chunk:
-    top: Array  # (b, C, 9, 15)
-    top_t: Array  # (b, C, 15, 9), contiguous (numpy's batched matmul is slow on transposed views)
-    Q: Array  # (b, C, 9, 9)
-    q_bias: Array  # (b, C, 6): bias random-walk variances of the step
-    W: Array | None  # (b, C, rows, m): whitened measurement rows over the touched columns
-    WT: Array | None  # (b, C, m, rows), contiguous
+    top: Array  # (C, b, 9, 15)
+    top_t: Array  # (C, b, 15, 9), contiguous (numpy's batched matmul is slow on transposed views)
+    Q: Array  # (C, b, 9, 9)
+    q_bias: Array  # (C, b, 6): bias random-walk variances of the step
+    W: Array | None  # (C, b, rows, m): whitened measurement rows over the touched columns
+    WT: Array | None  # (C, b, m, rows), contiguous
 
 
 @dataclass(frozen=True)
 class _Nominal:
-    """The filter's nominal states along each (sorted, padded) trajectory, (B, N, ...)."""
+    """The filter's nominal states along each (sorted, padded) trajectory, time-major (N, B, ...)."""
 
     r: Array
     R: Array
     f: Array
     w: Array
     dt: Array
+    Phi: Array  # (N-1, B, 3, 3): Exp of the mean body rate times dt of each step
 
     @staticmethod
     def build(trajectories: Sequence[Trajectory], n_max: int) -> _Nominal:
         B = len(trajectories)
-        f = np.empty((B, n_max, 3))
-        w = np.empty((B, n_max, 3))
-        dt = np.ones((B, max(n_max - 1, 0)))
-        r = np.empty((B, n_max, 3))
-        v = np.empty((B, n_max, 3))
-        R = np.empty((B, n_max, 3, 3))
+        f = np.empty((n_max, B, 3))
+        w = np.empty((n_max, B, 3))
+        dt = np.ones((max(n_max - 1, 0), B))
+        r = np.empty((n_max, B, 3))
+        v = np.empty((n_max, B, 3))
+        R = np.empty((n_max, B, 3, 3))
+        Phi = np.empty((max(n_max - 1, 0), B, 3, 3))
         for i, tr in enumerate(trajectories):
             n = len(tr)
-            f[i, :n] = tr.specific_force()
-            w[i, :n] = tr.omega
-            f[i, n:] = f[i, n - 1]
-            w[i, n:] = w[i, n - 1]
-            dt[i, : n - 1] = np.diff(tr.t)
-            r[i, 0], v[i, 0], R[i, 0] = tr.p[0], tr.v[0], tr.R[0]
+            f[:n, i] = tr.specific_force()
+            w[:n, i] = tr.omega
+            f[n:, i] = f[n - 1, i]
+            w[n:, i] = w[n - 1, i]
+            dt[: n - 1, i] = np.diff(tr.t)
+            r[0, i], v[0, i], R[0, i] = tr.p[0], tr.v[0], tr.R[0]
         if n_max > 1:
-            Phi = so3.exp(0.5 * (w[:, :-1] + w[:, 1:]) * dt[..., None])
+            Phi[:] = so3.exp(0.5 * (w[:-1] + w[1:]) * dt[..., None])
             for k in range(n_max - 1):
-                R[:, k + 1] = R[:, k] @ Phi[:, k]
-            a = np.einsum("bnij,bnj->bni", R, f) + GRAVITY_W
+                R[k + 1] = R[k] @ Phi[k]
+            a = (R @ f[..., None])[..., 0] + GRAVITY_W
             d = dt[..., None]
-            dv = 0.5 * (a[:, :-1] + a[:, 1:]) * d
-            v[:, 1:] = v[:, :1] + np.cumsum(dv, axis=1)
-            dr = v[:, :-1] * d + (a[:, :-1] / 3.0 + a[:, 1:] / 6.0) * d * d
-            r[:, 1:] = r[:, :1] + np.cumsum(dr, axis=1)
-        return _Nominal(r, R, f, w, dt)
+            dv = 0.5 * (a[:-1] + a[1:]) * d
+            v[1:] = v[:1] + np.cumsum(dv, axis=0)
+            dr = v[:-1] * d + (a[:-1] / 3.0 + a[1:] / 6.0) * d * d
+            r[1:] = r[:1] + np.cumsum(dr, axis=0)
+        return _Nominal(r, R, f, w, dt, Phi)
 
 
 def _cholesky_left_solve(S: Array, V: Array) -> Array:
@@ -285,8 +289,10 @@ def _cholesky_left_solve(S: Array, V: Array) -> Array:
         L = np.linalg.cholesky(S)
     except np.linalg.LinAlgError:
         raise EstimationError("forecast innovation covariance is not positive definite") from None
-    Z = np.empty_like(V)
-    Z[:, 0] = V[:, 0] / L[:, 0, 0, None]
+    # Scale rows by 1 / diag(L): unit-diagonal forward substitution, two operations per row.
+    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)[..., None]
+    L = L * d
+    Z = V * d
     for j in range(1, S.shape[-1]):
-        Z[:, j] = (V[:, j] - (L[:, j : j + 1, :j] @ Z[:, :j])[:, 0]) / L[:, j, j, None]
+        Z[:, j] -= (L[:, j : j + 1, :j] @ Z[:, :j])[:, 0]
     return Z
