@@ -158,18 +158,26 @@ class ReplayNode(Node):
         self._reader.start()
         self._player.start()
 
-    # --- services -------------------------------------------------------------------------------
-    def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+    # --- pause / resume (also the ~/pause and ~/resume services) ---------------------------------
+    def pause(self) -> None:
+        """Stop publishing; the schedule is shifted by the pause's length on :meth:`resume`."""
         if self._running.is_set():
             self._paused_at = time.perf_counter_ns()
             self._running.clear()
             self._wake.set()
+
+    def resume(self) -> None:
+        """Continue (or start, with ``start_paused``) publishing."""
+        self._running.set()
+        self._wake.set()
+
+    def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        self.pause()
         resp.success, resp.message = True, f"paused after {self.published} messages"
         return resp
 
     def _on_resume(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        self._running.set()
-        self._wake.set()
+        self.resume()
         resp.success, resp.message = True, f"playing from message {self.published}"
         return resp
 
