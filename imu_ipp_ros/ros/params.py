@@ -43,7 +43,7 @@ import difflib
 import sys
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -272,17 +272,18 @@ def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec
     return tuple(value) if is_array else value
 
 
-def check_no_unknown_overrides(node: Node) -> None:
+def check_no_unknown_overrides(node: Node, known: Collection[str] = ()) -> None:
     """Raise if a params-file key or ``-p`` override matches no declared parameter.
 
     Args:
         node: A node whose parameters are all declared.
+        known: Further names to accept (parameters whose declaration was attempted but failed).
 
     Raises:
         ConfigError: Naming the unknown key, its value, the closest declared name and the list of
             declared parameters.
     """
-    declared = set(node._parameters)
+    declared = set(node._parameters) | set(known)
     for name, override in node._parameter_overrides.items():
         if name in declared or name.startswith(_FOREIGN_PREFIXES):
             continue
@@ -332,7 +333,7 @@ def declare_config(
         except ConfigError as err:  # report a misspelt key first: it often explains a missing one
             first_error = first_error or err
     if check_unknown:
-        check_no_unknown_overrides(node)
+        check_no_unknown_overrides(node, [prefix + name for name in parameter_defaults(cls)])
     if first_error is not None:
         raise first_error
     return typing.cast(T, _build(cls, values, ""))
