@@ -41,15 +41,17 @@ def planned_trajectory(rng: np.random.Generator, n: int) -> Trajectory:
 
 def interleaved_best(
     cases: dict[str, Callable[[], object]], repeats: int = REPEATS
-) -> dict[str, float]:
-    """Best wall time [s] of each case over ``repeats`` rounds, the cases alternating within a round
-    (so a load change on the shared machine hits every case alike)."""
-    best = dict.fromkeys(cases, np.inf)
+) -> dict[str, tuple[float, float]]:
+    """Best wall and CPU time [s] of each case over ``repeats`` rounds, the cases alternating within
+    a round (so a load change on the shared machine hits every case alike). CPU time (this
+    process only) is the steadier figure when other jobs share the cores."""
+    best = dict.fromkeys(cases, (np.inf, np.inf))
     for _ in range(repeats):
         for name, fn in cases.items():
-            start = time.perf_counter()
+            wall, cpu = time.perf_counter(), time.process_time()
             fn()
-            best[name] = min(best[name], time.perf_counter() - start)
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+            best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
     return best
 
 
@@ -86,12 +88,14 @@ def main() -> None:
     )
     steps = {"forecast, batch 64": 64 * STEPS, "forecast, batch 1": STEPS}
     steps["plain numpy F @ P @ F.T + Q"] = n_plain
-    rows = [(name, steps[name] / seconds) for name, seconds in best.items()]
-    plain_rate = rows[-1][1]
-
-    print(f"{'case':<34}{'steps/s':>14}{'x plain':>10}")
-    for name, rate in rows:
-        print(f"{name:<34}{rate:>14,.0f}{rate / plain_rate:>10.2f}")
+    plain_wall, plain_cpu = (n_plain / t for t in best["plain numpy F @ P @ F.T + Q"])
+    print(f"{'case':<30}{'steps/s':>12}{'x plain':>9}{'CPU steps/s':>14}{'x plain':>9}")
+    for name, (wall, cpu) in best.items():
+        rate, cpu_rate = steps[name] / wall, steps[name] / cpu
+        print(
+            f"{name:<30}{rate:>12,.0f}{rate / plain_wall:>9.2f}"
+            f"{cpu_rate:>14,.0f}{cpu_rate / plain_cpu:>9.2f}"
+        )
     print("(forecast step = predict + one range update with 6 landmarks in range, 21-dim state)")
 
 

@@ -174,18 +174,21 @@ def transition_blocks(
         Phi = so3.exp(phi)
     J = so3.right_jacobian(phi)
     R1 = R @ Phi
-    PhiT = np.swapaxes(Phi, -1, -2)
-    A1 = -R1 @ so3.skew(f1)
-    # Columns δθ, δb_f, δb_ω of the start (X0) and end (X1) world-acceleration perturbations.
-    X0 = np.concatenate([-R @ so3.skew(f0), -R, np.zeros_like(R)], axis=-1)
-    X1 = np.concatenate([A1 @ PhiT, -R1, -(A1 @ J) * d1], axis=-1)
+    # M1 = -R1 [f1]× Φᵀ = -R [Φ f1]×, so A0 + M1 = -R [f0 + Φ f1]× and 2 A0 + M1 = -R [2 f0 + Φ f1]×.
+    g = (Phi @ f1[..., None])[..., 0]
+    C = R1 @ so3.skew(f1) @ J  # = -N1 / dt
     top = np.zeros((*dt.shape, 9, 15))
     top[..., 0:6, 0:6] = np.eye(6)
-    top[..., 0:3, 3:6] = np.eye(3) * d1
-    top[..., 0:3, 6:15] = (X0 / 3.0 + X1 / 6.0) * (d1 * d1)
-    top[..., 3:6, 6:15] = (X0 + X1) * (0.5 * d1)
-    top[..., 6:9, 6:9] = PhiT
-    top[..., 6:9, 12:15] = -J * d1
+    np.multiply(np.eye(3), d1, out=top[..., 0:3, 3:6])
+    d2 = d1 * d1
+    np.multiply(R @ so3.skew(2.0 * f0 + g), -d2 / 6.0, out=top[..., 0:3, 6:9])
+    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., 0:3, 9:12])
+    np.multiply(C, d2 * d1 / 6.0, out=top[..., 0:3, 12:15])
+    np.multiply(R @ so3.skew(f0 + g), -0.5 * d1, out=top[..., 3:6, 6:9])
+    np.multiply(R + R1, -0.5 * d1, out=top[..., 3:6, 9:12])
+    np.multiply(C, 0.5 * d2, out=top[..., 3:6, 12:15])
+    top[..., 6:9, 6:9] = np.swapaxes(Phi, -1, -2)
+    np.multiply(J, -d1, out=top[..., 6:9, 12:15])
     return TransitionBlocks(top, R1)
 
 

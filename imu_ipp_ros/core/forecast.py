@@ -43,6 +43,7 @@ Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 _POSITION = slice(0, 3)
+_SYMMETRIZE_EVERY = 16  # steps between explicit symmetrizations of P
 _BIAS = slice(9, 15)
 
 
@@ -80,18 +81,18 @@ class Forecaster:
     Args:
         noise: IMU noise parameters (as used by the filter).
         sensors: exteroceptive sensors whose predicted measurements update the covariance.
-        chunk_steps: steps whose ``P``-independent terms are precomputed together (memory bound:
-            about ``B · chunk_steps · 2 kB``).
+        chunk_size: trajectory-steps whose ``P``-independent terms are precomputed together (about
+            4 kB each: 1024 keeps a chunk in cache); a chunk spans ``max(8, chunk_size // B)`` steps.
     """
 
     def __init__(
-        self, noise: ImuNoise, sensors: Sequence[Sensor] = (), *, chunk_steps: int = 128
+        self, noise: ImuNoise, sensors: Sequence[Sensor] = (), *, chunk_size: int = 1024
     ) -> None:
-        if chunk_steps < 1:
-            raise ConfigError(f"chunk_steps must be >= 1, got {chunk_steps!r}")
+        if chunk_size < 1:
+            raise ConfigError(f"chunk_size must be >= 1, got {chunk_size!r}")
         self.noise = noise
         self.sensors = tuple(sensors)
-        self.chunk_steps = int(chunk_steps)
+        self.chunk_size = int(chunk_size)
         cols = sorted({c for s in self.sensors for c in s.state_columns})
         self._cols = np.array(cols, dtype=np.int64)
         n_rows = sum(s.noise_var.size for s in self.sensors)
@@ -147,8 +148,9 @@ class Forecaster:
         stride = STATE_DIM + 1
         bias_diag = slice(9 * stride, 15 * stride, stride)
         cols = self._cols
-        for k0 in range(0, n_max - 1, self.chunk_steps):
-            k1 = min(k0 + self.chunk_steps, n_max - 1)
+        chunk_steps = max(8, self.chunk_size // B)
+        for k0 in range(0, n_max - 1, chunk_steps):
+            k1 = min(k0 + chunk_steps, n_max - 1)
             pre = self._precompute(nominal, int(active[k0]), k0, k1, c, R_IS)
             for k in range(k0, k1):
                 b = int(active[k])
@@ -156,11 +158,8 @@ class Forecaster:
                 Pb = P[:b]
                 # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
                 FP = pre.top[j, :b] @ Pb[:, :15, :]
-                TT = FP[:, :, :15] @ pre.top_t[j, :b]
-                TT += pre.Q[j, :b]
-                Pb[:, :9, :9] = TT
-                Pb[:, :9, :9] += np.swapaxes(TT, 1, 2)
-                Pb[:, :9, :9] *= 0.5
+                np.matmul(FP[:, :, :15], pre.top_t[j, :b], out=Pb[:, :9, :9])
+                Pb[:, :9, :9] += pre.Q[j, :b]
                 Pb[:, :9, 9:] = FP[:, :, 9:]
                 Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
                 Pflat[:b, bias_diag] += pre.q_bias[j, :b]
@@ -172,7 +171,12 @@ class Forecaster:
                     Zt = _cholesky_left_solve(S, Vt)
                     Pb -= np.ascontiguousarray(np.swapaxes(Zt, 1, 2)) @ Zt
                 variances[k + 1, :b] = Pflat[:b, ::stride]
-                variances[k + 1, b:] = variances[k, b:]
+                if b < B:
+                    variances[k + 1, b:] = variances[k, b:]
+                if k % _SYMMETRIZE_EVERY == 0:
+                    # F P Fᵀ is symmetric only up to rounding; keep the drift at rounding level.
+                    Pb += np.swapaxes(Pb, 1, 2)
+                    Pb *= 0.5
         P = 0.5 * (P + np.swapaxes(P, 1, 2))
         inverse = np.empty_like(order)
         inverse[order] = np.arange(B)

@@ -88,7 +88,7 @@ def test_forecast_equals_the_full_filter_covariance_to_1e9_relative(with_camera:
 
 def test_a_trajectory_forecasts_the_same_alone_and_in_a_batch() -> None:
     """Batching, sorting and padding do not change any trajectory's result."""
-    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)], chunk_steps=7)
+    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)], chunk_size=20)
     trajs = [_trajectory(d, p) for d, p in [(1.0, 0.1), (2.5, 0.2), (0.05, 0.3), (1.7, 0.4)]]
     batch = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS))
     for i, traj in enumerate(trajs):
