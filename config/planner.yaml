@@ -18,9 +18,10 @@ planner_node:
       max_nodes: 3000        # paper: 3000 nodes, no goal
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
-      k: 10                  # near-set cap: see README for the cost in plan quality
+      k: 6                   # near-set cap: see README (best cost vs k) for what it costs
       radius_gamma: 1.0      # only for near: radius [m, weighted metric]
-      orientation_weight: 0.1   # 1 rad counts as 0.1 m: a 0.4 m box vs 1 rad of orientation
+      orientation_weight: 0.3   # 1 rad counts as 0.3 m (the box is 0.4-0.7 m, the ball 1 rad), so
+                                # a 0.15 m step turns at most 0.5 rad: edges of ~1 s
       max_step: 0.15         # steering distance [m]: ~1 s segments at the connector's a_max
       min_step: 0.001        # samples closer than 1 mm to the tree are dropped
       roadmap_probability: 0.0  # set > 0 with the arm's roadmap sampler (planner_node does)
@@ -31,12 +32,14 @@ planner_node:
                              # bias trace falls fastest at first); a plan lasts 10-30 s
       max_failed_samples: 200
       max_samples_factor: 10.0
+      batch: 8               # samples evaluated per batched forecast call (1 = sequential RRT*):
+                             # 8 amortizes the per-step cost of the forecast over ~50-100 edges
 
     greedy:                  # imu_ipp_ros.core.planning.greedy.GreedyConfig
       candidates: 5          # paper: five sampled points per step
       duration: 600.0        # paper: 12000 steps at 20 Hz = 600 s
       max_step: 0.15         # candidate poses within 0.15 m (weighted) of the current pose
-      orientation_weight: 0.1
+      orientation_weight: 0.3
       roadmap_probability: 0.0
       max_failed_steps: 20
 
@@ -49,9 +52,9 @@ planner_node:
       min_duration: 0.5      # [s] no segment shorter than 10 samples
 
     gp:                      # imu_ipp_ros.core.gp.GPConfig
-      length_scale_ratio: 0.5
-      position_std: 0.3
-      rotation_std: 0.5
+      length_scale_ratio: 0.5  # length scale = T/2: smooth, and the end constraints still bind
+      position_std: 0.3        # [m] prior std of the displacement, about a segment's length
+      rotation_std: 0.5        # [rad] prior std of the rotation vector, about a segment's turn
 
     # ---- planner_node's node-only keys (imu_ipp_ros.ros.planner_config.PlannerNodeConfig) ---------
     # Topics are the DESIGN.md defaults; remap them with --ros-args -r old:=new.

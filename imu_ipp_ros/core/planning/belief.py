@@ -239,6 +239,7 @@ class BeliefEdgeModel:
         fc = self.forecaster.forecast(P0, [trajs[i] for i in live], **kwargs)
         self.filter_steps += int(fc.steps)
         costs = edge_cost(P0, fc.P, self.cost)
+        bias, position = fc.bias_trace, fc.position_trace
         for j, i in enumerate(live):
             kept = trajs[i]
             assert kept is not None
@@ -248,8 +249,8 @@ class BeliefEdgeModel:
                 cost=float(costs[j]),
                 P_end=fc.P[j],
                 q_end=q_end[i],
-                bias_trace=_per_step(fc.bias_trace[j], n, fc.lengths[j]),
-                position_trace=_per_step(fc.position_trace[j], n, fc.lengths[j]),
+                bias_trace=_per_step(bias[j], n, fc.lengths[j]),
+                position_trace=_per_step(position[j], n, fc.lengths[j]),
             )
         return result
 

@@ -38,7 +38,7 @@ class GreedyConfig:
     candidates: int = 5
     duration: float = 600.0
     max_step: float = 0.15
-    orientation_weight: float = 0.1
+    orientation_weight: float = 0.3
     roadmap_probability: float = 0.0
     max_failed_steps: int = 20
 

@@ -77,16 +77,16 @@ class RRTStarConfig:
 
     max_nodes: int = 3000
     near: Literal["k_nearest", "radius"] = "k_nearest"
-    k: int = 10
+    k: int = 6
     radius_gamma: float = 1.0
-    orientation_weight: float = 0.1
+    orientation_weight: float = 0.3
     max_step: float = 0.15
     min_step: float = 1e-3
     roadmap_probability: float = 0.0
     rewire: bool = True
     extraction: Extraction = "info_rate"
-    budget: float = 60.0
-    min_duration: float = 0.0
+    budget: float = 30.0
+    min_duration: float = 10.0
     max_failed_samples: int = 200
     max_samples_factor: float = 10.0
     batch: int = 8
@@ -278,6 +278,15 @@ class _Tree:
         self.n += 1
         return i
 
+    def subtree(self, i: int) -> set[int]:
+        """Node ``i`` and all its descendants."""
+        out, stack = {i}, [i]
+        while stack:
+            kids = self.children[stack.pop()]
+            out.update(kids)
+            stack.extend(kids)
+        return out
+
     def ancestors(self, i: int) -> set[int]:
         out = set()
         while i >= 0:
@@ -303,12 +312,9 @@ class _Tree:
 
 def _same_motion(a: KinematicState, b: KinematicState, tol: float = 1e-9) -> bool:
     """Whether two states are equal up to their time (so a trajectory from one can be re-timed)."""
-    return bool(
-        np.allclose(a.p, b.p, atol=tol, rtol=0)
-        and np.allclose(a.v, b.v, atol=tol, rtol=0)
-        and np.allclose(a.a, b.a, atol=tol, rtol=0)
-        and np.allclose(a.R, b.R, atol=tol, rtol=0)
-        and np.allclose(a.omega, b.omega, atol=tol, rtol=0)
+    return all(
+        float(np.max(np.abs(getattr(a, name) - getattr(b, name)))) <= tol
+        for name in ("p", "v", "a", "R", "omega")
     )
 
 
@@ -369,24 +375,35 @@ class BeliefRRTStar:
         return idx
 
     # -- rewiring --------------------------------------------------------------------------
-    def _try_rewire(self, tree: _Tree, new: int, target: int, edge: Edge) -> bool:
-        """Re-parent ``target`` under ``new`` if no node of its subtree gets worse (see module doc)."""
+    def _apply_rewires(self, tree: _Tree, offers: list[tuple[int, int, Edge]]) -> None:
+        """Re-parent each ``target`` under ``new`` unless a node of its subtree would get worse.
+
+        The offers are independent (disjoint subtrees, no offering node inside another's
+        subtree), so their subtrees are re-propagated together, one batched call per depth level;
+        each is accepted or refused on its own recomputed costs (see the module docstring).
+        """
         tol = 1e-12
-        cost = {target: tree.cost[new] + edge.cost}
-        if not cost[target] < tree.cost[target] - tol * (1.0 + abs(tree.cost[target])):
-            return False
-        data = {target: edge.end}
-        edges = {target: edge}
-        frontier = [target]
+        group: dict[int, int] = {}
+        cost: dict[int, float] = {}
+        data: dict[int, NodeData] = {}
+        edges: dict[int, Edge] = {}
+        failed: set[int] = set()
+        for g, (new, target, edge) in enumerate(offers):
+            group[target] = g
+            cost[target] = float(tree.cost[new] + edge.cost)
+            data[target], edges[target] = edge.end, edge
+        frontier = [target for _, target, _ in offers]
         while frontier:
-            kids = [c for f in frontier for c in tree.children[f]]
+            kids = [c for f in frontier if group[f] not in failed for c in tree.children[f]]
             if not kids:
                 break
             starts: list[NodeData] = []
             trajs: list[Trajectory | None] = []
             known: list[EdgeVerdict | None] = []
             for c in kids:
-                old_start, new_start = tree.data[int(tree.parent[c])], data[int(tree.parent[c])]
+                parent = int(tree.parent[c])
+                group[c] = group[parent]
+                old_start, new_start = tree.data[parent], data[parent]
                 old_edge = tree.edges[c]
                 assert old_edge is not None
                 if _same_motion(old_start.state, new_start.state):
@@ -399,40 +416,43 @@ class BeliefRRTStar:
                     trajs.append(None)
                     known.append(None)
                 starts.append(new_start)
-            results = self._evaluate(
-                starts,
-                tree.p[kids],
-                tree.R[kids],
-                trajs,
-                known,
-            )
+            results = self._evaluate(starts, tree.p[kids], tree.R[kids], trajs, known)
             self.stats.repropagated_edges += len(kids)
             for c, res in zip(kids, results, strict=True):
+                if group[c] in failed:
+                    continue
                 if isinstance(res, str):
                     self.stats.rejections[f"rewire_breaks_{res}"] += 1
-                    return False
+                    failed.add(group[c])
+                    continue
                 cost[c] = cost[int(tree.parent[c])] + res.cost
                 if cost[c] > tree.cost[c] + tol * (1.0 + abs(tree.cost[c])):
                     self.stats.rejections["rewire_worsens_descendant"] += 1
-                    return False
+                    failed.add(group[c])
+                    continue
                 data[c], edges[c] = res.end, res
             frontier = kids
-        old_parent = int(tree.parent[target])
-        tree.children[old_parent].remove(target)
-        tree.children[new].append(target)
-        tree.parent[target] = new
+        for g, (new, target, _) in enumerate(offers):
+            if g in failed:
+                self.stats.rewires_rejected += 1
+                continue
+            self.stats.rewires += 1
+            tree.children[int(tree.parent[target])].remove(target)
+            tree.children[new].append(target)
+            tree.parent[target] = new
         for i, c_i in cost.items():
-            tree.cost[i] = c_i
-            tree.data[i] = data[i]
-            tree.edges[i] = edges[i]
-        return True
+            if group[i] not in failed:
+                tree.cost[i] = c_i
+                tree.data[i] = data[i]
+                tree.edges[i] = edges[i]
 
     def _rewire(self, tree: _Tree, added: list[tuple[int, NDArray[np.int_]]]) -> None:
         """Offer every node just added as the new parent of its near nodes (one batched call).
 
-        An offer is applied only while the offering node's belief is still the one it was
-        evaluated with (a rewire earlier in the batch may have re-propagated it) and while the
-        target is not one of its ancestors (no cycles).
+        Offers that improve their target are applied in rounds of independent offers (largest
+        gain first). An offer is dropped once its offering node's belief is no longer the one it
+        was evaluated with (an earlier rewire re-propagated it), when the target has become an
+        ancestor of the offering node (a cycle), or when it no longer improves the target.
         """
         jobs = []
         for new, near in added:
@@ -447,28 +467,42 @@ class BeliefRRTStar:
             np.concatenate([tree.p[targets] for _, targets, _ in jobs]),
             np.concatenate([tree.R[targets] for _, targets, _ in jobs]),
         )
+        pending: list[tuple[float, int, int, Edge, NodeData]] = []
         offset = 0
         for new, targets, data in jobs:
             chunk = results[offset : offset + len(targets)]
             offset += len(targets)
-            offers = []
             for i, res in zip(targets, chunk, strict=True):
                 if isinstance(res, str):
                     self.stats.rejections[res] += 1
                 elif tree.cost[new] + res.cost < tree.cost[i]:
-                    offers.append((tree.cost[new] + res.cost - tree.cost[i], i, res))
-            if not offers:
-                continue
-            if tree.data[new] is not data:
-                self.stats.rejections["rewire_stale"] += len(offers)
-                continue
-            for _gain, i, res in sorted(offers, key=lambda o: (o[0], o[1])):
-                if i in tree.ancestors(new):
+                    pending.append((tree.cost[new] + res.cost - tree.cost[i], i, new, res, data))
+        pending.sort(key=lambda o: (o[0], o[1], o[2]))
+        while pending:
+            chosen: list[tuple[int, int, Edge]] = []
+            claimed: set[int] = set()
+            news: set[int] = set()
+            later = []
+            for offer in pending:
+                _gain, target, new, res, data = offer
+                if tree.data[new] is not data:
+                    self.stats.rejections["rewire_stale"] += 1
+                    continue
+                if target in tree.ancestors(new):
                     self.stats.rejections["rewire_cycle"] += 1
-                elif self._try_rewire(tree, new, i, res):
-                    self.stats.rewires += 1
-                else:
-                    self.stats.rewires_rejected += 1
+                    continue
+                if not tree.cost[new] + res.cost < tree.cost[target]:
+                    continue
+                sub = tree.subtree(target)
+                if new in claimed or not claimed.isdisjoint(sub) or not news.isdisjoint(sub):
+                    later.append(offer)
+                    continue
+                chosen.append((new, target, res))
+                claimed |= sub
+                news.add(new)
+            if chosen:
+                self._apply_rewires(tree, chosen)
+            pending = later
 
     # -- main loop -------------------------------------------------------------------------
     def _candidates(

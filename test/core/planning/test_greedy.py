@@ -46,15 +46,43 @@ def test_greedy_reduces_the_bias_trace_faster_than_random_reachable_motion() -> 
         assert result.bias_trace[-1] < np.interp(T, t, trace)
 
 
-def test_adaptive_greedy_switches_to_the_position_trace_after_convergence() -> None:
-    """Once δ < λ the adaptive planner minimizes the position trace: over the same horizon it
-    ends with a smaller tr(P_r) than the bias-only planner, which keeps chasing tr(P_b)."""
+class _Recorder:
+    """Wraps an edge model and records each step's start node and candidate edges."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.steps: list[tuple[NodeData, list]] = []
+
+    @property
+    def filter_steps(self) -> int:
+        return self.inner.filter_steps
+
+    def edges(self, starts, goal_p, goal_R, trajectories=None, verdicts=None):
+        out = self.inner.edges(starts, goal_p, goal_R, trajectories, verdicts)
+        self.steps.append((starts[0], out))
+        return out
+
+
+def test_adaptive_greedy_takes_the_bias_trace_until_delta_falls_below_lambda() -> None:
+    """Each executed step is the candidate with the smallest end tr(P_b) while δ ≥ λ at its
+    start, and the smallest end tr(P_r) after; both phases occur in a 12 s plan."""
+    recorder = _Recorder(model())
     config = dataclasses.replace(CONFIG, duration=12.0)
-    adaptive = _plan(config=config)
-    bias_only = _plan(config=config, mode="bias")
-    assert bias_uncertainty(adaptive.P_end)[0] < SETTINGS.cost.threshold
-    assert adaptive.position_trace[-1] < bias_only.position_trace[-1]
-    assert bias_only.bias_trace[-1] < adaptive.bias_trace[-1]
+    result = plan_greedy(
+        SCENARIO.start_node(), recorder, SCENARIO.bounds, config, np.random.default_rng(0)
+    )
+    phases = []
+    for k, (start, candidates) in enumerate(recorder.steps):
+        P_ends = np.stack([c.P_end for c in candidates])
+        in_bias = bias_uncertainty(start.P)[0] >= SETTINGS.cost.threshold
+        block = slice(9, 15) if in_bias else slice(0, 3)
+        best = int(np.argmin([np.trace(P[block, block]) for P in P_ends]))
+        np.testing.assert_array_equal(
+            result.waypoint_positions[k + 1], candidates[best].end.state.p
+        )
+        phases.append(in_bias)
+    assert phases[0] and not phases[-1]
+    assert phases == sorted(phases, reverse=True)
 
 
 def test_greedy_plan_lasts_the_duration_and_is_seeded() -> None:
