@@ -33,6 +33,7 @@ class GyroAccelSync:
     def __init__(self, max_buffer: int = 1000) -> None:
         self._gyro: deque[tuple[float, Array]] = deque(maxlen=max_buffer)
         self._accel: deque[tuple[float, Array]] = deque(maxlen=2)
+        self._last_gyro_t = -np.inf
 
     def add_accel(self, t: float, accel: Array) -> list[tuple[float, Array, Array]]:
         """Add an accelerometer sample ``accel`` [m/s^2] at ``t`` [s].
@@ -56,10 +57,11 @@ class GyroAccelSync:
         Raises:
             TimestampError: ``t`` does not increase.
         """
-        if self._gyro and t <= self._gyro[-1][0]:
+        if t <= self._last_gyro_t:
             raise TimestampError(
-                f"gyro sample at {t:.9f} s does not follow the previous one at {self._gyro[-1][0]:.9f} s"
+                f"gyro sample at {t:.9f} s does not follow the previous one at {self._last_gyro_t:.9f} s"
             )
+        self._last_gyro_t = t
         self._gyro.append((t, np.asarray(gyro, dtype=np.float64)))
         return self._drain()
 
