@@ -36,7 +36,7 @@ from . import so3
 from .errors import ConfigError, EstimationError, InputError
 from .eskf import check_covariance, noise_covariance, transition_blocks
 from .imu import ImuNoise
-from .sensors import STATE_DIM, Sensor
+from .sensors import STATE_DIM, LandmarkSensor, Sensor
 from .trajectory import GRAVITY_W, Trajectory
 
 Array = NDArray[np.float64]
@@ -210,9 +210,13 @@ class Forecaster:
             R_end = nominal.R[k0 + 1 : k1 + 1, :b].reshape(n, 3, 3)
             rows = []
             for sensor in self.sensors:
-                H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
-                rows.append(H[:, :, self._cols] * np.sqrt(visible / noise_var)[..., None])
-            W = np.concatenate(rows, axis=1)
+                if isinstance(sensor, LandmarkSensor) and len(self.sensors) == 1:
+                    H, noise_var, visible = sensor.linearize_columns(r_end, R_end, c, R_IS)
+                else:
+                    H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
+                    H = H[:, :, self._cols]
+                rows.append(H * np.sqrt(visible / noise_var)[..., None])
+            W = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
             if W.shape[1] > self._cols.size:
                 # More rows than columns: replace them by the square root of the information
                 # Y = Wᵀ W (same Wᵀ W, so the same update), m = len(cols) rows.

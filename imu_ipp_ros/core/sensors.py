@@ -19,7 +19,7 @@ measurements) and ``select`` (rows of a :class:`Measurement`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,7 +67,8 @@ class Measurement:
 
 
 class Sensor(Protocol):
-    """What the filter and the forecast need from an exteroceptive sensor."""
+    """What the filter and the forecast need from an exteroceptive sensor (``visible`` is a
+    boolean mask; typed loosely so that float 0/1 masks of other sensors fit too)."""
 
     @property
     def dim(self) -> int: ...
@@ -80,11 +81,11 @@ class Sensor(Protocol):
 
     def model(
         self, r: Array, R: Array, c: Array, R_IS: Array
-    ) -> tuple[Array, Array, NDArray[np.bool_]]: ...
+    ) -> tuple[Array, Array, NDArray[Any]]: ...
 
     def linearize(
         self, r: Array, R: Array, c: Array, R_IS: Array
-    ) -> tuple[Array, Array, NDArray[np.bool_]]: ...
+    ) -> tuple[Array, Array, NDArray[Any]]: ...
 
     def measure(
         self, r: Array, R: Array, c: Array, R_IS: Array, rng: np.random.Generator
@@ -97,11 +98,62 @@ class Sensor(Protocol):
 
 
 @dataclass(frozen=True)
-class _LandmarkSensor:
-    """Shared landmark bookkeeping: validated read-only landmarks, ids and id lookup."""
+class LandmarkSensor:
+    """Base of the landmark sensors: validated read-only landmarks and ids, id lookup, and the
+    full/compact Jacobian forms built from a subclass's ``_compact`` model."""
 
     landmarks: Array
     ids: IntArray = field(default=None)  # type: ignore[arg-type]
+
+    dim: ClassVar[int]  # measurement rows per landmark
+    state_columns: ClassVar[tuple[int, ...]]  # error-state columns the Jacobian rows can touch
+
+    @property
+    def noise_var(self) -> Array:
+        """Measurement noise variance per row, (L · dim,)."""
+        raise NotImplementedError
+
+    def _compact(
+        self, r: Array, R: Array, c: Array, R_IS: Array
+    ) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """``z (B, L, dim)``, ``Hc (B, L, dim, len(state_columns))``, ``visible (B, L)``."""
+        raise NotImplementedError
+
+    def model(
+        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
+    ) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """Predictions, Jacobians and visibility of every landmark over a batch of poses.
+
+        Args:
+            r: positions in W, (B, 3) [m].
+            R: orientations ``R_WI``, (B, 3, 3).
+            c: sensor position in I, (3,) [m].
+            R_IS: sensor rotation (sensor axes in I), (3, 3).
+
+        Returns:
+            ``z (B, L, dim)``, ``H (B, L, dim, 21)``, ``visible (B, L)`` (bool).
+        """
+        z, Hc, visible = self._compact(*_pose_args(r, R, c, R_IS))
+        H = np.zeros((*Hc.shape[:-1], STATE_DIM))
+        H[..., list(self.state_columns)] = Hc
+        return z, H, visible
+
+    def linearize(
+        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
+    ) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """Batched ``H (B, M, 21)``, ``noise_var (M,)``, ``visible (B, M)``, ``M = L · dim`` rows."""
+        _, H, visible = self.model(r, R, c, R_IS)
+        B, L = visible.shape
+        return H.reshape(B, L * self.dim, STATE_DIM), self.noise_var, _rows(visible, self.dim)
+
+    def linearize_columns(
+        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
+    ) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """As :meth:`linearize` with ``H`` restricted to ``state_columns``: ``(B, M, k)`` (the
+        forecast's fast path; the other columns are zero)."""
+        _, Hc, visible = self._compact(*_pose_args(r, R, c, R_IS))
+        B, L = visible.shape
+        return Hc.reshape(B, L * self.dim, -1), self.noise_var, _rows(visible, self.dim)
 
     def _init_landmarks(self) -> None:
         lm = np.array(self.landmarks, dtype=np.float64)
@@ -144,6 +196,10 @@ class _LandmarkSensor:
         return np.asarray(order[pos], dtype=np.int64)
 
 
+def _rows(visible: NDArray[np.bool_], dim: int) -> NDArray[np.bool_]:
+    return visible if dim == 1 else np.repeat(visible, dim, axis=1)
+
+
 def _pose_args(r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike) -> tuple[Array, ...]:
     r = np.asarray(r, dtype=np.float64)
     R = np.asarray(R, dtype=np.float64)
@@ -157,7 +213,7 @@ def _pose_args(r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike) -> tup
 
 
 @dataclass(frozen=True)
-class RangeSensor(_LandmarkSensor):
+class RangeSensor(LandmarkSensor):
     """Range to landmarks from the sensor origin ``r + R c`` (the paper's simulated sensor).
 
     Attributes:
@@ -169,8 +225,8 @@ class RangeSensor(_LandmarkSensor):
 
     noise_std: float = 0.02
     max_range: float = 10.0
-    dim: int = field(default=1, init=False)
-    state_columns: tuple[int, ...] = field(default=(0, 1, 2, 6, 7, 8, 15, 16, 17), init=False)
+    dim: ClassVar[int] = 1
+    state_columns: ClassVar[tuple[int, ...]] = (0, 1, 2, 6, 7, 8, 15, 16, 17)
 
     def __post_init__(self) -> None:
         self._init_landmarks()
@@ -184,39 +240,18 @@ class RangeSensor(_LandmarkSensor):
         """Measurement noise variance per landmark row, (L,) [m^2]."""
         return np.full(self.landmarks.shape[0], self.noise_std**2)
 
-    def model(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
+    def _compact(
+        self, r: Array, R: Array, c: Array, R_IS: Array
     ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """Predicted ranges, Jacobians and visibility for every landmark.
-
-        Args:
-            r: positions in W, (B, 3) [m].
-            R: orientations ``R_WI``, (B, 3, 3).
-            c: sensor position in I, (3,) [m].
-            R_IS: sensor rotation (unused by a range sensor), (3, 3).
-
-        Returns:
-            ``z (B, L, 1)`` [m], ``H (B, L, 1, 21)``, ``visible (B, L)`` (bool).
-        """
-        r, R, c, R_IS = _pose_args(r, R, c, R_IS)
+        """Ranges [m], their Jacobian over ``δr, δθ, δc`` and ``visible`` (within ``max_range``)."""
         d = (r + R @ c)[..., None, :] - self.landmarks  # sensor origin minus landmark, (B, L, 3)
         rng_ = np.linalg.norm(d, axis=-1)
         visible = (rng_ <= self.max_range) & (rng_ > 1e-9)
         u = d / np.where(rng_ > 1e-9, rng_, 1.0)[..., None]
-        H = np.zeros((*rng_.shape, 1, STATE_DIM))
-        H[..., 0, R_SLICE] = u
         uR = u @ R  # rows uᵀ R
-        H[..., 0, C_SLICE] = uR
-        # d(R c)/dδθ = -R [c]×, so dρ/dδθ = -uᵀ R [c]×.
-        H[..., 0, THETA_SLICE] = -uR @ so3.skew(c)
-        return rng_[..., None], H, visible
-
-    def linearize(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
-    ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """Batched ``H (B, L, 21)``, ``noise_var (L,)`` and ``visible (B, L)`` for the forecast."""
-        _, H, visible = self.model(r, R, c, R_IS)
-        return H[..., 0, :], self.noise_var, visible
+        # dρ/dδr = uᵀ; d(R c)/dδθ = -R [c]×, so dρ/dδθ = -uᵀ R [c]×; dρ/dδc = uᵀ R.
+        Hc = np.concatenate([u, -uR @ so3.skew(c), uR], axis=-1)
+        return rng_[..., None], Hc[..., None, :], visible
 
     def measure(
         self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
@@ -229,7 +264,7 @@ class RangeSensor(_LandmarkSensor):
 
 
 @dataclass(frozen=True)
-class PinholeCamera(_LandmarkSensor):
+class PinholeCamera(LandmarkSensor):
     """Pinhole camera observing 3-D landmarks through the extrinsics ``(c, R_IS)``.
 
     Defaults approximate a RealSense D455 colour stream at 640×480.
@@ -255,10 +290,8 @@ class PinholeCamera(_LandmarkSensor):
     noise_std: float = 1.0
     min_depth: float = 0.1
     max_depth: float = 20.0
-    dim: int = field(default=2, init=False)
-    state_columns: tuple[int, ...] = field(
-        default=(0, 1, 2, 6, 7, 8, 15, 16, 17, 18, 19, 20), init=False
-    )
+    dim: ClassVar[int] = 2
+    state_columns: ClassVar[tuple[int, ...]] = (0, 1, 2, 6, 7, 8, 15, 16, 17, 18, 19, 20)
 
     def __post_init__(self) -> None:
         self._init_landmarks()
@@ -276,21 +309,10 @@ class PinholeCamera(_LandmarkSensor):
         """Measurement noise variance per row (u and v of each landmark), (2L,) [px^2]."""
         return np.full(2 * self.landmarks.shape[0], self.noise_std**2)
 
-    def model(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
+    def _compact(
+        self, r: Array, R: Array, c: Array, R_IS: Array
     ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """Predicted pixels, Jacobians and visibility for every landmark.
-
-        Args:
-            r: positions in W, (B, 3) [m].
-            R: orientations ``R_WI``, (B, 3, 3).
-            c: camera position in I, (3,) [m].
-            R_IS: camera rotation ``R_IS`` (camera axes in I; z is the optical axis), (3, 3).
-
-        Returns:
-            ``z (B, L, 2)`` [px], ``H (B, L, 2, 21)``, ``visible (B, L)`` (bool).
-        """
-        r, R, c, R_IS = _pose_args(r, R, c, R_IS)
+        """Pixels [px], their Jacobian over ``δr, δθ, δc, δz`` and ``visible`` (in front, in image)."""
         Rt = np.swapaxes(R, -1, -2)
         w_I = np.einsum("...ij,...lj->...li", Rt, self.landmarks - r[..., None, :])  # Rᵀ(l - r)
         q = np.einsum("ji,...lj->...li", R_IS, w_I - c)  # landmark in the camera frame
@@ -313,24 +335,11 @@ class PinholeCamera(_LandmarkSensor):
         Jp[..., 0, 2] = -self.fx * q[..., 0] / safe**2
         Jp[..., 1, 2] = -self.fy * q[..., 1] / safe**2
         JpRt = Jp @ R_IS.T  # dπ/dq · R_ISᵀ
-        H = np.zeros((*depth.shape, 2, STATE_DIM))
-        H[..., R_SLICE] = -JpRt @ Rt[..., None, :, :]
-        H[..., THETA_SLICE] = JpRt @ so3.skew(w_I)
-        H[..., C_SLICE] = -JpRt
-        H[..., Z_SLICE] = Jp @ so3.skew(q)
-        return np.stack([u, v], axis=-1), H, visible
-
-    def linearize(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
-    ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """Batched ``H (B, 2L, 21)``, ``noise_var (2L,)`` and ``visible (B, 2L)`` (u, v rows)."""
-        _, H, visible = self.model(r, R, c, R_IS)
-        B, L = visible.shape
-        return (
-            H.reshape(B, 2 * L, STATE_DIM),
-            self.noise_var,
-            np.repeat(visible, 2, axis=1),
+        # Columns δr, δθ, δc, δz (the order of state_columns).
+        Hc = np.concatenate(
+            [-JpRt @ Rt[..., None, :, :], JpRt @ so3.skew(w_I), -JpRt, Jp @ so3.skew(q)], axis=-1
         )
+        return np.stack([u, v], axis=-1), Hc, visible
 
     def measure(
         self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
