@@ -178,3 +178,26 @@ def test_shipped_replay_yaml_matches_the_config_defaults() -> None:
     for name, value in shipped.items():
         want = defaults[name]
         assert (tuple(value) if isinstance(value, list) else value) == want, name
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def test_shipped_estimator_yaml_names_only_real_parameters_with_their_defaults() -> None:
+    """Every key of config/estimator.yaml (nested noise section included) is a parameter of
+    EstimatorNodeConfig and its value equals the dataclass default."""
+    from imu_ipp_ros.ros.estimator_node import EstimatorNodeConfig
+
+    shipped = yaml.safe_load((REPO / "config" / "estimator.yaml").read_text())
+    flat = _flatten(shipped["estimator_node"]["ros__parameters"])
+    defaults = parameter_defaults(EstimatorNodeConfig)
+    assert set(flat) <= set(defaults), set(flat) - set(defaults)
+    for name, value in flat.items():
+        assert value == pytest.approx(defaults[name]), name
