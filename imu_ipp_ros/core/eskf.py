@@ -80,6 +80,12 @@ class NominalState:
             object.__setattr__(self, name, value)
 
 
+def _orthonormalize(R: Array) -> Array:
+    """One Newton-Schulz polar step: removes the rounding drift of products of rotations (a full
+    SVD projection is not needed for matrices already orthonormal to ~1e-15)."""
+    return R @ (1.5 * np.eye(3) - 0.5 * (R.T @ R))
+
+
 def _trusted(state: NominalState, **changes: Array) -> NominalState:
     """``state`` with ``changes`` applied, skipping validation (the filter's own finite results)."""
     out = object.__new__(NominalState)
@@ -353,11 +359,8 @@ class ESKF:
         G = noise_jacobian(blocks)
         Q = (G * noise_covariance(self.noise, dt)) @ G.T
         P = F @ self._P @ F.T + Q
-        R1 = blocks.R1
-        r1, v1 = strapdown_translation(s.r, s.v, s.R, R1, f0 - s.b_f, f1 - s.b_f, dt)
-        # One Newton-Schulz polar step keeps R1 orthonormal to rounding (the Exp products drift).
-        R1 = R1 @ (1.5 * np.eye(3) - 0.5 * (R1.T @ R1))
-        self._commit(_trusted(s, r=r1, v=v1, R=R1), P)
+        r1, v1 = strapdown_translation(s.r, s.v, s.R, blocks.R1, f0 - s.b_f, f1 - s.b_f, dt)
+        self._commit(_trusted(s, r=r1, v=v1, R=_orthonormalize(blocks.R1)), P)
         self._last = (f1, w1)
         self.t += dt
 
@@ -399,14 +402,15 @@ class ESKF:
         if not np.all(np.isfinite(dx)):
             raise EstimationError(f"update produced a non-finite correction {dx.tolist()}")
         s = self._state
-        state = NominalState(
+        state = _trusted(
+            s,
             r=s.r + dx[0:3],
             v=s.v + dx[3:6],
-            R=so3.normalize_rotation(s.R @ so3.exp(dx[6:9])),
+            R=_orthonormalize(s.R @ so3.exp(dx[6:9])),
             b_f=s.b_f + dx[9:12],
             b_w=s.b_w + dx[12:15],
             c=s.c + dx[15:18],
-            R_IS=so3.normalize_rotation(s.R_IS @ so3.exp(dx[18:21])),
+            R_IS=_orthonormalize(s.R_IS @ so3.exp(dx[18:21])),
         )
         G = np.eye(STATE_DIM)
         G[6:9, 6:9] -= 0.5 * so3.skew(dx[6:9])

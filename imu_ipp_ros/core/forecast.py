@@ -14,12 +14,16 @@ Speed comes from structure, not from a different model:
 
 * ``F`` differs from the identity only in rows ``δr, δv, δθ`` over columns ``δr .. δb_ω`` (9×15), so
   ``F P Fᵀ`` costs a (9×15)(15×21) and a (9×15)(15×9) product per step instead of two 21³ products.
-* All quantities that do not depend on ``P`` (nominal states, ``F`` blocks, ``Q``, the measurement
-  information ``Y = Hcᵀ W Hc``) are computed for a whole chunk of steps at once, vectorized.
-* The update uses the information form restricted to the columns the sensors touch (``c``, 9 for
-  range): ``P⁺ = P - U (I + Y P_cc)⁻¹ Y Uᵀ`` with ``U = P[:, c]``, which is the Kalman update
-  ``P - P Hᵀ (H P Hᵀ + R)⁻¹ H P`` (push-through identity) at a cost independent of the number of
-  landmarks. Invisible landmarks get zero weight in ``Y``, which is the same as omitting their rows.
+* Everything that does not depend on ``P`` (nominal states, ``F`` blocks, ``Q``, whitened
+  measurement rows) is computed for a chunk of steps at once, vectorized, in time-major arrays
+  sized to stay in cache.
+* Measurement rows touch only the columns ``c`` of the sensors (``δr, δθ, δc`` for range; plus
+  ``δz`` for the camera). With whitened rows ``W = R^{-1/2} H[:, c]`` (zero rows for invisible
+  landmarks, which is the same as omitting them), the update is
+  ``P⁺ = P - Vᵀ S⁻¹ V`` with ``V = W P[c, :]`` and ``S = I + W P_cc Wᵀ`` (≥ I, so its Cholesky
+  factor is well conditioned): the Kalman update ``P - P Hᵀ (H P Hᵀ + R)⁻¹ H P``. When the rows
+  outnumber the columns (many camera features) they are first replaced by the square root of
+  their information ``Wᵀ W`` (eigendecomposition), so ``S`` is at most ``len(c)`` square.
 * Trajectories are sorted by length, so the still-running ones are a contiguous prefix of the batch
   and shorter ones simply stop (no padded work).
 """
