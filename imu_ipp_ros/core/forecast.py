@@ -162,8 +162,9 @@ class Forecaster:
                 Pb = P[:b]
                 # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
                 FP = pre.top[j, :b] @ Pb[:, :15, :]
-                np.matmul(FP[:, :, :15], pre.top_t[j, :b], out=Pb[:, :9, :9])
-                Pb[:, :9, :9] += pre.Q[j, :b]
+                TT = FP[:, :, :15] @ pre.top_t[j, :b]
+                TT += pre.Q[j, :b]
+                Pb[:, :9, :9] = TT
                 Pb[:, :9, 9:] = FP[:, :, 9:]
                 Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
                 Pflat[:b, bias_diag] += pre.q_bias[j, :b]
@@ -287,11 +288,14 @@ class _Nominal:
 def _cholesky_left_solve(S: Array, V: Array) -> Array:
     """``Z = L⁻¹ V`` with ``S = L Lᵀ`` (batched Cholesky), so that ``Vᵀ S⁻¹ V = Zᵀ Z``.
 
-    The triangular solve is a row loop over the small ``m`` with every operation vectorized over
-    the batch (numpy has no batched triangular solve; per-matrix LAPACK calls cost more here).
+    numpy has no batched triangular solve and its per-matrix LAPACK calls cost more than the work
+    here, so ``L⁻¹`` is formed in closed form: with ``L = D (I - N)`` (``D`` its diagonal, ``N``
+    strictly lower triangular, hence nilpotent), ``(I - N)⁻¹ = (I + N)(I + N²)(I + N⁴)…`` exactly
+    once ``2^k ≥ m``: a handful of tiny batched products instead of ``m`` substitution steps.
 
     Args:
-        S: symmetric positive definite matrices, (b, m, m) (here ``I + W P_cc Wᵀ`` ≥ I).
+        S: symmetric positive definite matrices, (b, m, m) (here ``I + W P_cc Wᵀ`` ≥ I, so ``L``
+            is well conditioned).
         V: right-hand sides, (b, m, n).
 
     Raises:
@@ -301,10 +305,14 @@ def _cholesky_left_solve(S: Array, V: Array) -> Array:
         L = np.linalg.cholesky(S)
     except np.linalg.LinAlgError:
         raise EstimationError("forecast innovation covariance is not positive definite") from None
-    # Scale rows by 1 / diag(L): unit-diagonal forward substitution, two operations per row.
-    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)[..., None]
-    L = L * d
-    Z = V * d
-    for j in range(1, S.shape[-1]):
-        Z[:, j] -= (L[:, j : j + 1, :j] @ Z[:, :j])[:, 0]
-    return Z
+    m = S.shape[-1]
+    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)
+    eye = np.eye(m)
+    N = eye - L * d[:, :, None]  # I - D⁻¹ L, strictly lower
+    inverse = eye + N
+    power = 2
+    while power < m:
+        N = N @ N
+        inverse = inverse @ (eye + N)
+        power *= 2
+    return (inverse * d[:, None, :]) @ V  # L⁻¹ = (I - N)⁻¹ D⁻¹
