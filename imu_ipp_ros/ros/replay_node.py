@@ -230,7 +230,7 @@ class ReplayNode(Node):
                 break
             if self._clock_pub is not None and remaining > self._clock_period_ns + spin_ns:
                 self._wake.wait(self._clock_period_ns * 1e-9)
-                self._publish_clock(time.perf_counter_ns(), origin_ns)
+                self._publish_clock(min(time.perf_counter_ns(), due_ns), origin_ns)
             elif remaining > spin_ns:
                 self._wake.wait((remaining - spin_ns) * 1e-9)
             else:
@@ -240,7 +240,10 @@ class ReplayNode(Node):
         return origin_ns
 
     def _publish_clock(self, now_ns: int, origin_ns: int) -> None:
-        """Publish the bag time of wall time ``now_ns`` on /clock, at most at clock_frequency."""
+        """Publish the bag time of wall time ``now_ns`` on /clock, at most at clock_frequency.
+
+        Callers pass at most the next message's due time, so /clock never runs ahead of the bag.
+        """
         assert self._clock_pub is not None
         if now_ns - self._last_clock_ns < self._clock_period_ns:
             return
@@ -280,7 +283,7 @@ class ReplayNode(Node):
                     if self._stop.is_set():
                         return
                 if self._clock_pub is not None:
-                    self._publish_clock(time.perf_counter_ns(), origin_ns)
+                    self._publish_clock(due, origin_ns)  # the message's bag time, never ahead
                 self._topic_pubs[msg.topic].publish(msg.data)
                 if self.timing is not None:
                     self.timing.append((msg.topic, due, time.perf_counter_ns()))

@@ -7,6 +7,7 @@ call a Trigger service with ``ros.trigger(name)``. Everything is destroyed after
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -26,7 +27,9 @@ class RosHarness:
 
     def __init__(self) -> None:
         self.context = Context()
-        rclpy.init(context=self.context)
+        # A domain of its own (101..200, apart from conftest's 1..100 that other suites use), so
+        # a concurrently running suite or demo on this host cannot feed /clock or /imu into ours.
+        rclpy.init(context=self.context, domain_id=101 + os.getpid() % 100)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
         self._thread = threading.Thread(target=self._spin, daemon=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ from mcap_ros2.writer import Writer
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import RosHarness
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, MagneticField
 from std_msgs.msg import String
 
@@ -42,7 +44,13 @@ def assert_same(ros_msg: Any, rb_msg: Any, path: str = "") -> None:
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f"{path}.{field}")
 
 
-def _play(ros: RosHarness, bag: Path, topics: dict[str, Any], **params: Any) -> tuple[Any, dict]:
+def _play(
+    ros: RosHarness,
+    bag: Path,
+    topics: dict[str, Any],
+    cli_args: list[str] | None = None,
+    **params: Any,
+) -> tuple[Any, dict]:
     """Start a paused replay, subscribe, resume once matched; return (node, received per topic)."""
     received: dict[str, list[tuple[int, Any]]] = {t: [] for t in topics}
     sub = ros.node("listener")
@@ -55,6 +63,7 @@ def _play(ros: RosHarness, bag: Path, topics: dict[str, Any], **params: Any) -> 
         parameter_overrides=_params(
             bag_path=str(bag), start_paused=True, qos_depth=20000, **params
         ),
+        cli_args=cli_args,
     )
     matched = ros.wait_for(
         lambda: all(node._topic_pubs[t].get_subscription_count() > 0 for t in topics), 10.0
@@ -248,3 +257,38 @@ def test_misspelt_key_in_params_file_stops_start_up(tmp_path: Path, bags_dir: Pa
     )
     assert proc.returncode == 2
     assert "unknown parameter 'rat' = 2.0" in proc.stderr and "did you mean 'rate'" in proc.stderr
+
+
+def test_loop_plays_the_bag_again_and_clock_follows_bag_time(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    """With loop the messages come around again in the same order; with publish_clock /clock
+    (remapped, as --ros-args -r allows, away from any other clock on this host) carries bag times
+    inside the bag's span, non-decreasing within a lap."""
+    bag = _made_up_bag(tmp_path / "loop.mcap")
+    clock: list[int] = []
+    ros.node("clock_listener").create_subscription(
+        Clock,
+        "/replay_test_clock",
+        lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
+        100,
+    )
+    node, received = _play(
+        ros,
+        bag,
+        {"/chatter": String},
+        cli_args=["--ros-args", "-r", "/clock:=/replay_test_clock"],
+        rate=2.0,
+        loop=True,
+        publish_clock=True,
+    )
+    assert ros.wait_for(lambda: len(received["/chatter"]) >= 45, 15.0)
+    assert node.exit_code is None  # still looping
+    data = [m.data for _, m in received["/chatter"]][:40]
+    assert data == [f"hello {i}" for i in range(20)] * 2
+    assert ros.wait_for(lambda: len(clock) > 30, 10.0)  # the clock subscription matches later
+    snapshot = list(clock)
+    assert all(10**9 <= c <= 10**9 + 19 * 10**7 + 1 for c in snapshot)
+    # time only goes back where a lap wraps: from the end of the bag to its start
+    for a, b in itertools.pairwise(snapshot):
+        assert b >= a or (a >= 10**9 + 15 * 10**7 and b <= 10**9 + 5 * 10**7), (a, b)
