@@ -4,7 +4,7 @@ Prints three tables on the default scenario (config/scenario.yaml, config/planne
 
 1. RRT* with full belief propagation and GP connect at 500/1000/2000/3000 nodes: seconds, edges,
    filter steps, rewires, and the greedy planner for a 600 s plan (12000 steps at 20 Hz);
-2. the cProfile top entries (by own time) of the largest RRT* run;
+2. the cProfile top entries (by own CPU time) of a ``--profile-nodes`` run;
 3. best cost vs k at ``--k-nodes`` nodes: the lowest node cost, the extracted plan's information
    rate (eq. ipp: −cost / duration) and its cost, for several near-set caps.
 
@@ -38,78 +38,83 @@ def rrt(nodes: int, seed: int = 0, **changes: object) -> PlanResult:
     )
 
 
+def timed(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)``, wall seconds, CPU seconds of this process."""
+    w, c = time.perf_counter(), time.process_time()
+    out = fn(*args, **kwargs)
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[500, 1000, 2000, 3000])
-    parser.add_argument("--k", type=int, nargs="+", default=[4, 6, 10, 16])
+    parser.add_argument("--k", type=int, nargs="+", default=[3, 6, 10, 16])
     parser.add_argument("--k-nodes", type=int, default=1000)
+    parser.add_argument("--profile-nodes", type=int, default=1000)
     parser.add_argument("--greedy-seconds", type=float, default=600.0)
     args = parser.parse_args()
 
-    print("== belief RRT* (GP connect, full forecast), seed 0")
+    print("== belief RRT* (GP connect, full forecast), seed 0; wall and CPU seconds")
     print(
-        f"{'nodes':>6} {'seconds':>8} {'edges':>7} {'steps':>9} {'steps/s':>9} "
-        f"{'rewires':>8} {'rejected':>8} {'reprop':>7} {'best cost':>10}"
+        f"{'nodes':>6} {'wall s':>7} {'cpu s':>7} {'edges':>7} {'steps':>9} {'steps/cpu s':>11} "
+        f"{'rewires':>8} {'refused':>8} {'reprop':>7} {'best cost':>10}"
     )
-    profile = None
-    for i, n in enumerate(args.nodes):
-        prof = cProfile.Profile() if i == len(args.nodes) - 1 else None
-        t0 = time.perf_counter()
-        if prof is not None:
-            prof.enable()
-        r = rrt(n)
-        if prof is not None:
-            prof.disable()
-            profile = prof
-        dt = time.perf_counter() - t0
+    for n in args.nodes:
+        r, wall, cpu = timed(rrt, n)
         s = r.stats
         print(
-            f"{n:>6} {dt:>8.2f} {s.edges_evaluated:>7} {s.filter_steps:>9} "
-            f"{s.filter_steps / dt:>9.0f} {s.rewires:>8} {s.rewires_rejected:>8} "
-            f"{s.repropagated_edges:>7} {r.cost:>10.3g}"
+            f"{n:>6} {wall:>7.2f} {cpu:>7.2f} {s.edges_evaluated:>7} {s.filter_steps:>9} "
+            f"{s.filter_steps / cpu:>11.0f} {s.rewires:>8} {s.rewires_rejected:>8} "
+            f"{s.repropagated_edges:>7} {r.cost:>10.4g}"
         )
 
     greedy_cfg = dataclasses.replace(SETTINGS.greedy, duration=args.greedy_seconds)
-    t0 = time.perf_counter()
-    g = plan_greedy(
+    g, wall, cpu = timed(
+        plan_greedy,
         SCENARIO.start_node(),
         build_edge_model(SCENARIO, SETTINGS),
         SCENARIO.bounds,
         greedy_cfg,
         np.random.default_rng(0),
     )
-    dt = time.perf_counter() - t0
     print(
         f"\n== greedy, K = {greedy_cfg.candidates}, {args.greedy_seconds:.0f} s plan: "
-        f"{dt:.2f} s, {len(g.trajectory)} samples, {g.stats.edges_evaluated} edges, "
-        f"{g.stats.filter_steps} filter steps; tr(P_b) {g.bias_trace[0]:.3g} -> "
-        f"{g.bias_trace[-1]:.3g}, tr(P_r) end {g.position_trace[-1]:.3g} m^2"
+        f"{wall:.2f} s wall, {cpu:.2f} s CPU, {len(g.trajectory)} samples, "
+        f"{g.stats.edges_evaluated} edges, {g.stats.filter_steps} filter steps; "
+        f"tr(P_b) {g.bias_trace[0]:.3g} -> {g.bias_trace[-1]:.3g}, "
+        f"tr(P_r) end {g.position_trace[-1]:.3g} m^2"
     )
 
-    if profile is not None:
-        print(f"\n== cProfile of the {args.nodes[-1]}-node run (top 15 by own time)")
-        out = io.StringIO()
-        pstats.Stats(profile, stream=out).sort_stats("tottime").print_stats(15)
-        lines = out.getvalue().splitlines()
-        start = next(i for i, line in enumerate(lines) if "ncalls" in line)
-        print("\n".join(lines[start : start + 16]))
+    print(f"\n== cProfile of a {args.profile_nodes}-node run (top 15 by own time)")
+    prof = cProfile.Profile(time.process_time)
+    prof.enable()
+    rrt(args.profile_nodes)
+    prof.disable()
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(15)
+    lines = out.getvalue().splitlines()
+    first = next(i for i, line in enumerate(lines) if "ncalls" in line)
+    print("\n".join(lines[first : first + 16]))
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("cumtime").print_stats(
+        r"forecast.py.*\(forecast\)|connect_pairs|_apply_rewires|belief.py.*\(edges\)"
+    )
+    print("\n".join(line for line in out.getvalue().splitlines() if "/" in line))
 
     print(
         f"\n== best cost vs near-set cap k ({args.k_nodes} nodes, seed 0; "
         f"theory k = 446 log n = {446 * np.log(args.k_nodes):.0f})"
     )
     print(
-        f"{'k':>4} {'seconds':>8} {'edges':>7} {'min node cost':>14} {'plan cost':>10} "
-        f"{'plan s':>7} {'gain/s':>9}"
+        f"{'k':>4} {'cpu s':>7} {'edges':>7} {'min node cost':>14} {'plan cost':>10} "
+        f"{'plan s':>7} {'gain/s':>9} {'tr(P_r) end':>12}"
     )
     for k in args.k:
-        t0 = time.perf_counter()
-        r = rrt(args.k_nodes, k=k)
-        dt = time.perf_counter() - t0
+        r, _, cpu = timed(rrt, args.k_nodes, k=k)
         T = r.trajectory.duration
         print(
-            f"{k:>4} {dt:>8.2f} {r.stats.edges_evaluated:>7} {r.tree.cost.min():>14.5g} "
-            f"{r.cost:>10.5g} {T:>7.2f} {-r.cost / T:>9.3g}"
+            f"{k:>4} {cpu:>7.2f} {r.stats.edges_evaluated:>7} {r.tree.cost.min():>14.6g} "
+            f"{r.cost:>10.6g} {T:>7.2f} {-r.cost / T:>9.4g} {r.position_trace[-1]:>12.4g}"
         )
 
 

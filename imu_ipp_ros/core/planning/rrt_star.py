@@ -278,15 +278,6 @@ class _Tree:
         self.n += 1
         return i
 
-    def subtree(self, i: int) -> set[int]:
-        """Node ``i`` and all its descendants."""
-        out, stack = {i}, [i]
-        while stack:
-            kids = self.children[stack.pop()]
-            out.update(kids)
-            stack.extend(kids)
-        return out
-
     def ancestors(self, i: int) -> set[int]:
         out = set()
         while i >= 0:
@@ -480,26 +471,29 @@ class BeliefRRTStar:
         pending.sort(key=lambda o: (o[0], o[1], o[2]))
         while pending:
             chosen: list[tuple[int, int, Edge]] = []
-            claimed: set[int] = set()
-            news: set[int] = set()
+            # Offers conflict when a target lies in another's subtree, or an offering node in a
+            # target's subtree: checked on ancestor chains (O(depth), not O(subtree)).
+            chosen_targets: set[int] = set()
+            chosen_lineage: set[int] = set()
             later = []
             for offer in pending:
                 _gain, target, new, res, data = offer
                 if tree.data[new] is not data:
                     self.stats.rejections["rewire_stale"] += 1
                     continue
-                if target in tree.ancestors(new):
+                lineage_new = tree.ancestors(new)
+                if target in lineage_new:
                     self.stats.rejections["rewire_cycle"] += 1
                     continue
                 if not tree.cost[new] + res.cost < tree.cost[target]:
                     continue
-                sub = tree.subtree(target)
-                if new in claimed or not claimed.isdisjoint(sub) or not news.isdisjoint(sub):
+                lineage = tree.ancestors(target) | lineage_new
+                if target in chosen_lineage or not chosen_targets.isdisjoint(lineage):
                     later.append(offer)
                     continue
                 chosen.append((new, target, res))
-                claimed |= sub
-                news.add(new)
+                chosen_targets.add(target)
+                chosen_lineage |= lineage
             if chosen:
                 self._apply_rewires(tree, chosen)
             pending = later
