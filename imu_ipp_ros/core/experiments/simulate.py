@@ -20,6 +20,7 @@ sees the same biases and the same noise samples at the same instants, whatever i
 from __future__ import annotations
 
 import functools
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -312,15 +313,18 @@ def make_connector(name: str, config: ExperimentConfig) -> BoundaryConnector:
     """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits.
 
     Connectors are stateless apart from their cache of weight matrices, so one instance per
-    configuration is shared by all the runs a worker process executes.
+    configuration and thread is shared by all the runs a worker executes (per thread: the cache is
+    a plain dict, and a Dask worker may run several threads).
     """
     if name not in ("gp", "minsnap"):
         raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
-    return _connector(name, config.connector, config.gp)
+    return _connector(name, config.connector, config.gp, threading.get_ident())
 
 
-@functools.lru_cache(maxsize=8)
-def _connector(name: str, connector: ConnectorConfig, gp: GPConfig) -> BoundaryConnector:
+@functools.lru_cache(maxsize=16)
+def _connector(
+    name: str, connector: ConnectorConfig, gp: GPConfig, thread: int
+) -> BoundaryConnector:
     if name == "gp":
         return GPConnector(connector, gp)
     from ..minsnap import MinSnapConnector
