@@ -87,17 +87,14 @@ def plan_greedy(
     while current.state.t - start.state.t < config.duration:
         goals_p, goals_R = sampler(rng, K)
         stats.samples += K
-        cand_p = np.empty((K, 3))
-        cand_R = np.empty((K, 3, 3))
-        for j in range(K):
-            cand_p[j], cand_R[j] = steer(
-                current.state.p,
-                current.state.R,
-                goals_p[j],
-                goals_R[j],
-                config.max_step,
-                config.orientation_weight,
-            )
+        cand_p, cand_R = steer(
+            current.state.p,
+            current.state.R,
+            goals_p,
+            goals_R,
+            config.max_step,
+            config.orientation_weight,
+        )
         results = model.edges([current] * K, cand_p, cand_R)
         stats.edges_evaluated += K
         best: Edge | None = None

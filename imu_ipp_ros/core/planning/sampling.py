@@ -162,10 +162,18 @@ def steer(
 
     Position is interpolated linearly and orientation along the geodesic with the same fraction
     ``s = max_step / d``, so the result stays inside any position box that holds both poses.
+    Batched: ``p_to`` (n, 3) and ``R_to`` (n, 3, 3) give (n, 3) and (n, 3, 3); a single target
+    (3,), (3, 3) gives a single pose.
     """
-    d = float(pose_distance(p_from, R_from, p_to[None], R_to[None], orientation_weight)[0])
-    if d <= max_step:
-        return p_to, R_to
-    s = max_step / d
-    phi = so3.log(R_from.T @ R_to)
-    return p_from + s * (p_to - p_from), so3.normalize_rotation(R_from @ so3.exp(s * phi))
+    single = np.ndim(p_to) == 1
+    P_to = np.atleast_2d(np.asarray(p_to, dtype=np.float64))
+    Rt = np.asarray(R_to, dtype=np.float64).reshape(-1, 3, 3)
+    d = pose_distance(p_from, R_from, P_to, Rt, orientation_weight)
+    s = np.minimum(1.0, max_step / np.maximum(d, 1e-300))
+    far = s < 1.0
+    p_out, R_out = P_to.copy(), Rt.copy()
+    if far.any():
+        phi = so3.log(R_from.T @ Rt[far])
+        p_out[far] = p_from + s[far, None] * (P_to[far] - p_from)
+        R_out[far] = so3.normalize_rotation(R_from @ so3.exp(s[far, None] * phi))
+    return (p_out[0], R_out[0]) if single else (p_out, R_out)
