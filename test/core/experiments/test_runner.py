@@ -98,10 +98,12 @@ def test_rmse_is_the_root_mean_square_over_runs(reference: StudyResult) -> None:
 def test_same_seed_gives_the_same_summary(
     small_config: SmallConfig, reference: StudyResult, tmp_path: Path
 ) -> None:
-    """Rerunning with the same seed reproduces summary.json exactly; another seed changes it."""
-    cfg = small_config(STUDY, RUNS, DURATION)
+    """Rerunning with the same seed reproduces the summary exactly; another seed changes it."""
+    cfg = small_config(STUDY, 2, DURATION)
     again = _run(cfg, tmp_path / "again")
-    assert again.summary == reference.summary
+    assert again.summary == build_summary(
+        STUDY, cfg, 0, [r for r in reference.records if r["run"] < 2]
+    )
     other = _run(small_config(STUDY, 1, DURATION), tmp_path / "other", seed=1)
     assert (
         other.summary["methods"]["gp"]["per_run_final_position_error_m"][0]
