@@ -39,7 +39,7 @@ LISTENER = textwrap.dedent(
     from sensor_msgs.msg import Imu, MagneticField
     rclpy.init()
     node = rclpy.create_node("bench_listener")
-    qos = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     count = [0]
     def cb(_msg): count[0] += 1
     node.create_subscription(Imu, "/imu/data_raw", cb, qos, raw=True)
@@ -77,6 +77,27 @@ def _bare_loop(rate_hz: float, duration: float, spin_window: float = 0.002) -> n
             pass
         late[i] = time.perf_counter_ns() - due
     return late
+
+
+def _listener() -> subprocess.Popen[str]:
+    """Start the listener process and wait until it has subscribed."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", LISTENER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    proc.stdout.readline()
+    return proc
+
+
+def _stop(proc: subprocess.Popen[str]) -> str:
+    """Stop the listener; returns the number of messages it received."""
+    try:
+        out, _ = proc.communicate("stop\n", timeout=20)
+        return out.strip().splitlines()[-1]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return "?"
 
 
 def _run(params: dict[str, object], wait_s: float) -> tuple[ReplayNode, float]:
@@ -118,42 +139,36 @@ def main() -> int:
     rows = []
     listener = None
     try:
-        node, elapsed = _run({"rate": 1e9, "qos_depth": 50000}, 120.0)
+        node, elapsed = _run({"rate": 1e9}, 120.0)
         n = node.published
-        print(f"max speed, no subscriber: {n} messages in {elapsed:.3f} s = {n / elapsed:,.0f} msg/s")
+        print(f"max speed, no subscriber: {n} msgs in {elapsed:.3f} s = {n / elapsed:,.0f} msg/s")
         node.destroy_node()
         if not args.no_subscriber:
-            listener = subprocess.Popen(
-                [sys.executable, "-c", LISTENER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
-            )
-            assert listener.stdout is not None
-            listener.stdout.readline()
-            node, elapsed = _run({"rate": 1e9, "qos_depth": 50000}, 120.0)
+            listener = _listener()
+            node, elapsed = _run({"rate": 1e9}, 120.0)
+            got = _stop(listener)
             n = node.published
             print(
-                f"max speed, Python listener process: {n} messages in {elapsed:.3f} s = {n / elapsed:,.0f} msg/s"
+                f"max speed, Python listener process: {n} msgs in {elapsed:.3f} s = "
+                f"{n / elapsed:,.0f} msg/s (the listener kept up with {got}; KEEP_LAST depth 100 "
+                "drops what a slow reader misses, as ros2 bag play does)"
             )
             node.destroy_node()
+            listener = _listener()
         for rate, duration in ((1.0, args.duration), (4.0, 0.0)):
             node, elapsed = _run({"rate": rate, "duration": duration}, 120.0)
             timing = np.array([(d, s) for t, d, s in node.timing if t == TOPIC], dtype=np.int64)
             late = timing[:, 1] - timing[:, 0]
             minutes = (timing[:, 0] - timing[0, 0]) * 1e-9 / 60.0
             drift = float(np.polyfit(minutes, late * 1e-6, 1)[0]) if minutes[-1] > 0 else 0.0
-            played = elapsed
             node.destroy_node()
-            bare = _bare_loop(250.0, min(played, 20.0))
+            bare = _bare_loop(250.0, min(elapsed, 20.0))
             rows.append((f"replay rate {rate:g}", len(late), *_stats_ms(late), drift))
-            rows.append((f"bare loop ({250:d} Hz)", len(bare), *_stats_ms(bare), float("nan")))
+            rows.append(("bare loop (250 Hz)", len(bare), *_stats_ms(bare), float("nan")))
     finally:
         rclpy.try_shutdown()
         if listener is not None:
-            try:
-                out, _ = listener.communicate("stop\n", timeout=10)
-                print(f"listener received {out.strip().splitlines()[-1]} messages in total")
-            except subprocess.TimeoutExpired:
-                listener.kill()
-                listener.wait()
+            print(f"listener received {_stop(listener)} messages during the timed runs")
     print(
         f"{'lateness of /imu/data_raw [ms]':<24} {'n':>6} {'p50':>7} {'p90':>7} {'p99':>7} {'max':>7} {'drift ms/min':>12}"
     )
