@@ -4,8 +4,10 @@ Run: ``.venv/bin/python bench/bench_replay.py [--duration 20] [--no-subscriber]`
 
 1. Max speed: the whole phidgets bag (27 928 messages, zstd chunks) at ``rate = 1e9``; messages/s
    from resume to the end (reader thread decompressing ahead, playback thread publishing bytes).
-2. Rates 1 and 4: the 250 Hz ``/imu/data_raw`` topic; lateness = publish time - scheduled time
-   (p50, p90, p99, max) and drift = slope of lateness over the run [ms/min].
+2. Rates 1 and 4: the 250 Hz ``/imu/data_raw`` topic; lateness = time ``publish`` is called minus
+   the scheduled time (p50, p90, p99, max) and drift = slope of lateness over the run [ms/min];
+   the median duration of the publish call itself (DDS hand-over to the listener) is printed
+   beside it.
 3. A bare loop doing the same hybrid sleep + spin to a 250 Hz schedule, with no ROS, in the same
    process right after each replay: what the machine's scheduler alone costs.
 
@@ -157,8 +159,12 @@ def main() -> int:
             listener = _listener()
         for rate, duration in ((1.0, args.duration), (4.0, 0.0)):
             node, elapsed = _run({"rate": rate, "duration": duration}, 120.0)
-            timing = np.array([(d, s) for t, d, s in node.timing if t == TOPIC], dtype=np.int64)
+            timing = np.array([r[1:] for r in node.timing if r[0] == TOPIC], dtype=np.int64)
             late = timing[:, 1] - timing[:, 0]
+            call = np.median(timing[:, 2] - timing[:, 1]) * 1e-6
+            print(
+                f"rate {rate:g}: median duration of the publish call {call:.3f} ms (not in lateness)"
+            )
             minutes = (timing[:, 0] - timing[0, 0]) * 1e-9 / 60.0
             drift = float(np.polyfit(minutes, late * 1e-6, 1)[0]) if minutes[-1] > 0 else 0.0
             node.destroy_node()

@@ -132,8 +132,9 @@ class ReplayNode(Node):
         self._clock_pub = self.create_publisher(Clock, "/clock", 10) if cfg.publish_clock else None
         self._clock_period_ns = round(1e9 / cfg.clock_frequency)
         self._last_clock_ns = 0
-        # (topic, due, sent) perf_counter_ns of every message when a caller sets a list (benchmarks)
-        self.timing: list[tuple[str, int, int]] | None = None
+        # (topic, due, publish call start, publish call end) perf_counter_ns of every message when a
+        # caller sets a list (benchmarks, tests)
+        self.timing: list[tuple[str, int, int, int]] | None = None
         self._start_ns = self.bag.start_ns + round(cfg.start_offset * 1e9)
         self._end_ns = self._start_ns + round(cfg.duration * 1e9) if cfg.duration > 0 else None
         self.total = self.bag.count(self._topic_pubs.keys())
@@ -279,14 +280,16 @@ class ReplayNode(Node):
             for msg in item:
                 due = origin_ns + round((msg.log_time_ns - self._start_ns) / rate)
                 if due > time.perf_counter_ns() or not self._running.is_set():
-                    origin_ns = self._wait_until(due, origin_ns)
+                    shifted = self._wait_until(due, origin_ns)
+                    due, origin_ns = due + shifted - origin_ns, shifted
                     if self._stop.is_set():
                         return
                 if self._clock_pub is not None:
                     self._publish_clock(due, origin_ns)  # the message's bag time, never ahead
+                start = time.perf_counter_ns()
                 self._topic_pubs[msg.topic].publish(msg.data)
                 if self.timing is not None:
-                    self.timing.append((msg.topic, due, time.perf_counter_ns()))
+                    self.timing.append((msg.topic, due, start, time.perf_counter_ns()))
                 self.published += 1
                 lap_published += 1
             now = time.perf_counter_ns()

@@ -103,7 +103,7 @@ def test_replay_delivers_every_message_in_order_equal_to_rosbags_decoding(
     log_ns = np.array([m.log_time_ns for m in expected["/imu/data_raw"]])
     # the in-process listener may lag behind at ~1400 msg/s, but it can never get messages early
     assert (arrivals[-1] - arrivals[0]) >= 0.95 * (log_ns[-1] - log_ns[0]) / 10.0
-    sent = np.array([s for topic, _, s in node.timing if topic == "/imu/data_raw"])
+    sent = np.array([s for topic, _, s, _ in node.timing if topic == "/imu/data_raw"])
     late = _lateness(sent, log_ns, 10.0)
     assert np.median(late) < 0.005
     assert np.percentile(late, 90) < 0.05
