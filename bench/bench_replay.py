@@ -8,8 +8,8 @@ Run: ``.venv/bin/python bench/bench_replay.py [--duration 20] [--no-subscriber]`
    the scheduled time (p50, p90, p99, max) and drift = slope of lateness over the run [ms/min];
    the median duration of the publish call itself (DDS hand-over to the listener) is printed
    beside it.
-3. A bare loop doing the same hybrid sleep + spin to a 250 Hz schedule, with no ROS, in the same
-   process right after each replay: what the machine's scheduler alone costs.
+3. A bare loop doing the same hybrid sleep + spin to the same schedule (250 Hz x rate), with no
+   ROS, in the same process right after each replay: what the machine's scheduler alone costs.
 
 A separate listener process subscribes to every topic (raw bytes) so publishing goes through DDS to
 a real reader; its received count is printed.
@@ -168,9 +168,11 @@ def main() -> int:
             minutes = (timing[:, 0] - timing[0, 0]) * 1e-9 / 60.0
             drift = float(np.polyfit(minutes, late * 1e-6, 1)[0]) if minutes[-1] > 0 else 0.0
             node.destroy_node()
-            bare = _bare_loop(250.0, min(elapsed, 20.0))
+            bare = _bare_loop(250.0 * rate, min(elapsed, 20.0))
             rows.append((f"replay rate {rate:g}", len(late), *_stats_ms(late), drift))
-            rows.append(("bare loop (250 Hz)", len(bare), *_stats_ms(bare), float("nan")))
+            rows.append(
+                (f"bare loop ({250 * rate:g} Hz)", len(bare), *_stats_ms(bare), float("nan"))
+            )
     finally:
         rclpy.try_shutdown()
         if listener is not None:
