@@ -7,6 +7,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -116,3 +118,91 @@ def test_bad_messages_are_warned_about_ignored_and_the_node_keeps_running(ros: R
     odom = conv.odometry_from_msg(out["odom"][-1])
     assert np.all(np.isfinite(odom.p)) and np.linalg.norm(odom.p) < 0.01
     np.testing.assert_allclose(est.filter.state.b_w, still[1], atol=1e-9)  # type: ignore[union-attr]
+
+
+def test_separate_gyro_and_accel_streams_are_united_and_initialise_the_filter(
+    ros: RosHarness,
+) -> None:
+    """RealSense-style gyro (200 Hz) and accel (62.5 Hz) streams, interleaved in time order,
+    initialise the filter with the gyro mean as gyro bias and roll/pitch from the accel."""
+    est = ros.add(
+        EstimatorNode,
+        parameter_overrides=_params(
+            separate_imu_streams=True, init_duration=0.5, publish_rate=10.0
+        ),
+    )
+    node = ros.node("realsense")
+    gyro = node.create_publisher(Imu, "gyro/sample", QOS)
+    accel = node.create_publisher(Imu, "accel/sample", QOS)
+    assert ros.wait_for(
+        lambda: gyro.get_subscription_count() > 0 and accel.get_subscription_count() > 0, 10
+    )
+    tilt = np.array([0.0, 9.81 * math.sin(0.1), 9.81 * math.cos(0.1)])  # roll 0.1 rad
+    w = (2e-3, 1e-3, -1e-3)
+    events = sorted([(0.005 * k, "g") for k in range(200)] + [(0.016 * k, "a") for k in range(63)])
+    for t, kind in events:
+        if kind == "g":
+            gyro.publish(_imu(5.0 + t, (0.0, 0.0, 0.0), w))
+        else:
+            accel.publish(_imu(5.0 + t, tuple(tilt), (0.0, 0.0, 0.0)))
+    assert ros.wait_for(lambda: est.filter is not None, 10)
+    assert est.filter is not None and not est.rejected
+    np.testing.assert_allclose(est.filter.state.b_w, w, atol=1e-12)
+    roll = math.atan2(est.filter.state.R[2, 1], est.filter.state.R[2, 2])
+    assert roll == pytest.approx(0.1, abs=1e-9)
+
+
+def test_pose_update_shrinks_the_position_covariance(ros: RosHarness) -> None:
+    """After initialisation, a PoseWithCovarianceStamped of the sensor frame with 1 mm position
+    std cuts the published IMU position std from 0.5 m to below 2 mm (the extrinsic lever arm is
+    known to 0.1 mm here; with the default 1 cm it would bound the IMU position at ~1 cm)."""
+    out = _listen(ros)
+    est = ros.add(
+        EstimatorNode,
+        parameter_overrides=_params(
+            publish_rate=1000.0, init_duration=0.2, sigma_r0=0.5, sigma_c0=1e-4
+        ),
+    )
+    node = ros.node("mocap")
+    imu_pub = node.create_publisher(Imu, "/imu", QOS)
+    pose_pub = node.create_publisher(PoseWithCovarianceStamped, "/pose", 10)
+    assert ros.wait_for(
+        lambda: imu_pub.get_subscription_count() > 0 and pose_pub.get_subscription_count() > 0, 10
+    )
+    for k in range(40):
+        imu_pub.publish(_imu(1.0 + 0.01 * k, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    assert ros.wait_for(lambda: est.filter is not None, 10)
+    assert est.filter is not None
+    before = np.sqrt(np.diag(est.filter.P)[:3])
+    cov = np.diag([1e-6] * 3 + [1e-4] * 3)
+    pose_pub.publish(conv.pose_to_msg(1.4, np.zeros(3), np.eye(3), cov, "world"))
+    assert ros.wait_for(lambda: np.sqrt(np.diag(est.filter.P)[:3]).max() < 2e-3, 5)  # type: ignore[union-attr]
+    assert before.min() > 0.4 and not est.rejected
+    n = len(out["odom"])
+    imu_pub.publish(_imu(1.41, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    assert ros.wait_for(lambda: len(out["odom"]) > n, 5)
+    assert math.sqrt(out["odom"][-1].pose.covariance[0]) < 2e-3
+
+
+def test_shipped_estimator_yaml_starts_the_node(tmp_path: Path) -> None:
+    """config/estimator.yaml as a real --params-file gives the node its noise and init values."""
+    import rclpy
+    import yaml
+    from rclpy.context import Context
+
+    repo = Path(__file__).resolve().parents[2]
+    shipped = yaml.safe_load((repo / "config" / "estimator.yaml").read_text())["estimator_node"][
+        "ros__parameters"
+    ]
+    context = Context()
+    rclpy.init(
+        args=["x", "--ros-args", "--params-file", str(repo / "config" / "estimator.yaml")],
+        context=context,
+    )
+    try:
+        node = EstimatorNode(context=context)
+        assert node.config.noise.accel_noise_std == shipped["noise"]["accel_noise_std"]
+        assert node.config.init_duration == shipped["init_duration"]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
