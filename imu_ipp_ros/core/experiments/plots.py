@@ -44,7 +44,9 @@ def _pyplot() -> Any:
 def _band(ax: Any, series: MethodSeries, name: str, label: str) -> None:
     mean, std = series.mean_std(name)
     (line,) = ax.plot(series.t, mean, label=f"{label} (n={len(series.runs)})")
-    ax.fill_between(series.t, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+    # Error norms are >= 0: the band is clipped there.
+    low = np.clip(mean - std, 0.0, None)
+    ax.fill_between(series.t, low, mean + std, color=line.get_color(), alpha=0.2)
     ax.axvline(series.plan_start_s, color="0.5", lw=0.8, ls=":")
 
 
