@@ -130,19 +130,34 @@ def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -
                 )
                 return 130
             write_study_outputs(result)
-            timing = {
-                "wall_time_s": result.wall_time_s,
-                "executed_runs": result.executed,
-                "workers": None if args.scheduler else args.workers,
-                "scheduler": args.scheduler,
-            }
-            (dirs[name] / "timing.json").write_text(json.dumps(timing, indent=1) + "\n")
+            _append_timing(dirs[name] / "timing.json", result, args)
             results.append(result)
             _print_summary(result)
     if len(names) > 1:
         sections = [(r.out_dir / "table.md").read_text() for r in results]
         (root / "table.md").write_text("# Simulation studies\n\n" + "\n".join(sections))
     return 0
+
+
+def _append_timing(path: Path, result: StudyResult, args: argparse.Namespace) -> None:
+    """Add this invocation's wall time to ``timing.json`` (a resume adds to the first run's)."""
+    entries = []
+    if path.is_file():
+        old = json.loads(path.read_text())
+        entries = old.get("invocations", [old])
+    entries.append(
+        {
+            "wall_time_s": result.wall_time_s,
+            "executed_runs": result.executed,
+            "workers": None if args.scheduler else args.workers,
+            "scheduler": args.scheduler,
+            "resume": bool(args.resume),
+        }
+    )
+    total = sum(e["wall_time_s"] for e in entries)
+    path.write_text(
+        json.dumps({"total_wall_time_s": total, "invocations": entries}, indent=1) + "\n"
+    )
 
 
 def _print_summary(result: StudyResult) -> None:
