@@ -131,13 +131,14 @@ class Forecaster:
         c = np.asarray(c, dtype=np.float64)
         R_IS = np.asarray(R_IS, dtype=np.float64)
         P_init = np.asarray(P0, dtype=np.float64)
-        if P_init.ndim == 2:
-            P_init = np.broadcast_to(P_init, (B, STATE_DIM, STATE_DIM))
-        if P_init.shape != (B, STATE_DIM, STATE_DIM):
+        if P_init.shape not in ((STATE_DIM, STATE_DIM), (B, STATE_DIM, STATE_DIM)):
             raise InputError(f"P0 must have shape (21, 21) or ({B}, 21, 21), got {np.shape(P0)}")
         lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
         order = np.argsort(-lengths, kind="stable")
-        P = np.stack([check_covariance(P_init[i], f"P0[{i}]") for i in order])
+        if P_init.ndim == 2:
+            P = np.broadcast_to(_checked(P_init[None], order[:1]), (B, STATE_DIM, STATE_DIM)).copy()
+        else:
+            P = _checked(P_init[order], order)
         n_max = int(lengths.max())
         steps_sorted = lengths[order] - 1
         nominal = _Nominal.build([trajectories[i] for i in order], n_max)
@@ -256,26 +257,30 @@ class _Nominal:
 
     @staticmethod
     def build(trajectories: Sequence[Trajectory], n_max: int) -> _Nominal:
-        B = len(trajectories)
-        f = np.empty((n_max, B, 3))
-        w = np.empty((n_max, B, 3))
-        dt = np.ones((max(n_max - 1, 0), B))
-        r = np.empty((n_max, B, 3))
-        v = np.empty((n_max, B, 3))
-        R = np.empty((n_max, B, 3, 3))
-        Phi = np.empty((max(n_max - 1, 0), B, 3, 3))
-        for i, tr in enumerate(trajectories):
-            n = len(tr)
-            f[:n, i] = tr.specific_force()
-            w[:n, i] = tr.omega
-            f[n:, i] = f[n - 1, i]
-            w[n:, i] = w[n - 1, i]
-            dt[: n - 1, i] = np.diff(tr.t)
-            r[0, i], v[0, i], R[0, i] = tr.p[0], tr.v[0], tr.R[0]
+        lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(lengths[:-1])])
+        t_all = np.concatenate([tr.t for tr in trajectories])
+        R_all = np.concatenate([tr.R for tr in trajectories])
+        a_all = np.concatenate([tr.a for tr in trajectories])
+        w_all = np.concatenate([tr.omega for tr in trajectories])
+        f_all = np.einsum("nji,nj->ni", R_all, a_all - GRAVITY_W)  # Trajectory.specific_force
+        # Sample k of trajectory i, held at its last sample past its end: (N, B) flat indices.
+        k = np.arange(n_max)[:, None]
+        idx = offsets + np.minimum(k, lengths - 1)
+        f = f_all[idx]
+        w = w_all[idx]
+        dt = np.where(k[:-1] < lengths - 1, np.diff(t_all[idx], axis=0), 1.0)
+        r = np.empty((n_max, len(trajectories), 3))
+        v = np.empty_like(r)
+        R = np.empty((n_max, len(trajectories), 3, 3))
+        r[0] = np.concatenate([tr.p[:1] for tr in trajectories])
+        v[0] = np.concatenate([tr.v[:1] for tr in trajectories])
+        R[0] = R_all[offsets]
+        Phi = np.empty((n_max - 1, len(trajectories), 3, 3))
         if n_max > 1:
             Phi[:] = so3.exp(0.5 * (w[:-1] + w[1:]) * dt[..., None])
-            for k in range(n_max - 1):
-                R[k + 1] = R[k] @ Phi[k]
+            for j in range(n_max - 1):
+                R[j + 1] = R[j] @ Phi[j]
             a = (R @ f[..., None])[..., 0] + GRAVITY_W
             d = dt[..., None]
             dv = 0.5 * (a[:-1] + a[1:]) * d
@@ -283,6 +288,28 @@ class _Nominal:
             dr = v[:-1] * d + (a[:-1] / 3.0 + a[1:] / 6.0) * d * d
             r[1:] = r[:1] + np.cumsum(dr, axis=0)
         return _Nominal(r, R, f, w, dt, Phi)
+
+
+def _checked(P0: Array, index: IntArray) -> Array:
+    """:func:`eskf.check_covariance` of a batch ``P0`` (b, 21, 21) at once (finite, symmetric to
+    1e-9 relative, one batched Cholesky), symmetrized; ``index[i]`` names ``P0[i]`` in errors.
+
+    Raises:
+        CovarianceError: as :func:`eskf.check_covariance` for the first defective matrix.
+    """
+    Pt = np.swapaxes(P0, 1, 2)
+    with np.errstate(invalid="ignore"):
+        scale = np.maximum(np.abs(P0).max(axis=(1, 2)), np.finfo(float).tiny)
+        asym = np.abs(P0 - Pt).max(axis=(1, 2)) / scale
+    if np.all(asym <= 1e-9):  # False for any NaN/inf
+        P = 0.5 * (P0 + Pt)
+        try:
+            np.linalg.cholesky(P)
+            return P
+        except np.linalg.LinAlgError:
+            pass
+    # Some matrix is defective: the per-matrix check names it (first in batch order).
+    return np.stack([check_covariance(M, f"P0[{i}]") for M, i in zip(P0, index, strict=True)])
 
 
 def _cholesky_left_solve(S: Array, V: Array) -> Array:
