@@ -66,19 +66,35 @@ def _angle_terms(phi: Array) -> tuple[Array, Array, Array, Array]:
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
     safe2 = safe * safe
-    A = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    sin = np.sin(safe)
+    A = np.where(small, 1.0 - theta2 / 6.0, sin / safe)
     B = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe2)
-    C = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / (safe2 * safe))
+    C = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - sin) / (safe2 * safe))
     return theta, A, B, C
+
+
+def _series(phi: Array, a: Array, b: Array, c: Array) -> Array:
+    """``a I + b K + c K²`` with ``K = skew(φ)``, written as ``a' I + b K + c φφᵀ`` (``K² = φφᵀ - θ² I``,
+    so ``a' = a - c θ²`` is the caller's ``a``): one outer product and nine scalar fields, no 3×3
+    matrix product. ``phi`` (..., 3); ``a``, ``b``, ``c`` (...,)."""
+    out = (c[..., None] * phi)[..., :, None] * phi[..., None, :]
+    bphi = b[..., None] * phi
+    for i in range(3):
+        out[..., i, i] += a
+    out[..., 0, 1] -= bphi[..., 2]
+    out[..., 0, 2] += bphi[..., 1]
+    out[..., 1, 0] += bphi[..., 2]
+    out[..., 1, 2] -= bphi[..., 0]
+    out[..., 2, 0] -= bphi[..., 1]
+    out[..., 2, 1] += bphi[..., 0]
+    return out
 
 
 def exp(phi: ArrayLike) -> Array:
     """Exponential map (Rodrigues): rotation vector (..., 3) [rad] -> rotation matrix (..., 3, 3)."""
     phi = _vectors(phi, "phi")
-    _, A, B, _ = _angle_terms(phi)
-    K = skew(phi)
-    eye = np.broadcast_to(np.eye(3), K.shape)
-    return eye + A[..., None, None] * K + B[..., None, None] * (K @ K)
+    theta, A, B, _ = _angle_terms(phi)
+    return _series(phi, 1.0 - B * theta * theta, A, B)
 
 
 def log(R: ArrayLike) -> Array:
@@ -116,10 +132,8 @@ def log(R: ArrayLike) -> Array:
 def right_jacobian(phi: ArrayLike) -> Array:
     """Right Jacobian of SO(3), (..., 3, 3): ``Exp(φ+δ) ≈ Exp(φ) Exp(J_r(φ) δ)``."""
     phi = _vectors(phi, "phi")
-    _, _, B, C = _angle_terms(phi)
-    K = skew(phi)
-    eye = np.broadcast_to(np.eye(3), K.shape)
-    return eye - B[..., None, None] * K + C[..., None, None] * (K @ K)
+    theta, _, B, C = _angle_terms(phi)
+    return _series(phi, 1.0 - C * theta * theta, -B, C)
 
 
 def right_jacobian_inv(phi: ArrayLike) -> Array:
@@ -133,9 +147,7 @@ def right_jacobian_inv(phi: ArrayLike) -> Array:
         1.0 / 12.0 + theta**2 / 720.0,
         (1.0 - A / (2.0 * np.where(small, 1.0, B))) / (safe * safe),
     )
-    K = skew(phi)
-    eye = np.broadcast_to(np.eye(3), K.shape)
-    return eye + 0.5 * K + D[..., None, None] * (K @ K)
+    return _series(phi, 1.0 - D * theta * theta, np.full_like(D, 0.5), D)
 
 
 def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
