@@ -154,6 +154,10 @@ class TransitionBlocks:
     R1: Array
 
 
+# The constant part of TransitionBlocks.top: identities over δr, δv and zeros.
+_TOP_CONSTANT = np.hstack([np.eye(9, 6), np.zeros((9, 9))])
+
+
 def transition_blocks(
     R: Array,
     f0: Array,
@@ -174,8 +178,9 @@ def transition_blocks(
         Phi: ``Exp(φ)`` with ``φ = (w0 + w1) dt / 2`` when the caller already has it, (..., 3, 3).
     """
     dt = np.asarray(dt, dtype=np.float64)
-    d1 = dt[..., None, None]
-    phi = 0.5 * (w0 + w1) * dt[..., None]
+    d = dt[..., None]
+    d1 = d[..., None]
+    phi = 0.5 * (w0 + w1) * d
     if Phi is None:
         Phi = so3.exp(phi)
     J = so3.right_jacobian(phi)
@@ -183,14 +188,15 @@ def transition_blocks(
     # M1 = -R1 [f1]× Φᵀ = -R [Φ f1]×, so A0 + M1 = -R [f0 + Φ f1]× and 2 A0 + M1 = -R [2 f0 + Φ f1]×.
     g = (Phi @ f1[..., None])[..., 0]
     C = R1 @ so3.skew(f1) @ J  # = -N1 / dt
-    top = np.zeros((*dt.shape, 9, 15))
-    top[..., 0:6, 0:6] = np.eye(6)
-    np.multiply(np.eye(3), d1, out=top[..., 0:3, 3:6])
+    top = np.empty((*dt.shape, 9, 15))
+    top[...] = _TOP_CONSTANT  # identities and zeros; then the dt diagonal of F[r, v]
+    for i in range(3):
+        top[..., i, 3 + i] = dt
     d2 = d1 * d1
-    np.multiply(R @ so3.skew(2.0 * f0 + g), -d2 / 6.0, out=top[..., 0:3, 6:9])
+    np.matmul(R, so3.skew((2.0 * f0 + g) * (-d * d / 6.0)), out=top[..., 0:3, 6:9])
     np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., 0:3, 9:12])
     np.multiply(C, d2 * d1 / 6.0, out=top[..., 0:3, 12:15])
-    np.multiply(R @ so3.skew(f0 + g), -0.5 * d1, out=top[..., 3:6, 6:9])
+    np.matmul(R, so3.skew((f0 + g) * (-0.5 * d)), out=top[..., 3:6, 6:9])
     np.multiply(R + R1, -0.5 * d1, out=top[..., 3:6, 9:12])
     np.multiply(C, 0.5 * d2, out=top[..., 3:6, 12:15])
     top[..., 6:9, 6:9] = np.swapaxes(Phi, -1, -2)
