@@ -336,35 +336,51 @@ class BoundaryConnector(ABC):
                 )
         phi_T = so3.log(np.swapaxes(R0, -1, -2) @ gR)
         dphi_T = np.einsum("bij,bj->bi", so3.right_jacobian_inv(phi_T), gw)
-        out: list[Trajectory | None] = [None] * B
+        # Normalized boundary values of every segment (start block, then goal block).
+        pos = np.concatenate(
+            [
+                _boundary(self.position_orders, {1: v0, 2: a0}, T),
+                _boundary(self.position_orders, {0: gp - p0, 1: gv, 2: ga}, T),
+            ],
+            axis=1,
+        )
+        rot = np.concatenate(
+            [
+                _boundary(self.rotation_orders, {1: w0}, T),
+                _boundary(self.rotation_orders, {0: phi_T, 1: dphi_T}, T),
+            ],
+            axis=1,
+        )
+        # Segments of equal length share one weight matrix: one product per group.
         steps = np.round(T * self.rate_hz, 9)
+        groups = []
         for step in np.unique(steps):
             idx = np.flatnonzero(steps == step)
+            W = self._weights(float(T[idx[0]]))
+            groups.append(
+                (idx, W, W.position[:, None] @ pos[idx][None], W.rotation[:, None] @ rot[idx][None])
+            )
+        if not groups:
+            return []
+        # Rotations and body rates of all samples of all groups at once (flat, (samples, ...)).
+        owner = np.concatenate([np.repeat(idx, W.s.size) for idx, W, _, _ in groups])
+        phi = np.concatenate([F[0].reshape(-1, 3) for *_, F in groups])
+        dphi = np.concatenate(
+            [(F[1] / T[idx, None, None]).reshape(-1, 3) for idx, _, _, F in groups]
+        )
+        R_all = R0[owner] @ so3.exp(phi)
+        omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
+        out: list[Trajectory | None] = [None] * B
+        offset = 0
+        for idx, W, P, _ in groups:
             Tg = T[idx]
-            W = self._weights(float(Tg[0]))
-            pos = np.concatenate(
-                [
-                    _boundary(self.position_orders, {1: v0[idx], 2: a0[idx]}, Tg),
-                    _boundary(
-                        self.position_orders, {0: gp[idx] - p0[idx], 1: gv[idx], 2: ga[idx]}, Tg
-                    ),
-                ],
-                axis=1,
-            )
-            rot = np.concatenate(
-                [
-                    _boundary(self.rotation_orders, {1: w0[idx]}, Tg),
-                    _boundary(self.rotation_orders, {0: phi_T[idx], 1: dphi_T[idx]}, Tg),
-                ],
-                axis=1,
-            )
-            P = W.position[:, None] @ pos[None]
-            F = W.rotation[:, None] @ rot[None]
+            g, n = idx.size, W.s.size
+            flat = slice(offset, offset + g * n)
+            offset += g * n
             scale = Tg[:, None, None]
-            phi, dphi = F[0], F[1] / scale
             stds: dict[str, Array] = {}
             if W.position_std is not None:
-                shape = (Tg.size, W.s.size, 3)
+                shape = (g, n, 3)
                 for o, name in enumerate(("p_std", "v_std", "a_std")):
                     stds[name] = np.broadcast_to(W.position_std[o][None, :, None] / scale**o, shape)
             group = Trajectory.batch(
@@ -372,8 +388,8 @@ class BoundaryConnector(ABC):
                 p0[idx, None] + P[0],
                 P[1] / scale,
                 P[2] / scale**2,
-                R0[idx, None] @ so3.exp(phi),
-                np.einsum("bnij,bnj->bni", so3.right_jacobian(phi), dphi),
+                R_all[flat].reshape(g, n, 3, 3),
+                omega_all[flat].reshape(g, n, 3),
                 **stds,
             )
             for b, traj in zip(idx, group, strict=True):
