@@ -281,12 +281,27 @@ def _check_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> Non
         )
     old = json.loads(manifest_path.read_text())
     for key in ("experiment", "seed", "config"):
-        if old.get(key) != manifest[key]:
+        where = _first_difference(old.get(key), manifest[key], key)
+        if where is not None:
+            path, was, now = where
             raise ExperimentError(
-                f"--resume: the study in {out_dir} has a different {key} "
-                f"({_short(old.get(key))} there, {_short(manifest[key])} now); use the same "
-                f"arguments and --config, or another --out"
+                f"--resume: the study in {out_dir} has a different {key}: {path} is "
+                f"{_short(was)} there and {_short(now)} now; use the same arguments and "
+                f"--config, or another --out"
             )
+
+
+def _first_difference(a: Any, b: Any, path: str) -> tuple[str, Any, Any] | None:
+    """The dotted path and both values of the first difference between two JSON values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if key not in a or key not in b:
+                return f"{path}.{key}", a.get(key, "<missing>"), b.get(key, "<missing>")
+            found = _first_difference(a[key], b[key], f"{path}.{key}")
+            if found is not None:
+                return found
+        return None
+    return None if a == b else (path, a, b)
 
 
 def _prepare_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> list[dict[str, Any]]:
