@@ -4,8 +4,10 @@ The tree grows over 6-D poses (position and orientation, :mod:`.sampling`) from 
 sample is steered toward its nearest node, its near set is the ``k`` nearest nodes (or those inside a
 shrinking radius, capped at ``k``) in the weighted metric ``sqrt(|Δp|² + (w·angle)²)``, and it joins
 the tree under the candidate parent of least ``Cost(parent) + c(Connect(parent, x))`` (eq. before
-§Covariance Propagation). All candidate edges of one sample are evaluated in one
-:meth:`EdgeModel.edges` call (one batched forecast).
+§Covariance Propagation). The candidate edges of a batch of samples and the rewire offers of the
+batch before are evaluated in one :meth:`EdgeModel.edges` call (one batched connect, one batched
+forecast): near sets depend only on node poses, which rewiring never moves, so this reorders the
+work without changing the result (a candidate whose parent a rewire re-propagated is re-evaluated).
 
 Rewiring. An edge's trajectory starts from its parent's full kinematic state and its covariance from
 the parent's covariance, so both depend on the whole branch; the paper's additive cost ignores that.
@@ -24,7 +26,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,8 +71,8 @@ class RRTStarConfig:
         max_failed_samples: consecutive samples that add no node before planning stops (and, when
             the tree is still only the start, raises :class:`PlanningError`); ≥ 1.
         max_samples_factor: at most ``factor × max_nodes`` samples are drawn; ≥ 1.
-        batch: samples evaluated together (one batched forecast for all their candidate parents,
-            one for all their rewires); their near sets come from the tree before the batch, so a
+        batch: samples evaluated together (one batched forecast for all their candidate parents
+            and the previous batch's rewire offers); their near sets come from the tree before the batch, so a
             sample cannot take another of its batch as parent. 1 is the sequential RRT*; the batch
             grows to this size as ``n / 8`` once the tree has a few nodes; ≥ 1.
     """
@@ -301,6 +303,15 @@ class _Tree:
         )
 
 
+class _Job(NamedTuple):
+    """The rewire offers of one new node: ``new`` as the parent of each of ``targets``, evaluated
+    from ``data`` (the new node's belief when the offers were made)."""
+
+    new: int
+    targets: list[int]
+    data: NodeData
+
+
 def _same_motion(a: KinematicState, b: KinematicState, tol: float = 1e-9) -> bool:
     """Whether two states are equal up to their time (so a trajectory from one can be re-timed)."""
     return all(
@@ -351,6 +362,24 @@ class BeliefRRTStar:
         out = self.model.edges(starts, goal_p, goal_R, trajectories, verdicts)
         self.stats.edges_evaluated += len(starts)
         return out
+
+    def _evaluate_offers_and(
+        self,
+        tree: _Tree,
+        offers: list[_Job],
+        starts: list[NodeData],
+        goal_p: Array | None,
+        goal_R: Array | None,
+    ) -> list[Edge | str]:
+        """One call for the rewire ``offers`` (first, one edge per target) and the edges from
+        ``starts`` to ``(goal_p, goal_R)``."""
+        targets = [t for job in offers for t in job.targets]
+        all_starts = [job.data for job in offers for _ in job.targets] + starts
+        if not all_starts:
+            return []
+        ps = [tree.p[targets]] + ([] if goal_p is None else [goal_p])
+        Rs = [tree.R[targets]] + ([] if goal_R is None else [goal_R])
+        return self._evaluate(all_starts, np.concatenate(ps), np.concatenate(Rs))
 
     def _near(self, tree: _Tree, dist: Array) -> NDArray[np.int_]:
         """Indices of the near set (sorted by distance; the nearest is always included)."""
@@ -437,27 +466,24 @@ class BeliefRRTStar:
                 tree.data[i] = data[i]
                 tree.edges[i] = edges[i]
 
-    def _rewire(self, tree: _Tree, added: list[tuple[int, NDArray[np.int_]]]) -> None:
-        """Offer every node just added as the new parent of its near nodes (one batched call).
+    def _rewire_jobs(self, tree: _Tree, added: list[tuple[int, NDArray[np.int_]]]) -> list[_Job]:
+        """The rewire offers of the nodes just added: each to its near nodes except its ancestors."""
+        jobs = []
+        for new, near in added:
+            banned = tree.ancestors(new)
+            targets = [int(i) for i in near if int(i) not in banned]
+            if targets:
+                jobs.append(_Job(new, targets, tree.data[new]))
+        return jobs
+
+    def _rewire(self, tree: _Tree, jobs: list[_Job], results: list[Edge | str]) -> None:
+        """Apply the evaluated offers ``results`` of ``jobs`` (in job order, one per target).
 
         Offers that improve their target are applied in rounds of independent offers (largest
         gain first). An offer is dropped once its offering node's belief is no longer the one it
         was evaluated with (an earlier rewire re-propagated it), when the target has become an
         ancestor of the offering node (a cycle), or when it no longer improves the target.
         """
-        jobs = []
-        for new, near in added:
-            banned = tree.ancestors(new)
-            targets = [int(i) for i in near if int(i) not in banned]
-            if targets:
-                jobs.append((new, targets, tree.data[new]))
-        if not jobs:
-            return
-        results = self._evaluate(
-            [data for _, targets, data in jobs for _ in targets],
-            np.concatenate([tree.p[targets] for _, targets, _ in jobs]),
-            np.concatenate([tree.R[targets] for _, targets, _ in jobs]),
-        )
         pending: list[tuple[float, int, int, Edge, NodeData]] = []
         offset = 0
         for new, targets, data in jobs:
@@ -523,8 +549,9 @@ class BeliefRRTStar:
         """Grow the tree from ``start`` up to the node budget and extract the plan.
 
         Samples are processed in batches of up to ``config.batch``: their near sets are taken in
-        the tree as it is before the batch, all their candidate edges are evaluated in one call,
-        then they are inserted (and their rewires evaluated in one more call) in order.
+        the tree as it is before the batch, all their candidate edges are evaluated in one call
+        together with the previous batch's rewire offers, those rewires are applied, then the
+        samples are inserted in order (their own offers wait for the next call).
 
         Raises:
             PlanningError: bad start (covariance NaN / not PD, pose outside the bounds), or no edge
@@ -536,6 +563,7 @@ class BeliefRRTStar:
         tree = _Tree(cfg.max_nodes, start)
         failed = 0
         max_samples = int(cfg.max_samples_factor * cfg.max_nodes)
+        offers: list[_Job] = []  # rewires of the last batch, evaluated with the next batch
         while (
             tree.n < cfg.max_nodes
             and self.stats.samples < max_samples
@@ -544,15 +572,32 @@ class BeliefRRTStar:
             m = min(cfg.batch, max(1, tree.n // 8), cfg.max_nodes - tree.n)
             ps, Rs = self.sampler(rng, m)
             self.stats.samples += m
+            # Near sets depend on the node poses only, which rewiring does not move: they may be
+            # taken before the last batch's rewires are applied, and both evaluated in one call.
             jobs = self._candidates(tree, ps, Rs)
-            if not jobs:
+            parents = [int(i) for _, _, near in jobs for i in near]
+            used = [tree.data[i] for i in parents]
+            goal_p = goal_R = None
+            if jobs:
+                goal_p = np.concatenate([np.broadcast_to(p, (nr.size, 3)) for p, _, nr in jobs])
+                goal_R = np.concatenate([np.broadcast_to(R, (nr.size, 3, 3)) for _, R, nr in jobs])
+            n_offers = sum(len(job.targets) for job in offers)
+            results = self._evaluate_offers_and(tree, offers, used, goal_p, goal_R)
+            if offers:
+                self._rewire(tree, offers, results[:n_offers])
+                offers = []
+            if goal_p is None or goal_R is None:
                 failed += m
                 continue
-            results = self._evaluate(
-                [tree.data[int(i)] for _, _, near in jobs for i in near],
-                np.concatenate([np.broadcast_to(p, (near.size, 3)) for p, _, near in jobs]),
-                np.concatenate([np.broadcast_to(R, (near.size, 3, 3)) for _, R, near in jobs]),
-            )
+            results = results[n_offers:]
+            # A candidate parent re-propagated by those rewires has a new belief: re-evaluate.
+            stale = [j for j, i in enumerate(parents) if tree.data[i] is not used[j]]
+            if stale:
+                fresh = self._evaluate(
+                    [tree.data[parents[j]] for j in stale], goal_p[stale], goal_R[stale]
+                )
+                for j, res in zip(stale, fresh, strict=True):
+                    results[j] = res
             added = []
             offset = 0
             for _p, _R, near in jobs:
@@ -572,7 +617,9 @@ class BeliefRRTStar:
                 failed = 0
                 added.append((tree.add(best, best_edge, best_cost), near))
             if cfg.rewire and added:
-                self._rewire(tree, added)
+                offers = self._rewire_jobs(tree, added)
+        if offers:
+            self._rewire(tree, offers, self._evaluate_offers_and(tree, offers, [], None, None))
         if tree.n == 1:
             raise PlanningError(self._rejection_message(self.stats.samples))
         self.stats.nodes = tree.n
