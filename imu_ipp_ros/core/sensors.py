@@ -244,13 +244,15 @@ class RangeSensor(LandmarkSensor):
         self, r: Array, R: Array, c: Array, R_IS: Array
     ) -> tuple[Array, Array, NDArray[np.bool_]]:
         """Ranges [m], their Jacobian over ``δr, δθ, δc`` and ``visible`` (within ``max_range``)."""
-        d = (r + R @ c)[..., None, :] - self.landmarks  # sensor origin minus landmark, (B, L, 3)
-        rng_ = np.linalg.norm(d, axis=-1)
+        Rc = (R.reshape(-1, 3) @ c).reshape(r.shape)  # one matrix-vector product for the batch
+        d = (r + Rc)[..., None, :] - self.landmarks  # sensor origin minus landmark, (B, L, 3)
+        rng_ = np.sqrt(np.einsum("...i,...i->...", d, d))
         visible = (rng_ <= self.max_range) & (rng_ > 1e-9)
         u = d / np.where(rng_ > 1e-9, rng_, 1.0)[..., None]
         uR = u @ R  # rows uᵀ R
         # dρ/dδr = uᵀ; d(R c)/dδθ = -R [c]×, so dρ/dδθ = -uᵀ R [c]×; dρ/dδc = uᵀ R.
-        Hc = np.concatenate([u, -uR @ so3.skew(c), uR], axis=-1)
+        uRc = (uR.reshape(-1, 3) @ -so3.skew(c)).reshape(uR.shape)
+        Hc = np.concatenate([u, uRc, uR], axis=-1)
         return rng_[..., None], Hc[..., None, :], visible
 
     def measure(
