@@ -91,6 +91,25 @@ class ContinuousTrajectory(Protocol):
     def evaluate(self, times: ArrayLike) -> Trajectory: ...
 
 
+def _checked_times(t: ArrayLike) -> Array:
+    """Sample times as a read-only float64 copy (N,) after checking they are finite, N ≥ 1 and
+    strictly increasing [s]."""
+    t = np.array(t, dtype=np.float64, copy=True).reshape(-1)
+    if t.size < 1:
+        raise TrajectoryError("a trajectory needs at least one sample, got 0")
+    if not np.all(np.isfinite(t)):
+        raise NonFiniteError("trajectory times contain NaN or inf")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.argmax(dt <= 0))
+        raise TimestampError(
+            f"trajectory times must be strictly increasing: t[{k}] = {t[k]:.9g} s, "
+            f"t[{k + 1}] = {t[k + 1]:.9g} s"
+        )
+    t.setflags(write=False)
+    return t
+
+
 def _frozen(
     x: ArrayLike,
     shape_tail: tuple[int, ...],
@@ -142,20 +161,8 @@ class Trajectory:
     a_std: Array | None = field(default=None)
 
     def __post_init__(self) -> None:
-        t = np.array(self.t, dtype=np.float64, copy=True).reshape(-1)
+        t = _checked_times(self.t)
         n = t.size
-        if n < 1:
-            raise TrajectoryError("a trajectory needs at least one sample, got 0")
-        if not np.all(np.isfinite(t)):
-            raise NonFiniteError("trajectory times contain NaN or inf")
-        dt = np.diff(t)
-        if np.any(dt <= 0):
-            k = int(np.argmax(dt <= 0))
-            raise TimestampError(
-                f"trajectory times must be strictly increasing: t[{k}] = {t[k]:.9g} s, "
-                f"t[{k + 1}] = {t[k + 1]:.9g} s"
-            )
-        t.setflags(write=False)
         object.__setattr__(self, "t", t)
         for name in ("p", "v", "a", "omega"):
             object.__setattr__(self, name, _frozen(getattr(self, name), (3,), n, name))
@@ -191,9 +198,12 @@ class Trajectory:
     def state_at(self, index: int) -> KinematicState:
         """The full kinematic state at sample ``index`` (negative indices count from the end)."""
         i = int(index)
-        return KinematicState(
-            self.p[i], self.v[i], self.a[i], self.R[i], self.omega[i], float(self.t[i])
-        )
+        # The samples were validated with the trajectory (same checks): read-only views, no copy.
+        state = object.__new__(KinematicState)
+        for name in ("p", "v", "a", "R", "omega"):
+            object.__setattr__(state, name, getattr(self, name)[i])
+        object.__setattr__(state, "t", float(self.t[i]))
+        return state
 
     @property
     def final_state(self) -> KinematicState:
@@ -201,8 +211,13 @@ class Trajectory:
         return self.state_at(-1)
 
     def shifted(self, dt: float) -> Trajectory:
-        """The same trajectory with every time shifted by ``dt`` [s]."""
-        return _replace(self, t=self.t + dt)
+        """The same trajectory with every time shifted by ``dt`` [s] (only the new times are
+        checked: the samples were validated with this trajectory)."""
+        out = object.__new__(Trajectory)
+        for name in ("p", "v", "a", "R", "omega", "p_std", "v_std", "a_std"):
+            object.__setattr__(out, name, getattr(self, name))
+        object.__setattr__(out, "t", _checked_times(self.t + dt))
+        return out
 
     # -- interpolation ----------------------------------------------------------------------
     def evaluate(self, times: ArrayLike) -> Trajectory:
@@ -375,15 +390,6 @@ def _take(traj: Trajectory, idx: NDArray[np.int_], t: Array) -> Trajectory:
             if getattr(traj, name) is not None
         },
     )
-
-
-def _replace(traj: Trajectory, **changes: Array) -> Trajectory:
-    fields = {
-        name: getattr(traj, name)
-        for name in ("t", "p", "v", "a", "R", "omega", "p_std", "v_std", "a_std")
-    }
-    fields.update(changes)
-    return Trajectory(**fields)
 
 
 def _quintic_hermite(
