@@ -86,12 +86,13 @@ def _profiles(path: Path, records: Sequence[Mapping[str, Any]], plan_start_s: fl
     if not profiles:
         raise ExperimentError("no acceleration profile of run 0 to plot (run 0 did not finish)")
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharey=True)
-    for rec in profiles:
+    for i, rec in enumerate(profiles):
         t = np.asarray(rec["accel_profile"]["t"])
         a = np.asarray(rec["accel_profile"]["a"])
         keep = (t >= plan_start_s) & (t <= plan_start_s + _PROFILE_WINDOW_S)
         for axis, ax in enumerate(axes):
-            ax.plot(t[keep], a[keep, axis], label=rec["method"], lw=1.0)
+            style = "-" if i == 0 else "--"
+            ax.plot(t[keep], a[keep, axis], style, label=rec["method"], lw=1.0)
     for axis, ax in enumerate(axes):
         ax.set_title(f"acceleration on {'xyz'[axis]} (run 0)")
         ax.set_xlabel("time [s]")
