@@ -46,8 +46,9 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry, Path
 from numpy.typing import ArrayLike, NDArray
 from sensor_msgs.msg import CameraInfo, Imu, JointState, PointCloud2, PointField, Range
-from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core import so3
 from ..core.errors import CovarianceError, InputError, NonFiniteError, TimestampError
@@ -89,6 +90,7 @@ __all__ = [
     "time_from_sec",
     "time_to_ns",
     "time_to_sec",
+    "tree_to_markers",
 ]
 
 _COV_RTOL = 1e-9  # relative asymmetry / negative eigenvalue tolerated as rounding
@@ -837,3 +839,48 @@ def covariance_from_msg(msg: Float64MultiArray, n: int = 21) -> Array:
     if data.size != off + n * n:
         raise InputError(f"covariance has {data.size} values after offset {off}, expected {n * n}")
     return check_covariance("covariance", data[off:].reshape(n, n), n)
+
+
+# --- Planner tree markers (added by the planner_node work, issue 6) -------------------------------
+def tree_to_markers(
+    p: ArrayLike, parent: ArrayLike, branch: ArrayLike, frame_id: str, t: float = 0.0
+) -> MarkerArray:
+    """A planning tree and its chosen branch -> visualization_msgs/MarkerArray (RViz, Foxglove).
+
+    Args:
+        p: Node positions, (n, 3) [m].
+        parent: Parent index per node, (n,), negative for the root.
+        branch: Positions along the chosen branch, (m, 3) [m].
+        frame_id: Frame of the positions.
+        t: Stamp [s].
+
+    Returns:
+        Marker ``tree`` (id 0, LINE_LIST, one segment per edge, grey) and marker ``branch`` (id 1,
+        LINE_STRIP, green), both with ``action = ADD``.
+    """
+    P = _finite("tree positions", p)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise InputError(f"tree positions must have shape (n, 3), got {P.shape}")
+    par = np.asarray(parent, dtype=np.int64).reshape(-1)
+    if par.shape != (P.shape[0],) or np.any(par >= P.shape[0]):
+        raise InputError(f"tree parents must be {P.shape[0]} indices < {P.shape[0]}")
+    B = _finite("branch positions", branch).reshape(-1, 3)
+    child = np.flatnonzero(par >= 0)
+    ends = np.stack([P[par[child]], P[child]], axis=1).reshape(-1, 3)
+
+    def marker(
+        ident: int, ns: str, kind: int, pts: Array, rgb: tuple[float, float, float]
+    ) -> Marker:
+        m = Marker(header=_header(t, frame_id), ns=ns, id=ident, type=kind, action=Marker.ADD)
+        m.pose.orientation.w = 1.0
+        m.scale.x = 0.004 if kind == Marker.LINE_LIST else 0.01
+        m.color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=1.0)
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in pts]
+        return m
+
+    return MarkerArray(
+        markers=[
+            marker(0, "tree", Marker.LINE_LIST, ends, (0.6, 0.6, 0.6)),
+            marker(1, "branch", Marker.LINE_STRIP, B, (0.1, 0.8, 0.2)),
+        ]
+    )

@@ -1,0 +1,359 @@
+"""planner_node's parameters and the planning pipeline they configure.
+
+Two groups of ROS parameters, both in ``config/planner.yaml`` (``planner_node: ros__parameters:``):
+
+* the planner's own settings (:class:`~imu_ipp_ros.core.scenario.PlannerSettings`: ``planner``,
+  ``cost.*``, ``rrt_star.*``, ``greedy.*``, ``connector.*``, ``gp.*``), declared here with
+  descriptors taken from the dataclasses' docstrings, the allowed strings of their ``Literal`` types
+  and the ranges of :data:`SETTINGS_RANGES`; the dataclasses validate the values again;
+* the node-only keys of :class:`PlannerNodeConfig` (estimator profile, frames, timing, map, camera).
+
+:func:`build_receding_planner` assembles the ROS-free pipeline: arm model, edge validator,
+connector + forecaster + cost (the scenario's noise and extrinsics, the node's sensor model), the
+belief RRT* or greedy planner over the pose bounds, and the receding-horizon stitcher.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rclpy.node import Node
+
+from ..core import so3
+from ..core.arm.config import ArmSettings, load_arm_settings
+from ..core.arm.joint_trajectory import to_joint_trajectory
+from ..core.arm.ur5 import UR5
+from ..core.arm.validator import ArmEdgeValidator
+from ..core.errors import ConfigError
+from ..core.forecast import Forecaster
+from ..core.gp import GPConnector
+from ..core.joint_motion import JointMotion
+from ..core.planning.belief import BeliefEdgeModel, NodeData
+from ..core.planning.greedy import plan_greedy
+from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
+from ..core.planning.rrt_star import PlanResult, plan_rrt_star
+from ..core.planning.sampling import PoseBounds
+from ..core.scenario import (
+    PlannerSettings,
+    Scenario,
+    config_path,
+    load_scenario,
+    planner_settings_from_parameters,
+    read_yaml,
+)
+from ..core.sensors import PinholeCamera, RangeSensor, Sensor
+from ..core.trajectory import Trajectory
+from .belief_input import BeliefPrior
+from .params import ParamSpec, _declare_one, param_field
+
+Array = NDArray[np.float64]
+
+__all__ = [
+    "PRIOR_SPECS",
+    "SETTINGS_RANGES",
+    "CameraParams",
+    "PlannerNodeConfig",
+    "build_receding_planner",
+    "declare_planner_settings",
+    "load_landmarks",
+]
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """Pinhole intrinsics used when ``camera_info_source = "parameters"``."""
+
+    fx: float = param_field(390.0, "Focal length x [px]", low=1.0, high=1e5)
+    fy: float = param_field(390.0, "Focal length y [px]", low=1.0, high=1e5)
+    cx: float = param_field(320.0, "Principal point x [px]", low=0.0, high=1e5)
+    cy: float = param_field(240.0, "Principal point y [px]", low=0.0, high=1e5)
+    width: int = param_field(640, "Image width [px]", low=1, high=100000)
+    height: int = param_field(480, "Image height [px]", low=1, high=100000)
+    noise_std: float = param_field(1.0, "Feature pixel noise std [px]", low=1e-6, high=100.0)
+
+
+PRIOR_SPECS = {
+    "prior.velocity_std": ParamSpec(
+        "Velocity std when the twist covariance is unknown [m/s]", 1e-9, 10.0
+    ),
+    "prior.accel_bias_std": ParamSpec(
+        "Accelerometer bias prior std (openvins prior) [m/s^2]", 1e-9, 10.0
+    ),
+    "prior.gyro_bias_std": ParamSpec(
+        "Gyroscope bias prior std (openvins prior) [rad/s]", 1e-9, 10.0
+    ),
+    "prior.extrinsic_position_std": ParamSpec("Extrinsic lever arm std [m]", 1e-9, 10.0),
+    "prior.extrinsic_rotation_std": ParamSpec("Extrinsic rotation std [rad]", 1e-9, 10.0),
+    "prior.variance_floor": ParamSpec(
+        "Added to the assembled covariance's diagonal [unit^2]", 0.0, 1.0
+    ),
+}
+
+
+@dataclass(frozen=True)
+class PlannerNodeConfig:
+    """The node-only parameters of planner_node (the planner's own are :class:`PlannerSettings`)."""
+
+    estimator_profile: str = param_field(
+        "imu_ipp",
+        "Which estimator feeds the belief: imu_ipp (full covariance topic), rovio (odometry + "
+        "biases), openvins (odometry only)",
+        choices=("imu_ipp", "rovio", "openvins"),
+    )
+    openvins_bias_source: str = param_field(
+        "shadow_filter",
+        "openvins: bias covariance from the prior, or from a shadow ESKF on /imu updated with the "
+        "odometry positions",
+        choices=("prior", "shadow_filter"),
+    )
+    shadow_position_std: float = param_field(
+        0.005, "Shadow filter: floor of the position update noise [m]", low=1e-6, high=1.0
+    )
+    world_frame: str = param_field("base_link", "Frame of the estimate, the map and the plan")
+    max_estimate_age: float = param_field(
+        1.0, "An estimate older than this is stale and not planned from [s]", low=1e-3, high=3600.0
+    )
+    lead_time: float = param_field(
+        3.0,
+        "Plan the next stretch when the current one has this long left [s]",
+        low=0.1,
+        high=600.0,
+    )
+    start_tolerance: float = param_field(
+        0.05,
+        "Largest offset of a trajectory's first point from the joint state [rad]",
+        low=1e-6,
+        high=1.0,
+    )
+    tick_period: float = param_field(
+        0.1, "How often the node checks whether to plan [s]", low=1e-3, high=10.0
+    )
+    scenario_file: str = param_field(
+        "", "Scenario YAML: IMU noise, extrinsics, pose bounds, prior (empty: config/scenario.yaml)"
+    )
+    arm_file: str = param_field("", "Arm YAML: mount, limits, obstacles (empty: config/arm.yaml)")
+    map_source: str = param_field(
+        "file", "Landmarks from a file or from /estimator/landmarks", choices=("file", "topic")
+    )
+    landmarks_file: str = param_field(
+        "", "YAML with 'positions: [[x, y, z], ...]' in world_frame [m] (empty: the scenario's)"
+    )
+    sensor_model: str = param_field(
+        "range", "Exteroceptive model the forecast simulates", choices=("range", "camera")
+    )
+    camera_info_source: str = param_field(
+        "topic",
+        "Camera intrinsics from CameraInfo or from camera.*",
+        choices=("topic", "parameters"),
+    )
+    camera: CameraParams = dataclasses.field(default_factory=CameraParams)
+    orientation_reference: str = param_field(
+        "start",
+        "Centre of the sampled orientations: the IMU orientation at the first plan, or the scenario's",
+        choices=("start", "scenario"),
+    )
+    seed: int = param_field(0, "Seed of the planner's random generator", low=0, high=2**31 - 1)
+    prior: BeliefPrior = dataclasses.field(default_factory=BeliefPrior)
+
+
+SETTINGS_RANGES: dict[str, tuple[float | None, float | None]] = {
+    "update_every": (1, 1000),
+    "cost.threshold": (1e-12, 1e6),
+    "rrt_star.max_nodes": (2, 1_000_000),
+    "rrt_star.k": (1, 10_000),
+    "rrt_star.radius_gamma": (1e-9, 1e6),
+    "rrt_star.orientation_weight": (0.0, 100.0),
+    "rrt_star.max_step": (1e-6, 100.0),
+    "rrt_star.min_step": (0.0, 100.0),
+    "rrt_star.roadmap_probability": (0.0, 1.0),
+    "rrt_star.budget": (1e-3, 3600.0),
+    "rrt_star.min_duration": (0.0, 3600.0),
+    "rrt_star.max_failed_samples": (1, 1_000_000),
+    "rrt_star.max_samples_factor": (1.0, 1e6),
+    "rrt_star.batch": (1, 10_000),
+    "greedy.candidates": (1, 10_000),
+    "greedy.duration": (1e-3, 1e6),
+    "greedy.max_step": (1e-6, 100.0),
+    "greedy.orientation_weight": (0.0, 100.0),
+    "greedy.roadmap_probability": (0.0, 1.0),
+    "greedy.max_failed_steps": (1, 1_000_000),
+    "connector.rate_hz": (1e-3, 10_000.0),
+    "connector.v_max": (1e-6, 10.0),
+    "connector.a_max": (1e-6, 100.0),
+    "connector.omega_max": (1e-6, 20.0),
+    "connector.alpha_max": (1e-6, 200.0),
+    "connector.min_duration": (1e-6, 3600.0),
+    "gp.length_scale_ratio": (0.05, 3.0),
+    "gp.length_scale": (1e-6, 3600.0),
+    "gp.position_std": (1e-9, 100.0),
+    "gp.rotation_std": (1e-9, 100.0),
+    "gp.constraint_noise": (0.0, 1.0),
+}
+"""Allowed ranges of the numeric planner settings (the dataclasses check finer conditions)."""
+
+
+def _attribute_docs(cls: type) -> dict[str, str]:
+    """``name -> description`` from the ``Attributes:`` section of a Google-style docstring."""
+    doc = cls.__doc__ or ""
+    out: dict[str, str] = {}
+    section = doc.split("Attributes:", 1)[-1] if "Attributes:" in doc else ""
+    for match in re.finditer(r"^\s{4,8}([\w, ]+):\s*(.+(?:\n\s{12,}.+)*)", section, re.M):
+        text = " ".join(match.group(2).split())
+        for name in match.group(1).split(","):
+            out.setdefault(name.strip(), text)
+    return out
+
+
+def _leaves(cls: type, prefix: str = "") -> list[tuple[str, dataclasses.Field[Any], Any, type]]:
+    hints = typing.get_type_hints(cls)
+    out: list[tuple[str, dataclasses.Field[Any], Any, type]] = []
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            out.extend(_leaves(typing.cast(type, tp), f"{prefix}{f.name}."))
+        else:
+            out.append((f"{prefix}{f.name}", f, tp, cls))
+    return out
+
+
+def declare_planner_settings(node: Node) -> PlannerSettings:
+    """Declare every :class:`PlannerSettings` leaf as a parameter (with a descriptor) and build it.
+
+    ``Literal`` fields become string parameters restricted to their values.
+
+    Raises:
+        ConfigError: a wrong type, an out-of-range value or a value the dataclasses reject.
+    """
+    values: dict[str, Any] = {}
+    for name, f, tp, owner in _leaves(PlannerSettings):
+        choices: tuple[str, ...] = ()
+        if typing.get_origin(tp) is typing.Literal:
+            choices, tp = tuple(typing.get_args(tp)), str
+        low, high = SETTINGS_RANGES.get(name, (None, None))
+        doc = _attribute_docs(owner).get(name.rsplit(".", 1)[-1], name)
+        spec = ParamSpec(doc, low, high, choices)
+        values[name] = _declare_one(node, name, f, tp, spec)
+    nested: dict[str, Any] = {}
+    for name, value in values.items():
+        head, _, tail = name.partition(".")
+        if tail:
+            nested.setdefault(head, {})[tail] = value
+        else:
+            nested[head] = value
+    return planner_settings_from_parameters(nested, f"node '{node.get_name()}' parameters")
+
+
+def load_landmarks(path: str) -> Array:
+    """Landmark positions ``(L, 3)`` [m] from a YAML file with ``positions: [[x, y, z], ...]``.
+
+    Raises:
+        ConfigError: unreadable file or a malformed list.
+    """
+    data = read_yaml(path)
+    pts = np.array(
+        data.get("positions", data.get("landmarks", {}).get("positions", [])), dtype=float
+    )
+    if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 1 or not np.all(np.isfinite(pts)):
+        raise ConfigError(
+            f"landmarks_file {path!r} must hold 'positions: [[x, y, z], ...]' (finite), got shape "
+            f"{pts.shape}"
+        )
+    return pts
+
+
+def load_inputs(cfg: PlannerNodeConfig) -> tuple[Scenario, ArmSettings]:
+    """The scenario and arm settings named by the node's parameters (defaults: config/*.yaml)."""
+    scenario = load_scenario(cfg.scenario_file or None)
+    arm = load_arm_settings(cfg.arm_file or config_path("arm.yaml"))
+    return scenario, arm
+
+
+def make_sensor(
+    cfg: PlannerNodeConfig, scenario: Scenario, landmarks: Array, intrinsics: CameraParams | None
+) -> Sensor:
+    """The forecast's exteroceptive model over ``landmarks``."""
+    if cfg.sensor_model == "range":
+        return RangeSensor(
+            landmarks, noise_std=scenario.range_noise_std, max_range=scenario.max_range
+        )
+    cam = intrinsics or cfg.camera
+    return PinholeCamera(
+        landmarks,
+        fx=cam.fx,
+        fy=cam.fy,
+        cx=cam.cx,
+        cy=cam.cy,
+        width=cam.width,
+        height=cam.height,
+        noise_std=cam.noise_std,
+    )
+
+
+def build_receding_planner(
+    settings: PlannerSettings,
+    cfg: PlannerNodeConfig,
+    scenario: Scenario,
+    arm_settings: ArmSettings,
+    sensor: Sensor,
+    R_ref: Array | None = None,
+    ur5: UR5 | None = None,
+) -> tuple[RecedingPlanner, UR5]:
+    """The whole ROS-free pipeline (module docstring).
+
+    Args:
+        settings: Planner settings.
+        cfg: Node-only settings (timing, tolerance).
+        scenario: IMU noise, extrinsics, pose bounds.
+        arm_settings: The arm (mount, limits, obstacles, joint trajectory checks).
+        sensor: The exteroceptive model the forecast simulates.
+        R_ref: Centre of the sampled orientations ``R_WI`` (the scenario's when ``None``).
+        ur5: An arm model to reuse (built from ``arm_settings`` when ``None``).
+    """
+    arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
+    validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
+    forecaster = Forecaster(scenario.imu, [sensor])
+    connector: Any = GPConnector(settings.connector, settings.gp)
+    if settings.connector_kind == "minsnap":
+        from ..core.minsnap import MinSnapConnector
+
+        connector = MinSnapConnector(settings.connector)
+    model = BeliefEdgeModel(
+        connector,
+        forecaster,
+        settings.cost,
+        validator=validator,
+        extrinsics=scenario.extrinsics,
+        update_every=settings.update_every,
+    )
+    b = scenario.bounds
+    bounds = PoseBounds(
+        b.lower, b.upper, b.R_ref if R_ref is None else so3.normalize_rotation(R_ref), b.max_angle
+    )
+
+    def plan(start: NodeData, rng: np.random.Generator) -> PlanResult:
+        if settings.planner == "greedy":
+            return plan_greedy(start, model, bounds, settings.greedy, rng)
+        return plan_rrt_star(start, model, bounds, settings.rrt_star, rng)
+
+    def convert(traj: Trajectory, q_start: Array) -> JointMotion:
+        jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
+        return JointMotion(jt.times + traj.t_start, jt.positions, jt.velocities, jt.accelerations)
+
+    def propagate(P: Array, traj: Trajectory) -> Array:
+        fc = forecaster.forecast(
+            P, [traj], update_every=settings.update_every, extrinsics=scenario.extrinsics
+        )
+        return np.asarray(fc.P[0])
+
+    limits = arm_settings.arm.limits
+    safety = SafetyLimits(
+        limits.lower, limits.upper, limits.velocity, limits.acceleration, arm.in_collision
+    )
+    receding = RecedingConfig(lead_time=cfg.lead_time, start_tolerance=cfg.start_tolerance)
+    return RecedingPlanner(arm, plan, convert, propagate, safety, receding), arm
