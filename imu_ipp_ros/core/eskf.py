@@ -207,16 +207,9 @@ def transition_blocks(
 def noise_covariance(noise: ImuNoise, dt: float | Array) -> Array:
     """Diagonal of ``Σ_ε`` for a step of ``dt`` [s], (..., 12): η_f, η_ω, Δb_f, Δb_ω (see module)."""
     dt = np.asarray(dt, dtype=np.float64)[..., None]
-    ones = np.ones(3)
-    return np.concatenate(
-        np.broadcast_arrays(
-            ones * noise.accel_density**2 / dt,
-            ones * noise.gyro_density**2 / dt,
-            ones * noise.accel_bias_rw_std**2 * dt,
-            ones * noise.gyro_bias_rw_std**2 * dt,
-        ),
-        axis=-1,
-    )
+    white = np.repeat([noise.accel_density**2, noise.gyro_density**2], 3)
+    walk = np.repeat([noise.accel_bias_rw_std**2, noise.gyro_bias_rw_std**2], 3)
+    return np.concatenate(np.broadcast_arrays(white / dt, walk * dt), axis=-1)
 
 
 def transition_matrix(blocks: TransitionBlocks) -> Array:
