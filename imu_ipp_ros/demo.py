@@ -362,7 +362,9 @@ def plot_demo(series: Mapping[str, Array], path: Path) -> None:
         ax.grid(alpha=0.3)
     axes[0].set_title("IMU bias standard deviations")
     axes[1].set_title("position standard deviation [mm]")
-    p, q = series["p_truth"], series["p_est"]
+    # Estimates from the first stretch on (before it the filter is still being initialised).
+    first = series["t_segments"][0] if series["t_segments"].size else -np.inf
+    p, q = series["p_truth"], series["p_est"][series["t_est"] >= first]
     axes[2].plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label="executed (truth)")
     if len(q):
         axes[2].plot(q[:, 0], q[:, 1], q[:, 2], lw=0.8, alpha=0.7, label="estimated")

@@ -32,7 +32,14 @@ from .trajectory import Trajectory
 
 Array = NDArray[np.float64]
 
-__all__ = ["JointMotion", "KinematicArm", "check_motion", "imu_motion", "quintic_coefficients"]
+__all__ = [
+    "JointMotion",
+    "KinematicArm",
+    "check_motion",
+    "critical_times",
+    "imu_motion",
+    "quintic_coefficients",
+]
 
 
 class KinematicArm(Protocol):
@@ -130,17 +137,20 @@ class JointMotion:
         return JointMotion(self.t + dt, self.q, self.qd, self.qdd)
 
     def evaluate(self, times: ArrayLike) -> tuple[Array, Array, Array]:
-        """``(q, qd, qdd)`` at ``times`` (M,) [s], each (M, J): quintic between waypoints, the first
-        waypoint held before the start and the last one, at rest, after the end."""
+        """``(q, qd, qdd)`` at ``times`` (M,) [s], each (M, J): quintic between waypoints, the
+        waypoints' own values at their times, the first waypoint held before the start and the last
+        one, at rest, after the end."""
         ts = np.asarray(times, dtype=np.float64).reshape(-1)
         J = self.q.shape[1]
         q = np.empty((ts.size, J))
         qd = np.zeros((ts.size, J))
         qdd = np.zeros((ts.size, J))
-        before, after = ts < self.t[0], ts >= self.t[-1]
+        before, after = ts < self.t[0], ts > self.t[-1]
+        at_end = ts == self.t[-1]
         q[before] = self.q[0]
         q[after] = self.q[-1]
-        inside = ~(before | after)
+        q[at_end], qd[at_end], qdd[at_end] = self.q[-1], self.qd[-1], self.qdd[-1]
+        inside = ~(before | after | at_end)
         if np.any(inside):
             k = np.clip(np.searchsorted(self.t, ts[inside], side="right") - 1, 0, self.t.size - 2)
             T = (self.t[k + 1] - self.t[k])[:, None]
@@ -219,9 +229,11 @@ def check_motion(
 ) -> str | None:
     """Check a joint motion against limits and collisions, at the waypoints and in between.
 
-    The motion is checked at every waypoint and at ``≥ 1`` interpolated instants per ``dense_dt``
-    [s] between waypoints (the driver's 125 Hz by default, and at least each segment's midpoint),
-    interpolated as :meth:`JointMotion.evaluate` (and the driver) does. It must also end at rest.
+    Limits are checked exactly: at every waypoint and at every instant where a segment's quintic
+    (as :meth:`JointMotion.evaluate`, and the driver, interpolate) has an extremum of position,
+    velocity or acceleration (:func:`critical_times`), so no overshoot between waypoints escapes.
+    Collisions are checked at the waypoints, those instants and ``≥ 1`` instant per ``dense_dt``
+    [s] between waypoints (the driver's 125 Hz by default). The motion must also end at rest.
 
     Args:
         motion: The motion to check.
@@ -233,8 +245,9 @@ def check_motion(
         tol: Slack on every limit (rounding).
 
     Returns:
-        ``None`` when the motion is safe, otherwise a message naming the first violation: the
-        quantity, the joint, the time, the value and the limit.
+        ``None`` when the motion is safe, otherwise a message naming the worst violation of the
+        first quantity violated (position, velocity, acceleration, end at rest, collision): the
+        joint, the time, the value and the limit.
     """
     if not dense_dt > 0:
         raise InputError(f"dense_dt must be > 0 [s], got {dense_dt}")
@@ -243,9 +256,8 @@ def check_motion(
         t[k] + (t[k + 1] - t[k]) * np.arange(1, n) / n
         for k, n in enumerate(np.maximum(np.ceil(np.diff(t) / dense_dt).astype(int), 2))
     ]
-    ts_inner = np.concatenate([np.zeros(0), *inner])
+    ts_inner = np.concatenate([np.zeros(0), *inner, critical_times(motion)])
     qi, qdi, qddi = motion.evaluate(ts_inner)
-    # Waypoints as given (evaluate() would report the held last waypoint as at rest).
     ts = np.concatenate([t, ts_inner])
     q = np.concatenate([motion.q, qi])
     qd = np.concatenate([motion.qd, qdi])
@@ -262,9 +274,9 @@ def check_motion(
         ),
     )
     for name, x, lo, hi, unit in checks:
-        bad = (x < lo) | (x > hi)
-        if np.any(bad):
-            i, j = np.argwhere(bad)[0]
+        excess = np.maximum(lo - x, x - hi)
+        if np.any(excess > 0):
+            i, j = np.unravel_index(int(np.argmax(excess)), excess.shape)  # the worst violation
             limit = lo[j] if x[i, j] < lo[j] else hi[j]
             return (
                 f"{name} limit of joint {j} violated at t = {ts[i]:.4f} s: {x[i, j]:.6g} {unit} "
@@ -282,6 +294,34 @@ def check_motion(
             if in_collision(q[i]):
                 return f"collision at t = {ts[i]:.4f} s, q = {np.round(q[i], 4).tolist()} rad"
     return None
+
+
+def critical_times(motion: JointMotion) -> Array:
+    """Instants inside each segment where some joint's position, velocity or acceleration has an
+    extremum: the real roots in ``(0, T)`` of the quintic's first, second and third derivatives.
+
+    Returns:
+        Absolute times [s], (K,), unsorted.
+    """
+    t = motion.t
+    if t.size < 2:
+        return np.zeros(0)
+    T = np.diff(t)[:, None]
+    m = motion
+    c = quintic_coefficients(m.q[:-1], m.qd[:-1], m.qdd[:-1], m.q[1:], m.qd[1:], m.qdd[1:], T)
+    derivatives = (
+        np.stack([c[1], 2 * c[2], 3 * c[3], 4 * c[4], 5 * c[5]]),
+        np.stack([2 * c[2], 6 * c[3], 12 * c[4], 20 * c[5]]),
+        np.stack([6 * c[3], 24 * c[4], 60 * c[5]]),
+    )
+    out: list[float] = []
+    for k in range(t.size - 1):
+        for poly in derivatives:
+            for j in range(poly.shape[2]):
+                r = np.roots(poly[::-1, k, j])
+                r = r.real[(np.abs(r.imag) <= 1e-9 * (1.0 + np.abs(r.real))) & (r.real > 0)]
+                out.extend(t[k] + r[r < T[k, 0]])
+    return np.asarray(out, dtype=np.float64)
 
 
 def imu_motion(arm: KinematicArm, motion: JointMotion, times: ArrayLike) -> Trajectory:

@@ -67,7 +67,7 @@ class McapRecorder(Node):
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self._clock = clock or (lambda: self.get_clock().now().nanoseconds)
+        self._log_clock = clock or (lambda: self.get_clock().now().nanoseconds)
         self._exclude = set(exclude)
         self._depth = depth
         self.counts: dict[str, int] = {}
@@ -105,7 +105,7 @@ class McapRecorder(Node):
         def write(data: bytes) -> None:
             if self._closed:
                 return
-            t = int(self._clock())
+            t = int(self._log_clock())
             self._writer.add_message(
                 channel_id=channel,
                 log_time=t,

@@ -101,9 +101,9 @@ class PlannerNodeConfig:
     """The node-only parameters of planner_node (the planner's own are :class:`PlannerSettings`)."""
 
     estimator_profile: str = param_field(
-        "imu_ipp",
-        "Which estimator feeds the belief: imu_ipp (full covariance topic), rovio (odometry + "
-        "biases), openvins (odometry only)",
+        None,
+        "Which estimator feeds the belief (required): imu_ipp (full covariance topic), rovio "
+        "(odometry + biases), openvins (odometry only)",
         choices=("imu_ipp", "rovio", "openvins"),
     )
     openvins_bias_source: str = param_field(
@@ -213,7 +213,7 @@ def _attribute_docs(cls: type) -> dict[str, str]:
 def _leaves(cls: type, prefix: str = "") -> list[tuple[str, dataclasses.Field[Any], Any, type]]:
     hints = typing.get_type_hints(cls)
     out: list[tuple[str, dataclasses.Field[Any], Any, type]] = []
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cls):
         tp = hints[f.name]
         if dataclasses.is_dataclass(tp):
             out.extend(_leaves(typing.cast(type, tp), f"{prefix}{f.name}."))

@@ -1,0 +1,205 @@
+"""planner_node in-process: a valid trajectory from ROVIO-style input, bad input, parameters."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+from trajectory_msgs.msg import JointTrajectory
+
+from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
+from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.errors import ConfigError
+from imu_ipp_ros.core.scenario import config_path, read_yaml
+from imu_ipp_ros.ros import conversions as cv
+from imu_ipp_ros.ros.planner_node import TRAJECTORY_TOPIC, PlannerNode
+
+# A small tree so that one plan takes about a second.
+FAST = {
+    "rrt_star": {"max_nodes": 4, "k": 3, "budget": 6.0, "min_duration": 1.0},
+    "lead_time": 1.0,
+}
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, Mapping) else {prefix + k: v})
+    return out
+
+
+def planner_params(**overrides: Any) -> list[Parameter]:
+    """config/planner.yaml's parameters with ``FAST`` and ``overrides`` on top."""
+    values = _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
+    values.update(_flatten(FAST))
+    values.update(_flatten(overrides))
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+@pytest.fixture(scope="module")
+def arm() -> UR5:
+    return UR5.from_config(load_arm_settings(config_path("arm.yaml")).arm)
+
+
+class Feeder:
+    """Publishes ROVIO-style odometry + biases and joint states at 20 Hz (wall-clock stamps)."""
+
+    def __init__(self, ros: RosHarness, arm: UR5, **bad: Any) -> None:
+        self.node = ros.node("feeder")
+        self.arm, self.bad = arm, bad
+        self.q = np.array(arm.home)
+        pub = self.node.create_publisher
+        self.pub_odom = pub(cv.Odometry, "/estimator/odometry", 10)
+        self.pub_bias = pub(cv.Imu, "/estimator/imu_biases", 10)
+        self.pub_joints = pub(cv.JointState, "/joint_states", 10)
+        self.trajectories: list[JointTrajectory] = []
+        self.node.create_subscription(
+            JointTrajectory, TRAJECTORY_TOPIC, self.trajectories.append, 10
+        )
+        self.node.create_timer(0.05, self.tick)
+
+    def tick(self) -> None:
+        now = time.time() - self.bad.get("age", 0.0)
+        T = self.arm.fk(self.q)
+        P_pose = np.diag([1e-4] * 3 + [4e-4] * 3)
+        msg = cv.odometry_to_msg(
+            now, T[:3, 3], T[:3, :3], np.zeros(3), np.zeros(3), P_pose,
+            self.bad.get("frame", "base_link"), "imu", np.eye(6) * 1e-4,
+        )  # fmt: skip
+        if "nan" in self.bad:
+            msg.pose.covariance[0] = float("nan")
+        self.pub_odom.publish(msg)
+        self.pub_bias.publish(
+            cv.biases_to_msg(
+                now, np.zeros(3), np.zeros(3), np.eye(3) * 1e-2, np.eye(3) * 1e-4, "imu"
+            )
+        )
+        names = JOINT_NAMES[:-1] if "missing_joint" in self.bad else JOINT_NAMES
+        q = self.q[: len(names)]
+        self.pub_joints.publish(cv.joint_state_to_msg(now, names, q, np.zeros(len(names))))
+
+
+def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """Six UR joint names, strictly increasing times, positions/velocities/accelerations within
+    the UR5 limits, first point at the joint state, header stamp near now; path and tree too."""
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
+    feeder = Feeder(ros, arm)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 60.0), list(planner.warnings)
+    msg = feeder.trajectories[0]
+    names, t, q, qd, qdd = cv.joint_trajectory_from_msg(msg)
+    assert names == list(JOINT_NAMES)
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    limits = load_arm_settings(config_path("arm.yaml")).arm.limits
+    assert np.all((q >= limits.lower) & (q <= limits.upper))
+    assert np.all(np.abs(qd) <= limits.velocity + 1e-9)
+    assert np.all(np.abs(qdd) <= limits.acceleration + 1e-9)
+    np.testing.assert_allclose(q[0], arm.home, atol=1e-6)
+    np.testing.assert_allclose(qd[0], 0.0, atol=1e-9)
+    assert abs(cv.time_to_sec(msg.header.stamp) - time.time()) < 30.0
+    assert t[-1] >= 1.0  # at least the planner's min_duration
+    assert planner.stretches and planner.stretches[0].plan.tree is not None
+
+
+@pytest.mark.parametrize(
+    ("bad", "expected"),
+    [
+        ({"nan": True}, r"odometry pose covariance contains NaN"),
+        ({"frame": "map"}, r"'map' is an unknown frame"),
+        ({"age": 30.0}, r"estimate is stale: age 3\d\.\d+ s > max_estimate_age"),
+        ({"missing_joint": True}, r"joint_states is missing joints \['wrist_3_joint'\]"),
+    ],
+    ids=["nan_covariance", "unknown_frame", "stale_estimate", "missing_joint"],
+)
+def test_bad_input_is_warned_about_and_never_planned_from(
+    ros: RosHarness, arm: UR5, bad: dict[str, Any], expected: str
+) -> None:
+    """A warning naming the problem, no trajectory from the invalid data, the node keeps serving."""
+    import re
+
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
+    feeder = Feeder(ros, arm, **bad)
+    assert ros.wait_for(lambda: any(re.search(expected, w) for w in planner.warnings), 10.0), list(
+        planner.warnings
+    )
+    time.sleep(0.5)
+    assert feeder.trajectories == []
+    assert not planner.stretches
+    assert ros.trigger("/planner_node/pause").success
+    assert ros.trigger("/planner_node/resume").success
+
+
+def test_non_positive_definite_full_covariance_is_rejected(ros: RosHarness, arm: UR5) -> None:
+    """Profile imu_ipp: an indefinite 21x21 covariance is warned about and not planned from."""
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="imu_ipp"))
+    feeder = Feeder(ros, arm)
+    pub = feeder.node.create_publisher(cv.Float64MultiArray, "/estimator/covariance", 10)
+    P = np.eye(21)
+    P[0, 0] = -1.0
+    msg = cv.covariance_to_msg(np.eye(21))
+    msg.data = P.ravel().tolist()
+    feeder.node.create_timer(0.05, lambda: pub.publish(msg))
+    assert ros.wait_for(
+        lambda: any("not positive semi-definite" in w for w in planner.warnings), 10.0
+    ), list(planner.warnings)
+    assert feeder.trajectories == []
+    assert ros.trigger("/planner_node/plan_now").success
+
+
+def test_pause_stops_planning_and_plan_now_answers(ros: RosHarness, arm: UR5) -> None:
+    """While paused no stretch is planned even with valid input; plan_now reports the pause."""
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
+    assert ros.trigger("/planner_node/pause").success
+    feeder = Feeder(ros, arm)
+    assert ros.wait_for(lambda: planner._belief is not None, 10.0)
+    res = ros.trigger("/planner_node/plan_now")
+    assert not res.success and res.message == "paused"
+    time.sleep(1.0)
+    assert feeder.trajectories == [] and not planner.busy
+
+
+def test_missing_required_parameter_stops_start_up(ros: RosHarness) -> None:
+    """Without estimator_profile the node refuses to start and names the parameter."""
+    params = [p for p in planner_params(estimator_profile="rovio") if p.name != "estimator_profile"]
+    with pytest.raises(ConfigError, match=r"required parameter 'estimator_profile' is not set"):
+        ros.add(PlannerNode, parameter_overrides=params)
+
+
+def test_misspelt_and_out_of_range_parameters_stop_start_up(ros: RosHarness) -> None:
+    """A misspelt key names the closest parameter; a value outside its range names the range."""
+    params = [*planner_params(estimator_profile="rovio"), Parameter("lead_tme", value=2.0)]
+    with pytest.raises(
+        ConfigError, match=r"unknown parameter 'lead_tme'.*did you mean 'lead_time'"
+    ):
+        ros.add(PlannerNode, parameter_overrides=params)
+    params = planner_params(estimator_profile="rovio", rrt_star={"k": 0})
+    with pytest.raises(
+        ConfigError, match=r"'rrt_star.k' = 0 is out of range: allowed \[1, 10000\]"
+    ):
+        ros.add(PlannerNode, parameter_overrides=params)
+    params = planner_params(estimator_profile="ekf")
+    with pytest.raises(
+        ConfigError, match=r"'estimator_profile' = 'ekf'.*one of 'imu_ipp', 'rovio'"
+    ):
+        ros.add(PlannerNode, parameter_overrides=params)
+
+
+def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHarness) -> None:
+    """Each declared parameter has a description, and config/planner.yaml sets every one of them."""
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
+    shipped = set(
+        _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
+    )
+    rclpy_own = {"use_sim_time", "start_type_description_service"}
+    declared = set(planner._parameters) - rclpy_own
+    # gp.length_scale (unset: derived from the duration) and gp.constraint_noise keep defaults.
+    missing = declared - shipped - {"gp.length_scale", "gp.constraint_noise"}
+    assert not missing, f"parameters not in config/planner.yaml: {sorted(missing)}"
+    for d in planner.describe_parameters(sorted(declared)):
+        assert d.description, d.name
