@@ -55,6 +55,8 @@ class DemoResult:
         bias_trace: ``tr(P_b)`` at the first and last estimate [(m/s^2)^2 + (rad/s)^2].
         position_std: RMS position std at the first and last estimate [m].
         planning_s: Wall time of each plan [s].
+        latency_s: Wall time from receiving the estimate a plan started from to publishing its
+            trajectory [s].
         stretch_s: Duration of each planned stretch [s].
         wall_s: Wall time of the run [s].
         counts: Messages recorded per topic.
@@ -66,6 +68,7 @@ class DemoResult:
     bias_trace: tuple[float, float]
     position_std: tuple[float, float]
     planning_s: tuple[float, ...]
+    latency_s: tuple[float, ...]
     stretch_s: tuple[float, ...]
     wall_s: float
     counts: dict[str, int]
@@ -267,6 +270,7 @@ def run_closed_loop(
         _call(executor, recorder.close)
         segments = arm.trajectories
         planning = tuple(s.planning_s for s in planner.stretches)
+        latency = tuple(planner.latencies)
         stretch = tuple(s.plan.trajectory.duration for s in planner.stretches)
         counts = dict(recorder.counts)
     finally:
@@ -287,6 +291,7 @@ def run_closed_loop(
         (float(P_b[0]), float(P_b[-1])) if P_b.size else (np.nan, np.nan),
         (float(np.sqrt(P_r[0] / 3)), float(np.sqrt(P_r[-1] / 3))) if P_r.size else (np.nan, np.nan),
         planning,
+        latency,
         stretch,
         wall,
         counts,
@@ -377,7 +382,7 @@ def plot_demo(series: Mapping[str, Array], path: Path) -> None:
 
 def summary(result: DemoResult) -> str:
     """The short text summary printed by ``imu-ipp demo``."""
-    plan = np.array(result.planning_s)
+    lat = np.array(result.latency_s)
     stretch = np.array(result.stretch_s)
     lines = [
         f"closed-loop demo: {result.segments} segments executed in {result.wall_s:.1f} s wall",
@@ -386,10 +391,11 @@ def summary(result: DemoResult) -> str:
         f"  position std (RMS per axis): {result.position_std[0] * 1e3:.2f} -> "
         f"{result.position_std[1] * 1e3:.2f} mm",
     ]
-    if plan.size:
+    if lat.size:
         lines.append(
-            f"  planning latency: mean {plan.mean():.2f} s, max {plan.max():.2f} s per plan; "
-            f"stretches mean {stretch.mean():.1f} s (lock-step: the arm never waited in sim time)"
+            f"  planning latency (estimate -> published trajectory): mean {lat.mean():.2f} s, "
+            f"max {lat.max():.2f} s; stretches {stretch.min():.1f}-{stretch.max():.1f} s "
+            "(simulated time waits for the planner)"
         )
     lines += [
         f"  recording: {result.mcap} ({sum(result.counts.values())} messages, {len(result.counts)} topics)",

@@ -37,6 +37,7 @@ Array = NDArray[np.float64]
 
 __all__ = [
     "BeliefPrior",
+    "BeliefTracker",
     "PositionFix",
     "ShadowBiasFilter",
     "assemble_openvins",
@@ -269,3 +270,52 @@ class ShadowBiasFilter:
         var = np.maximum(np.diag(odom.P_pose)[:3], self.position_std**2)
         sensor = PositionFix(np.sqrt(var))
         self.filter.update(sensor, Measurement(np.arange(3), odom.p[:, None]))
+
+
+class BeliefTracker:
+    """Keeps the latest good start belief ``(stamp [s], P (21, 21))`` for an estimator profile.
+
+    Feed it the converted messages; each ``on_*`` raises an :class:`~core.errors.ImuIppError`
+    for bad input and then leaves the last good belief untouched.
+
+    Args:
+        profile: ``imu_ipp``, ``rovio`` or ``openvins`` (module docstring).
+        prior: Stds of the unpublished blocks.
+        shadow: The openvins shadow filter, or ``None`` to use the bias prior.
+    """
+
+    def __init__(self, profile: str, prior: BeliefPrior, shadow: ShadowBiasFilter | None) -> None:
+        if profile not in ("imu_ipp", "rovio", "openvins"):
+            raise ConfigError(f"estimator_profile {profile!r} is not imu_ipp, rovio or openvins")
+        self.profile, self.prior, self.shadow = profile, prior, shadow
+        self.belief: tuple[float, Array] | None = None
+        self._odom: OdometryEstimate | None = None
+        self._biases: tuple[Array, Array] | None = None
+
+    def on_odometry(self, odom: OdometryEstimate) -> None:
+        """An odometry message (every profile needs it: its stamp dates the belief)."""
+        self._odom = odom
+        if self.profile == "openvins":
+            if self.shadow is not None:
+                self.shadow.add_odometry(odom)
+            P_bias = None if self.shadow is None else self.shadow.P_bias
+            self.belief = (odom.t, assemble_openvins(odom, self.prior, P_bias))
+        elif self.profile == "rovio" and self._biases is not None:
+            self.belief = (odom.t, assemble_rovio(odom, *self._biases, self.prior))
+
+    def on_biases(self, P_bf: ArrayLike, P_bw: ArrayLike) -> None:
+        """The bias covariances of a ROVIO-convention bias message."""
+        self._biases = (np.asarray(P_bf), np.asarray(P_bw))
+
+    def on_covariance(self, P: ArrayLike) -> None:
+        """A full 21×21 covariance (profile imu_ipp; dated by the latest odometry)."""
+        if self.profile != "imu_ipp":
+            return
+        checked = full_covariance(P)
+        if self._odom is not None:
+            self.belief = (self._odom.t, checked)
+
+    def on_imu(self, t: float, accel: ArrayLike, gyro: ArrayLike) -> None:
+        """A raw IMU sample for the shadow filter (openvins)."""
+        if self.shadow is not None:
+            self.shadow.add_imu(t, accel, gyro)

@@ -16,7 +16,6 @@ passes the stitcher's independent safety check right before it is published.
 
 from __future__ import annotations
 
-import threading
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -35,10 +34,11 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..core.arm.config import JOINT_NAMES
+from ..core.arm.ur5 import UR5
 from ..core.errors import ImuIppError
 from ..core.planning.receding import RecedingPlanner, Stretch
 from . import conversions as cv
-from .belief_input import ShadowBiasFilter, assemble_openvins, assemble_rovio, full_covariance
+from .belief_input import BeliefTracker, ShadowBiasFilter
 from .node_main import run_node
 from .params import check_no_unknown_overrides, declare_config
 from .planner_config import (
@@ -68,6 +68,7 @@ class PlannerNode(Node):
         self.settings = declare_planner_settings(self)
         check_no_unknown_overrides(self)
         self.scenario, self.arm_settings = load_inputs(self.config)
+        self.ur5 = UR5.from_config(self.arm_settings.arm)
         cfg = self.config
         self.landmarks: Array | None = (
             (load_landmarks(cfg.landmarks_file) if cfg.landmarks_file else self.scenario.landmarks)
@@ -77,7 +78,12 @@ class PlannerNode(Node):
         self.intrinsics: CameraParams | None = (
             cfg.camera if cfg.camera_info_source == "parameters" else None
         )
-        self.shadow = ShadowBiasFilter(self.scenario.imu, cfg.prior, cfg.shadow_position_std)
+        shadow = (
+            ShadowBiasFilter(self.scenario.imu, cfg.prior, cfg.shadow_position_std)
+            if cfg.estimator_profile == "openvins" and cfg.openvins_bias_source == "shadow_filter"
+            else None
+        )
+        self.tracker = BeliefTracker(cfg.estimator_profile, cfg.prior, shadow)
         self.receding: RecedingPlanner | None = None
         self.rng = np.random.default_rng(cfg.seed)
         self.warnings: deque[str] = deque(maxlen=100)
@@ -85,10 +91,7 @@ class PlannerNode(Node):
         self.latencies: list[float] = []
         self.paused = False
         self._force = False
-        self._lock = threading.Lock()
         self._joints: cv.JointStateSample | None = None
-        self._odom: cv.OdometryEstimate | None = None
-        self._biases: tuple[Array, Array] | None = None
         self._belief: tuple[float, Array, float] | None = None  # (stamp, P, wall time received)
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self._job: Future[tuple[Stretch, float]] | None = None
@@ -145,48 +148,31 @@ class PlannerNode(Node):
             self._joints = sample
 
     def _on_odometry(self, msg: Odometry) -> None:
-        odom = self._guard(
-            "/estimator/odometry", cv.odometry_from_msg, msg, [self.config.world_frame]
-        )
-        if odom is None:
-            return
-        self._odom = odom
-        profile = self.config.estimator_profile
-        if profile == "openvins":
-            if self.config.openvins_bias_source == "shadow_filter":
-                self._guard("odometry update of the shadow filter", self.shadow.add_odometry, odom)
-            P = self._guard(
-                "openvins belief", assemble_openvins, odom, self.config.prior, self.shadow.P_bias
-            )
-            self._set_belief(odom.t, P)
-        elif profile == "rovio" and self._biases is not None:
-            P = self._guard("rovio belief", assemble_rovio, odom, *self._biases, self.config.prior)
-            self._set_belief(odom.t, P)
+        frames = [self.config.world_frame]
+        odom = self._guard("/estimator/odometry", cv.odometry_from_msg, msg, frames)
+        if odom is not None:
+            self._track("odometry", self.tracker.on_odometry, odom)
 
     def _on_biases(self, msg: Imu) -> None:
         out = self._guard("/estimator/imu_biases", cv.biases_from_msg, msg)
         if out is not None:
-            self._biases = (out[3], out[4])
+            self._track("biases", self.tracker.on_biases, out[3], out[4])
 
     def _on_covariance(self, msg: Float64MultiArray) -> None:
-        if self.config.estimator_profile != "imu_ipp":
-            return
-        P = self._guard(
-            "/estimator/covariance", lambda m: full_covariance(cv.covariance_from_msg(m)), msg
-        )
-        if P is not None and self._odom is not None:
-            self._set_belief(self._odom.t, P)
+        P = self._guard("/estimator/covariance", cv.covariance_from_msg, msg)
+        if P is not None:
+            self._track("/estimator/covariance", self.tracker.on_covariance, P)
 
     def _on_imu(self, msg: Imu) -> None:
-        sample = self._guard("/imu", cv.imu_from_msg, msg)
-        if sample is not None:
-            self._guard(
-                "/imu in the shadow filter",
-                self.shadow.add_imu,
-                sample.t,
-                sample.accel,
-                sample.gyro,
-            )
+        s = self._guard("/imu", cv.imu_from_msg, msg)
+        if s is not None:
+            self._track("/imu in the shadow filter", self.tracker.on_imu, s.t, s.accel, s.gyro)
+
+    def _track(self, what: str, fn: Any, *args: Any) -> None:
+        before = self.tracker.belief
+        self._guard(what, fn, *args)
+        if self.tracker.belief is not before and self.tracker.belief is not None:
+            self._belief = (*self.tracker.belief, time.perf_counter())
 
     def _on_landmarks(self, msg: PointCloud2) -> None:
         pts = self._guard(
@@ -201,21 +187,8 @@ class PlannerNode(Node):
     def _on_camera_info(self, msg: CameraInfo) -> None:
         cam = self._guard("camera_info", cv.camera_info_from_msg, msg)
         if cam is not None and self.intrinsics is None:
-            K = cam.K
-            self.intrinsics = CameraParams(
-                K[0, 0],
-                K[1, 1],
-                K[0, 2],
-                K[1, 2],
-                cam.width,
-                cam.height,
-                self.config.camera.noise_std,
-            )
-
-    def _set_belief(self, t: float, P: Array | None) -> None:
-        if P is not None:
-            with self._lock:
-                self._belief = (t, P, time.perf_counter())
+            K, noise = cam.K, self.config.camera.noise_std
+            self.intrinsics = CameraParams(K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.width, cam.height, noise)  # fmt: skip
 
     # -- planning -----------------------------------------------------------------------------
     def _pipeline(self) -> RecedingPlanner | None:
@@ -225,11 +198,15 @@ class PlannerNode(Node):
             sensor = make_sensor(self.config, self.scenario, self.landmarks, self.intrinsics)
             R_ref = None
             if self.config.orientation_reference == "start":
-                from ..core.arm.ur5 import UR5
-
-                R_ref = UR5.from_config(self.arm_settings.arm).fk(self._joints.q)[:3, :3]
+                R_ref = self.ur5.fk(self._joints.q)[:3, :3]
             self.receding, _ = build_receding_planner(
-                self.settings, self.config, self.scenario, self.arm_settings, sensor, R_ref
+                self.settings,
+                self.config,
+                self.scenario,
+                self.arm_settings,
+                sensor,
+                R_ref,
+                self.ur5,
             )
         return self.receding
 

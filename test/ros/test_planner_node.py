@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -12,11 +13,19 @@ from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from trajectory_msgs.msg import JointTrajectory
 
+from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.errors import ConfigError
 from imu_ipp_ros.core.scenario import config_path, read_yaml
 from imu_ipp_ros.ros import conversions as cv
+from imu_ipp_ros.ros.belief_input import (
+    BeliefPrior,
+    BeliefTracker,
+    ShadowBiasFilter,
+    assemble_openvins,
+    assemble_rovio,
+)
 from imu_ipp_ros.ros.planner_node import TRAJECTORY_TOPIC, PlannerNode
 
 # A small tree so that one plan takes about a second.
@@ -203,3 +212,96 @@ def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHa
     assert not missing, f"parameters not in config/planner.yaml: {sorted(missing)}"
     for d in planner.describe_parameters(sorted(declared)):
         assert d.description, d.name
+
+
+def _odometry(rng: np.random.Generator) -> cv.OdometryEstimate:
+    A = rng.normal(size=(6, 6))
+    B = rng.normal(size=(6, 6))
+    R = so3.exp(rng.normal(size=3))
+    return cv.OdometryEstimate(
+        1.0, rng.normal(size=3), R, rng.normal(size=3), np.zeros(3), A @ A.T + np.eye(6) * 1e-3,
+        B @ B.T + np.eye(6) * 1e-3, "base_link", "imu",
+    )  # fmt: skip
+
+
+def test_rovio_blocks_land_where_the_error_state_has_them() -> None:
+    """Pose covariance -> (δr, δθ) blocks incl. their cross term; the body-frame velocity
+    covariance rotated into W; bias covariances; extrinsics from the prior; result SPD."""
+    rng = np.random.default_rng(4)
+    odom = _odometry(rng)
+    P_bf, P_bw = np.diag([1e-2, 2e-2, 3e-2]), np.diag([1e-4, 2e-4, 3e-4])
+    prior = BeliefPrior(extrinsic_position_std=2e-3, variance_floor=0.0)
+    P = assemble_rovio(odom, P_bf, P_bw, prior)
+    idx = np.r_[0:3, 6:9]
+    np.testing.assert_allclose(P[np.ix_(idx, idx)], odom.P_pose)
+    np.testing.assert_allclose(P[3:6, 3:6], odom.R @ odom.P_twist[:3, :3] @ odom.R.T)
+    np.testing.assert_allclose(P[9:12, 9:12], P_bf)
+    np.testing.assert_allclose(P[12:15, 12:15], P_bw)
+    np.testing.assert_allclose(P[15:18, 15:18], np.eye(3) * 4e-6)
+    assert np.all(P[3:6, 9:15] == 0.0)
+    np.linalg.cholesky(P)
+
+
+def test_openvins_without_biases_uses_the_prior_and_a_singular_block_is_refused() -> None:
+    """Profile openvins with the prior: bias blocks = prior²; a zero pose covariance without a
+    floor gives a clear CovarianceError."""
+    from imu_ipp_ros.core.errors import CovarianceError
+
+    rng = np.random.default_rng(5)
+    odom = _odometry(rng)
+    P = assemble_openvins(
+        odom, BeliefPrior(accel_bias_std=0.2, gyro_bias_std=0.03, variance_floor=0.0)
+    )
+    np.testing.assert_allclose(np.diag(P)[9:15], [0.04] * 3 + [9e-4] * 3, rtol=1e-9)
+    zero = dataclasses.replace(odom, P_pose=np.zeros((6, 6)))
+    with pytest.raises(CovarianceError, match=r"not positive definite.*variance_floor"):
+        assemble_openvins(zero, BeliefPrior(variance_floor=0.0))
+
+
+def test_the_shadow_filter_learns_the_biases_from_imu_and_odometry_positions(arm: UR5) -> None:
+    """OpenVINS publishes no bias covariance: the shadow ESKF, fed the simulated IMU and the true
+    positions as odometry, shrinks the accelerometer-bias std from the prior and its estimate lies
+    within 3σ of the simulator's bias."""
+    from imu_ipp_ros.core.flange_sim import FlangeSimulator
+    from imu_ipp_ros.core.joint_motion import JointMotion
+    from imu_ipp_ros.core.scenario import load_scenario
+
+    sc = load_scenario()
+    b_f = np.array([0.05, -0.08, 0.06])
+    sim = FlangeSimulator(arm, sc.imu, sc.sensors()[0], sc.extrinsics, np.random.default_rng(1), arm.home, accel_bias0=b_f)  # fmt: skip
+    rng = np.random.default_rng(6)
+    q = arm.home + np.vstack([np.zeros(6), rng.normal(0.0, 0.15, (7, 6))])
+    sim.execute(JointMotion(1.0 + np.arange(8.0), q, np.zeros((8, 6)), np.zeros((8, 6))))
+    shadow = ShadowBiasFilter(sc.imu, BeliefPrior(), position_std=0.002)
+    tracker = BeliefTracker("openvins", BeliefPrior(), shadow)
+    noise = np.random.default_rng(7)
+    while sim.t < 8.0:
+        s = sim.step(sim.t + 0.04)
+        assert s.imu is not None
+        for k in range(len(s.imu)):
+            tracker.on_imu(s.imu.t[k], s.imu.accel[k], s.imu.gyro[k])
+        p = s.p + noise.normal(0.0, 0.002, 3)
+        odom = cv.OdometryEstimate(s.t, p, s.R, np.zeros(3), np.zeros(3), np.eye(6) * 4e-6, np.zeros((6, 6)), "base_link", "imu")  # fmt: skip
+        tracker.on_odometry(odom)
+    assert tracker.belief is not None and shadow.filter is not None
+    std = np.sqrt(np.diag(tracker.belief[1])[9:12])
+    assert np.all(std < 0.3 * BeliefPrior().accel_bias_std)
+    assert np.all(np.abs(shadow.filter.state.b_f - sim.accel_bias) < 3 * std)
+
+
+def test_the_tracker_needs_every_input_of_its_profile() -> None:
+    """rovio: no belief before a biases message; imu_ipp: a covariance before any odometry is
+    not dated, so no belief either."""
+    rng = np.random.default_rng(8)
+    rovio = BeliefTracker("rovio", BeliefPrior(), None)
+    rovio.on_odometry(_odometry(rng))
+    assert rovio.belief is None
+    rovio.on_biases(np.eye(3) * 1e-2, np.eye(3) * 1e-4)
+    rovio.on_odometry(_odometry(rng))
+    assert rovio.belief is not None and rovio.belief[1].shape == (21, 21)
+    full = BeliefTracker("imu_ipp", BeliefPrior(), None)
+    full.on_covariance(np.eye(21))
+    assert full.belief is None
+    full.on_odometry(_odometry(rng))
+    full.on_covariance(np.eye(21))
+    assert full.belief is not None
