@@ -61,7 +61,9 @@ __all__ = [
     "PlannerNodeConfig",
     "build_receding_planner",
     "declare_planner_settings",
+    "load_inputs",
     "load_landmarks",
+    "make_sensor",
 ]
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ConfigError, ImuIppError, InputError, PlanningError
+from ..errors import ConfigError, InputError, PlanningError
 from ..joint_motion import JointMotion, KinematicArm, check_motion, imu_motion
 from ..trajectory import KinematicState, Trajectory
 from .belief import NodeData, check_covariance
@@ -321,11 +321,3 @@ class RecedingPlanner:
         plan, stretch = self.plan(start, rng)
         motion = self.stitch(start, stretch, now(), q_now())
         return Stretch(motion, plan, start, time.perf_counter() - tic)
-
-
-def joint_motion_from(times: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> JointMotion:
-    """A :class:`JointMotion` from arrays (a small adapter for converted trajectories)."""
-    try:
-        return JointMotion(np.asarray(times), np.asarray(q), np.asarray(qd), np.asarray(qdd))
-    except ImuIppError as err:
-        raise PlanningError(f"converted stretch is malformed: {err}") from err
