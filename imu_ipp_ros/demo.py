@@ -60,6 +60,8 @@ class DemoResult:
         stretch_s: Duration of each planned stretch [s].
         wall_s: Wall time of the run [s].
         counts: Messages recorded per topic.
+        position_error: Median and largest distance between estimated and true IMU position
+            from the first stretch on [m].
     """
 
     mcap: Path
@@ -72,6 +74,7 @@ class DemoResult:
     stretch_s: tuple[float, ...]
     wall_s: float
     counts: dict[str, int]
+    position_error: tuple[float, float] = (np.nan, np.nan)
 
 
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -295,7 +298,20 @@ def run_closed_loop(
         stretch,
         wall,
         counts,
+        _position_error(series),
     )
+
+
+def _position_error(series: Mapping[str, Array]) -> tuple[float, float]:
+    """Median and max |p_est - p_true| [m] from the first stretch on (truth at the nearest step)."""
+    first = series["t_segments"][0] if series["t_segments"].size else -np.inf
+    keep = series["t_est"] >= first
+    t_est, p_est, t_true = series["t_est"][keep], series["p_est"][keep], series["t_truth"]
+    if not t_est.size or not t_true.size:
+        return (np.nan, np.nan)
+    k = np.clip(np.searchsorted(t_true, t_est), 0, t_true.size - 1)
+    err = np.linalg.norm(p_est - series["p_truth"][k], axis=1)
+    return float(np.median(err)), float(err.max())
 
 
 def read_series(mcap: Path) -> dict[str, Array]:
@@ -389,7 +405,8 @@ def summary(result: DemoResult) -> str:
         f"  bias trace tr(P_b): {result.bias_trace[0]:.3g} -> {result.bias_trace[1]:.3g} "
         "[(m/s^2)^2 + (rad/s)^2]",
         f"  position std (RMS per axis): {result.position_std[0] * 1e3:.2f} -> "
-        f"{result.position_std[1] * 1e3:.2f} mm",
+        f"{result.position_std[1] * 1e3:.2f} mm; error vs truth: median "
+        f"{result.position_error[0] * 1e3:.1f} mm, max {result.position_error[1] * 1e3:.1f} mm",
     ]
     if lat.size:
         lines.append(

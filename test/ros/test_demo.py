@@ -70,8 +70,10 @@ def test_the_recording_is_a_foxglove_ready_mcap(result: DemoResult) -> None:
 
 
 def test_the_loop_executes_stretches_and_the_biases_converge(result: DemoResult) -> None:
-    """At least one planned stretch is executed, the bias trace falls, the PNG is written."""
+    """At least one planned stretch is executed, the bias trace falls, the estimate follows the
+    executed motion (median error below 3 cm against the simulator's truth), the PNG is written."""
     assert result.segments >= 1
+    assert result.position_error[0] < 0.03
     assert result.bias_trace[1] < 0.5 * result.bias_trace[0]
     assert result.figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = summary(result)
