@@ -3,7 +3,8 @@
 # arm_sim_node on top of its defaults = config/arm_sim.yaml). The demo itself sets: use_sim_time for
 # the planner and the estimator, external stepping and /clock for the arm sim, the --seed, and the
 # estimator's landmarks, range noise, IMU noise and extrinsics from config/scenario.yaml (so the
-# three nodes share one scenario).
+# three nodes share one scenario) and its initial_position / initial_yaw: the IMU pose at the arm's
+# start joints, fk(home) in base_link (about [0.61, 0.11, 0.26] m, yaw pi).
 demo:
   step_hz: 25.0           # simulation steps per simulated second [Hz]; each step publishes the
                           # 125 Hz joint states, 200 Hz IMU and 20 Hz ranges it spans (40 ms: the

@@ -2,6 +2,8 @@
 #   ros2 run imu_ipp_ros estimator_node --ros-args --params-file config/estimator.yaml
 # Every key is a parameter of imu_ipp_ros.ros.estimator_node.EstimatorNodeConfig; a misspelt key
 # stops start-up. Only the estimation parameters are set here; topics and frames keep their defaults.
+# Start pose: static initialisation gives roll, pitch and the gyro bias; position and yaw are not
+# observable from a still IMU, so they are given (initial_position, initial_yaw below).
 estimator_node:
   ros__parameters:
     noise:
@@ -20,6 +22,11 @@ estimator_node:
     init_gravity_tol: 1.0        # [m/s^2] allowed | |f| - g | while still: catches motion and unit
                                  #   errors, tolerates uncalibrated accelerometer scale
     gravity: 9.81                # [m/s^2] as core.trajectory.GRAVITY_W
+    initial_position: [0.0, 0.0, 0.0]  # [m] IMU start position in world_frame: the origin, i.e.
+                                 #   the world frame is where the IMU starts (set it when the world
+                                 #   is a fixed frame, e.g. the arm's base_link: fk(home))
+    initial_yaw: 0.0             # [rad] IMU start yaw in world_frame: 0 = the world x axis is the
+                                 #   IMU's heading at start (yaw is unobservable from gravity)
     sigma_r0: 0.01               # [m] initial position std: the world frame starts at the IMU
     sigma_v0: 0.01               # [m/s] initial velocity std: starts still
     sigma_tilt0: 0.02            # [rad] roll/pitch std after alignment: covers a 0.2 m/s^2

@@ -143,7 +143,6 @@ class _Driver:
         self.done: Future = Future()
         self._before: dict[str, int] = {}
         self._since = time.perf_counter()
-        self._seeded = False
 
     def _delivered(self) -> bool:
         counts = self.recorder.counts
@@ -158,10 +157,6 @@ class _Driver:
         waited = time.perf_counter() - self._since
         if not self._delivered() and waited < _BARRIER_TIMEOUT_S:
             return False
-        if not self._seeded and self.estimator.filter is not None:
-            T = self.arm.arm.fk(self.arm.sim.joints([self.arm.t])[0][0])
-            _seed_estimator(self.estimator, T[:3, 3], T[:3, :3])
-            self._seeded = True
         if self.k >= self.steps:
             if waited > _DRAIN_S:
                 self.done.set_result(True)
@@ -177,23 +172,14 @@ _BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then g
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
 
 
-def _seed_estimator(estimator: Any, p: Array, R_true: Array) -> None:
-    """Give the freshly initialised filter the arm's known start position and yaw (CONTRACTS.md
-    request: ``estimator_node`` has no initial-pose parameters yet); roll, pitch and the gyro bias
-    stay those of its static initialisation."""
-    from .core.eskf import ESKF
-
-    f = estimator.filter
-    yaw = float(np.arctan2(R_true[1, 0], R_true[0, 0]))
-    R = so3.exp(np.array([0.0, 0.0, yaw])) @ f.state.R
-    state = dataclasses.replace(f.state, r=np.asarray(p), R=so3.normalize_rotation(R))
-    estimator.filter = ESKF(state, f.P, f.noise, f.config, t0=f.t)
-
-
-def _estimator_overrides(scenario: Any) -> dict[str, Any]:
-    """The estimator's map, noise and extrinsics from the scenario, so all three nodes agree."""
+def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
+    """The estimator's map, noise and extrinsics from the scenario, so all three nodes agree, and
+    its start pose: the IMU pose ``T_start`` (4, 4) in ``base_link`` at the arm's start joints
+    (position and yaw; roll and pitch come from the estimator's static initialisation)."""
     imu = dataclasses.asdict(scenario.imu)
     return {
+        "initial_position": [float(x) for x in T_start[:3, 3]],
+        "initial_yaw": float(np.arctan2(T_start[1, 0], T_start[0, 0])),
         "landmarks": [float(x) for x in np.ravel(scenario.landmarks)],
         "range_noise_std": float(scenario.range_noise_std),
         "max_range": float(scenario.max_range) + 1.0,
@@ -250,7 +236,12 @@ def run_closed_loop(
         )
         arm = ArmSimNode(parameter_overrides=_parameters(arm_params), **common)
         est_params = _merge(
-            _node_params(demo, "estimator_node", _estimator_overrides(scenario)), sim_time
+            _node_params(
+                demo,
+                "estimator_node",
+                _estimator_overrides(scenario, arm.arm.fk(arm.sim.joints([arm.t])[0][0])),
+            ),
+            sim_time,
         )
         estimator = EstimatorNode(parameter_overrides=_parameters(est_params), **common)
         plan_params = _merge(

@@ -12,7 +12,10 @@ Inputs:
 
 Static initialisation: the first ``init_duration`` seconds in which the gyro is still (per-axis std
 below ``init_max_gyro_std``) and the mean specific force has gravity's magnitude give roll, pitch
-and the gyro bias (``core.eskf.static_initialization``); yaw and position start at zero.
+and the gyro bias (``core.eskf.static_initialization``); position and yaw are the known start pose
+``initial_position`` [m] and ``initial_yaw`` [rad] (default: the origin, yaw 0), i.e.
+``r = initial_position`` and ``R = R_z(initial_yaw) R_y(pitch) R_x(roll)``; their uncertainty is
+``sigma_r0`` and ``sigma_yaw0``. (A later pose fix goes to ``pose_topic`` as an ordinary update.)
 
 Outputs (stamped with the filter time, at most ``publish_rate``): ``/estimator/odometry``
 (nav_msgs/Odometry, pose covariance position then attitude, twist in the IMU frame),
@@ -118,12 +121,23 @@ class EstimatorNodeConfig:
     max_dt: float = param_field(
         0.1, "Longest IMU gap integrated [s]; longer gaps restart from there", low=1e-4
     )
+    initial_position: tuple[float, ...] = param_field(
+        (0.0, 0.0, 0.0), "Known start position of the IMU in world_frame [m] (std sigma_r0)"
+    )
+    initial_yaw: float = param_field(
+        0.0,
+        "Known start yaw of the IMU in world_frame [rad] (std sigma_yaw0); roll, pitch and the "
+        "gyro bias come from static initialisation",
+        low=-2 * np.pi,
+        high=2 * np.pi,
+    )
     noise: ImuNoise = field(default_factory=ImuNoise)
 
     def __post_init__(self) -> None:
-        for name in ("extrinsic_c", "extrinsic_rotvec"):
-            if len(getattr(self, name)) != 3:
-                raise ConfigError(f"parameter '{name}' = {getattr(self, name)} must have 3 values")
+        for name in ("extrinsic_c", "extrinsic_rotvec", "initial_position"):
+            value = getattr(self, name)
+            if len(value) != 3 or not np.all(np.isfinite(value)):
+                raise ConfigError(f"parameter '{name}' = {value} must have 3 finite values")
         if len(self.landmarks) % 3:
             raise ConfigError(
                 f"parameter 'landmarks' has {len(self.landmarks)} values, not a multiple of 3"
@@ -267,10 +281,11 @@ class EstimatorNode(Node):
         except EstimationError:
             del self._still[: len(self._still) // 2]  # slide the window and wait for stillness
             return
+        yaw = so3.exp(np.array([0.0, 0.0, cfg.initial_yaw]))
         state = NominalState(
-            r=np.zeros(3),
+            r=np.asarray(cfg.initial_position, dtype=float),
             v=np.zeros(3),
-            R=init.R,
+            R=so3.normalize_rotation(yaw @ init.R),
             b_w=init.gyro_bias,
             c=np.asarray(cfg.extrinsic_c),
             R_IS=so3.exp(np.asarray(cfg.extrinsic_rotvec)),
@@ -286,7 +301,8 @@ class EstimatorNode(Node):
         self._still = []
         self.get_logger().info(
             f"initialised at t = {t:.3f} s: roll {np.degrees(init.roll):.1f} deg, pitch "
-            f"{np.degrees(init.pitch):.1f} deg, gyro bias {np.round(init.gyro_bias, 5).tolist()} rad/s"
+            f"{np.degrees(init.pitch):.1f} deg, yaw {np.degrees(cfg.initial_yaw):.1f} deg, position "
+            f"{list(cfg.initial_position)} m, gyro bias {np.round(init.gyro_bias, 5).tolist()} rad/s"
         )
 
     def _publish(self, t: float) -> None:

@@ -206,3 +206,36 @@ def test_shipped_estimator_yaml_starts_the_node(tmp_path: Path) -> None:
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_odometry_starts_at_the_configured_initial_position_and_yaw(ros: RosHarness) -> None:
+    """With ``initial_position`` and ``initial_yaw`` set, the first published odometry of a still,
+    tilted IMU is at that position with that yaw, while roll still comes from gravity and the gyro
+    bias from the still period; ``R = R_z(yaw) R_y(pitch) R_x(roll)``."""
+    out = _listen(ros)
+    p0, yaw0 = [0.61, 0.11, 0.26], 3.0
+    ros.add(
+        EstimatorNode,
+        parameter_overrides=_params(
+            publish_rate=1000.0, init_duration=0.2, initial_position=p0, initial_yaw=yaw0
+        ),
+    )
+    imu_pub = ros.node("imu_source").create_publisher(Imu, "/imu", QOS)
+    assert ros.wait_for(lambda: imu_pub.get_subscription_count() > 0, 10)
+    f = (0.0, 9.81 * math.sin(0.2), 9.81 * math.cos(0.2))  # roll 0.2 rad
+    for k in range(40):
+        imu_pub.publish(_imu(2.0 + 0.01 * k, f, (1e-3, 0.0, 0.0)))
+    assert ros.wait_for(lambda: len(out["odom"]) > 0, 10)
+    odom = conv.odometry_from_msg(out["odom"][0])
+    np.testing.assert_allclose(odom.p, p0, atol=1e-6)
+    R = odom.R
+    assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(yaw0, abs=1e-6)
+    assert math.atan2(R[2, 1], R[2, 2]) == pytest.approx(0.2, abs=1e-6)
+
+
+def test_initial_position_with_two_values_is_rejected_by_name(ros: RosHarness) -> None:
+    """An ``initial_position`` that is not three finite numbers stops start-up with its name."""
+    from imu_ipp_ros.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"'initial_position' = \(1\.0, 2\.0\) must have 3"):
+        ros.add(EstimatorNode, parameter_overrides=_params(initial_position=[1.0, 2.0]))
