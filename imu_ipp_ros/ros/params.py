@@ -27,7 +27,8 @@ How to use it in a node (planner_node, arm_sim_node, ... follow the same pattern
             super().__init__("my_node", allow_undeclared_parameters=False, **kwargs)
             self.config = declare_config(self, MyConfig)
 
-Supported field types: ``bool``, ``int``, ``float``, ``str``, ``tuple[bool|int|float|str, ...]``,
+Supported field types: ``bool``, ``int``, ``float``, ``str``, ``typing.Literal["a", "b", ...]``
+(a string parameter whose choices are the literal's values), ``tuple[bool|int|float|str, ...]``,
 the same with ``| None`` (optional: unset is ``None``), and nested frozen dataclasses (declared as
 dotted names, ``noise.accel_noise_std``). Fields of dataclasses you do not own (e.g. ``core.imu
 .ImuNoise``) get their descriptors from the ``specs`` mapping of :func:`declare_config` instead of
@@ -137,8 +138,21 @@ def param_field(
     return dataclasses.field(default=default, metadata={"param": spec})
 
 
+def _literal_choices(tp: Any) -> tuple[str, ...]:
+    """The values of a ``Literal[...]`` of strings (``()`` for any other type)."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        tp = args[0] if len(args) == 1 else tp
+    if typing.get_origin(tp) is not typing.Literal:
+        return ()
+    values = typing.get_args(tp)
+    if not all(isinstance(v, str) for v in values):
+        raise TypeError(f"unsupported parameter type {tp}: Literal values must be strings")
+    return tuple(values)
+
+
 def _resolve(tp: Any) -> tuple[Any, bool, bool]:
-    """Split a field type into (element type, is_array, optional)."""
+    """Split a field type into (element type, is_array, optional); ``Literal[str, ...]`` -> str."""
     optional = False
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
@@ -148,6 +162,9 @@ def _resolve(tp: Any) -> tuple[Any, bool, bool]:
             raise TypeError(f"unsupported parameter type {tp}")
         tp = args[0]
         origin = typing.get_origin(tp)
+    if origin is typing.Literal:
+        _literal_choices(tp)
+        return str, False, optional
     if origin is tuple:
         elems = typing.get_args(tp)
         if len(elems) != 2 or elems[1] is not Ellipsis or elems[0] not in _ARRAY_TYPES:
@@ -236,6 +253,11 @@ def _check_value(name: str, value: Any, spec: ParamSpec, is_array: bool) -> None
 
 def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec: ParamSpec) -> Any:
     elem, is_array, optional = _resolve(tp)
+    literal = _literal_choices(tp)
+    if literal:
+        if spec.choices and not set(spec.choices) <= set(literal):
+            raise TypeError(f"choices {spec.choices} of '{name}' are not values of {tp}")
+        spec = dataclasses.replace(spec, choices=spec.choices or literal)
     ptype = (_ARRAY_TYPES if is_array else _SCALAR_TYPES)[elem]
     default = _default(f)
     _coerce_int_override(node, name, elem, is_array)
@@ -310,7 +332,8 @@ def declare_config(
         cls: A frozen config dataclass.
         prefix: Namespace of the parameters, e.g. ``"estimator."`` (empty: top level).
         specs: Descriptors by dotted name (without ``prefix``) for fields without ``param_field``
-            metadata; they also override metadata.
+            metadata; they also override metadata. A ``Literal[...]`` field's choices are its
+            values (a spec may narrow them to a subset).
         check_unknown: Run :func:`check_no_unknown_overrides` afterwards; pass False when the node
             declares more configs and calls it itself at the end.
 

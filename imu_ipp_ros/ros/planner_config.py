@@ -44,13 +44,12 @@ from ..core.scenario import (
     Scenario,
     config_path,
     load_scenario,
-    planner_settings_from_parameters,
     read_yaml,
 )
 from ..core.sensors import PinholeCamera, RangeSensor, Sensor
 from ..core.trajectory import Trajectory
 from .belief_input import BeliefPrior
-from .params import ParamSpec, _declare_one, param_field
+from .params import ParamSpec, declare_config, param_field
 
 Array = NDArray[np.float64]
 
@@ -64,6 +63,7 @@ __all__ = [
     "load_inputs",
     "load_landmarks",
     "make_sensor",
+    "planner_settings_specs",
 ]
 
 
@@ -212,43 +212,42 @@ def _attribute_docs(cls: type) -> dict[str, str]:
     return out
 
 
-def _leaves(cls: type, prefix: str = "") -> list[tuple[str, dataclasses.Field[Any], Any, type]]:
+def _leaves(cls: type, prefix: str = "") -> list[tuple[str, type]]:
+    """(dotted name, owning dataclass) of every leaf field of ``cls``."""
     hints = typing.get_type_hints(cls)
-    out: list[tuple[str, dataclasses.Field[Any], Any, type]] = []
+    out: list[tuple[str, type]] = []
     for f in dataclasses.fields(cls):
         tp = hints[f.name]
         if dataclasses.is_dataclass(tp):
             out.extend(_leaves(typing.cast(type, tp), f"{prefix}{f.name}."))
         else:
-            out.append((f"{prefix}{f.name}", f, tp, cls))
+            out.append((f"{prefix}{f.name}", cls))
     return out
+
+
+def planner_settings_specs() -> dict[str, ParamSpec]:
+    """Descriptors of the :class:`PlannerSettings` leaves: the dataclasses' docstrings and the
+    ranges of :data:`SETTINGS_RANGES` (``Literal`` fields get their values as choices)."""
+    specs: dict[str, ParamSpec] = {}
+    for name, owner in _leaves(PlannerSettings):
+        low, high = SETTINGS_RANGES.get(name, (None, None))
+        doc = _attribute_docs(owner).get(name.rsplit(".", 1)[-1], name)
+        specs[name] = ParamSpec(doc, low, high)
+    return specs
 
 
 def declare_planner_settings(node: Node) -> PlannerSettings:
     """Declare every :class:`PlannerSettings` leaf as a parameter (with a descriptor) and build it.
 
-    ``Literal`` fields become string parameters restricted to their values.
+    ``Literal`` fields become string parameters restricted to their values. Unknown keys are not
+    checked here (the node declares its own keys too and checks at the end).
 
     Raises:
         ConfigError: a wrong type, an out-of-range value or a value the dataclasses reject.
     """
-    values: dict[str, Any] = {}
-    for name, f, tp, owner in _leaves(PlannerSettings):
-        choices: tuple[str, ...] = ()
-        if typing.get_origin(tp) is typing.Literal:
-            choices, tp = tuple(typing.get_args(tp)), str
-        low, high = SETTINGS_RANGES.get(name, (None, None))
-        doc = _attribute_docs(owner).get(name.rsplit(".", 1)[-1], name)
-        spec = ParamSpec(doc, low, high, choices)
-        values[name] = _declare_one(node, name, f, tp, spec)
-    nested: dict[str, Any] = {}
-    for name, value in values.items():
-        head, _, tail = name.partition(".")
-        if tail:
-            nested.setdefault(head, {})[tail] = value
-        else:
-            nested[head] = value
-    return planner_settings_from_parameters(nested, f"node '{node.get_name()}' parameters")
+    return declare_config(
+        node, PlannerSettings, specs=planner_settings_specs(), check_unknown=False
+    )
 
 
 def load_landmarks(path: str) -> Array:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pytest
 import rclpy
@@ -90,6 +90,73 @@ def test_every_parameter_has_a_descriptor_with_description_range_and_read_only(
     assert (count.integer_range[0].from_value, count.integer_range[0].to_value) == (1, 10)
     assert not flag.read_only
     assert gain.description == "Inner gain [-]" and gain.floating_point_range[0].to_value == 1.0
+
+
+@dataclass(frozen=True)
+class WithLiterals:
+    """``Literal`` fields: with metadata, without (descriptor from ``specs``) and optional."""
+
+    kind: Literal["rrt_star", "greedy"] = param_field("rrt_star", "Planner kind")
+    near: Literal["knn", "radius"] = "knn"
+    style: Literal["a", "b"] | None = param_field(None, "Optional style")
+
+
+def _declare_literals(ros: RosHarness, **overrides: Any) -> tuple[Node, WithLiterals]:
+    node = ros.add(
+        Node,
+        node_name="literal_node",
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+    )
+    return node, declare_config(node, WithLiterals, specs={"near": ParamSpec("Neighbours")})
+
+
+def test_literal_fields_are_string_parameters_whose_choices_are_the_literal_values(
+    ros: RosHarness,
+) -> None:
+    """A ``Literal[...]`` field is a string parameter: defaults and allowed overrides build the
+    config, and the descriptor lists the literal's values as its constraint."""
+    node, cfg = _declare_literals(ros, near="radius", style="b")
+    assert cfg == WithLiterals(kind="rrt_star", near="radius", style="b")
+    kind, near = node.describe_parameters(["kind", "near"])
+    assert kind.type == ParameterType.PARAMETER_STRING and kind.description == "Planner kind"
+    assert kind.additional_constraints == "one of: rrt_star, greedy"
+    assert near.additional_constraints == "one of: knn, radius"
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"kind": "rrt"}, r"'kind' = 'rrt' is out of range: allowed one of 'rrt_star', 'greedy'"),
+        ({"near": "all"}, r"'near' = 'all' is out of range: allowed one of 'knn', 'radius'"),
+        ({"style": "c"}, r"'style' = 'c' is out of range: allowed one of 'a', 'b'"),
+        ({"kind": 3}, r"'kind' = 3 has the wrong type: expected string"),
+    ],
+)
+def test_a_value_outside_a_literal_stops_start_up_naming_the_allowed_values(
+    ros: RosHarness, overrides: dict[str, Any], match: str
+) -> None:
+    """A string that is not one of the literal's values (or not a string) is a ConfigError naming
+    the parameter, the value and the allowed values."""
+    with pytest.raises(ConfigError, match=match):
+        _declare_literals(ros, **overrides)
+
+
+def test_a_literal_of_non_strings_or_foreign_choices_is_a_type_error(ros: RosHarness) -> None:
+    """Only string literals map to parameters, and a spec cannot allow values the type forbids."""
+
+    @dataclass(frozen=True)
+    class Numbers:
+        n: Literal[1, 2] = param_field(1, "Number")
+
+    @dataclass(frozen=True)
+    class Wider:
+        kind: Literal["a", "b"] = param_field("a", "Kind", choices=("a", "z"))
+
+    node = ros.add(Node, node_name="bad_literal_node")
+    with pytest.raises(TypeError, match=r"Literal values must be strings"):
+        declare_config(node, Numbers)
+    with pytest.raises(TypeError, match=r"choices \('a', 'z'\) of 'kind' are not values of"):
+        declare_config(node, Wider)
 
 
 def test_read_only_parameters_refuse_changes_at_run_time(ros: RosHarness) -> None:
