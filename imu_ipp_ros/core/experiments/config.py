@@ -19,14 +19,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
 from ..connectors import ConnectorConfig
 from ..cost import CostConfig
 from ..errors import ConfigError
 from ..gp import GPConfig
 from ..planning.greedy import GreedyConfig
 from ..planning.rrt_star import RRTStarConfig
+from ..scenario import deep_merge, read_yaml
 
 __all__ = [
     "METHODS",
@@ -400,33 +399,6 @@ def config_dir() -> Path:
     )
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open() as stream:
-            data = yaml.safe_load(stream)
-    except OSError as err:
-        raise ConfigError(f"cannot read config file {str(path)!r}: {err}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"config file {str(path)!r} must hold a mapping, got {type(data).__name__}"
-        )
-    return data
-
-
-def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in override.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
 def load_study_config(
     study: str,
     *,
@@ -450,9 +422,9 @@ def load_study_config(
     if study not in STUDY_FILES:
         raise ConfigError(f"unknown experiment {study!r}; valid experiments: {list(STUDY_FILES)}")
     folder = config_dir() if directory is None else directory
-    data = _merge(_read_yaml(folder / "common.yaml"), _read_yaml(folder / STUDY_FILES[study]))
+    data = deep_merge(read_yaml(folder / "common.yaml"), read_yaml(folder / STUDY_FILES[study]))
     if override_file is not None:
-        data = _merge(data, _read_yaml(Path(override_file)))
+        data = deep_merge(data, read_yaml(Path(override_file)))
     study_section = dict(data.get("study") or {})
     if runs is not None:
         study_section["runs"] = runs
