@@ -8,7 +8,10 @@ Two groups of ROS parameters, both in ``config/planner.yaml`` (``planner_node: r
   and the ranges of :data:`SETTINGS_RANGES`; the dataclasses validate the values again;
 * the node-only keys of :class:`PlannerNodeConfig` (estimator profile, frames, timing, map, camera).
 
-:func:`build_receding_planner` assembles the ROS-free pipeline: arm model, edge validator,
+:func:`declare_setup` declares both groups and loads the scenario and the arm
+(:class:`PlannerSetup`); the node-side helpers (:func:`initial_map`, :func:`camera_params`,
+:func:`make_belief_tracker`) keep planner_node to ROS glue. :func:`build_receding_planner`
+assembles the ROS-free pipeline: arm model, edge validator,
 connector + forecaster + cost (the scenario's noise and extrinsics, the node's sensor model), the
 belief RRT* or greedy planner over the pose bounds, and the receding-horizon stitcher.
 """
@@ -48,8 +51,9 @@ from ..core.scenario import (
 )
 from ..core.sensors import PinholeCamera, RangeSensor, Sensor
 from ..core.trajectory import Trajectory
-from .belief_input import BeliefPrior
-from .params import ParamSpec, declare_config, param_field
+from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
+from .conversions import CameraIntrinsics
+from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
 
 Array = NDArray[np.float64]
 
@@ -58,12 +62,18 @@ __all__ = [
     "SETTINGS_RANGES",
     "CameraParams",
     "PlannerNodeConfig",
+    "PlannerSetup",
     "build_receding_planner",
+    "camera_params",
     "declare_planner_settings",
+    "declare_setup",
+    "initial_map",
     "load_inputs",
     "load_landmarks",
+    "make_belief_tracker",
     "make_sensor",
     "planner_settings_specs",
+    "uses_shadow_filter",
 ]
 
 
@@ -275,6 +285,37 @@ def load_inputs(cfg: PlannerNodeConfig) -> tuple[Scenario, ArmSettings]:
     return scenario, arm
 
 
+def initial_map(cfg: PlannerNodeConfig, scenario: Scenario) -> Array | None:
+    """The landmarks ``(L, 3)`` [m] known at start-up: ``landmarks_file``'s or the scenario's with
+    ``map_source = "file"``; ``None`` (wait for ``/estimator/landmarks``) with ``"topic"``."""
+    if cfg.map_source != "file":
+        return None
+    return load_landmarks(cfg.landmarks_file) if cfg.landmarks_file else scenario.landmarks
+
+
+def camera_params(cam: CameraIntrinsics, noise_std: float) -> CameraParams:
+    """Pinhole parameters from a received CameraInfo (``K``; distortion ignored), with the
+    configured pixel noise ``noise_std`` [px]."""
+    K = cam.K
+    return CameraParams(K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.width, cam.height, noise_std)
+
+
+def make_belief_tracker(cfg: PlannerNodeConfig, scenario: Scenario) -> BeliefTracker:
+    """The belief assembler of ``estimator_profile`` (with the shadow filter for ``openvins`` +
+    ``openvins_bias_source = "shadow_filter"``, on the scenario's IMU noise)."""
+    shadow = (
+        ShadowBiasFilter(scenario.imu, cfg.prior, cfg.shadow_position_std)
+        if uses_shadow_filter(cfg)
+        else None
+    )
+    return BeliefTracker(cfg.estimator_profile, cfg.prior, shadow)
+
+
+def uses_shadow_filter(cfg: PlannerNodeConfig) -> bool:
+    """Whether the node runs the shadow bias filter on ``/imu`` (OpenVINS publishes no biases)."""
+    return cfg.estimator_profile == "openvins" and cfg.openvins_bias_source == "shadow_filter"
+
+
 def make_sensor(
     cfg: PlannerNodeConfig, scenario: Scenario, landmarks: Array, intrinsics: CameraParams | None
 ) -> Sensor:
@@ -358,3 +399,59 @@ def build_receding_planner(
     )
     receding = RecedingConfig(lead_time=cfg.lead_time, start_tolerance=cfg.start_tolerance)
     return RecedingPlanner(arm, plan, convert, propagate, safety, receding), arm
+
+
+@dataclass(frozen=True)
+class PlannerSetup:
+    """Everything planner_node reads at start-up.
+
+    Attributes:
+        config: The node-only parameters.
+        settings: The planner's parameters.
+        scenario: IMU noise, extrinsics, pose bounds, default map (``scenario_file``).
+        arm_settings: Mount, limits, obstacles, joint trajectory checks (``arm_file``).
+        ur5: The arm model built from ``arm_settings``.
+    """
+
+    config: PlannerNodeConfig
+    settings: PlannerSettings
+    scenario: Scenario
+    arm_settings: ArmSettings
+    ur5: UR5
+
+    def pipeline(
+        self, landmarks: Array, intrinsics: CameraParams | None, q_start: Array
+    ) -> RecedingPlanner | None:
+        """:func:`build_receding_planner` once the map and the first joint state are known.
+
+        The sampled orientations centre on the IMU orientation ``fk(q_start)`` with
+        ``orientation_reference = "start"`` (the scenario's otherwise).
+
+        Args:
+            landmarks: The map ``(L, 3)`` [m] in ``world_frame``.
+            intrinsics: Camera parameters (``None``: not yet known).
+            q_start: The first joint state, (6,) [rad].
+
+        Returns:
+            The pipeline, or ``None`` while ``sensor_model = "camera"`` still waits for intrinsics.
+        """
+        cfg = self.config
+        if cfg.sensor_model == "camera" and intrinsics is None:
+            return None
+        sensor = make_sensor(cfg, self.scenario, landmarks, intrinsics)
+        R_ref = self.ur5.fk(q_start)[:3, :3] if cfg.orientation_reference == "start" else None
+        args = (self.settings, cfg, self.scenario, self.arm_settings, sensor, R_ref, self.ur5)
+        return build_receding_planner(*args)[0]
+
+
+def declare_setup(node: Node) -> PlannerSetup:
+    """Declare all of planner_node's parameters (refusing unknown ones) and load its inputs.
+
+    Raises:
+        ConfigError: a missing, misspelt, mistyped or out-of-range parameter, or a bad file.
+    """
+    cfg = declare_config(node, PlannerNodeConfig, specs=PRIOR_SPECS, check_unknown=False)
+    settings = declare_planner_settings(node)
+    check_no_unknown_overrides(node)
+    scenario, arm_settings = load_inputs(cfg)
+    return PlannerSetup(cfg, settings, scenario, arm_settings, UR5.from_config(arm_settings.arm))

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -34,23 +35,11 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..core.arm.config import JOINT_NAMES
-from ..core.arm.ur5 import UR5
 from ..core.errors import ImuIppError
 from ..core.planning.receding import RecedingPlanner, Stretch
 from . import conversions as cv
-from .belief_input import BeliefTracker, ShadowBiasFilter
+from . import planner_config as pc
 from .node_main import run_node
-from .params import check_no_unknown_overrides, declare_config
-from .planner_config import (
-    PRIOR_SPECS,
-    CameraParams,
-    PlannerNodeConfig,
-    build_receding_planner,
-    declare_planner_settings,
-    load_inputs,
-    load_landmarks,
-    make_sensor,
-)
 
 Array = NDArray[np.float64]
 TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
@@ -62,35 +51,17 @@ class PlannerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("planner_node", **kwargs)
-        self.config = declare_config(
-            self, PlannerNodeConfig, specs=PRIOR_SPECS, check_unknown=False
-        )
-        self.settings = declare_planner_settings(self)
-        check_no_unknown_overrides(self)
-        self.scenario, self.arm_settings = load_inputs(self.config)
-        self.ur5 = UR5.from_config(self.arm_settings.arm)
-        cfg = self.config
-        self.landmarks: Array | None = (
-            (load_landmarks(cfg.landmarks_file) if cfg.landmarks_file else self.scenario.landmarks)
-            if cfg.map_source == "file"
-            else None
-        )
-        self.intrinsics: CameraParams | None = (
-            cfg.camera if cfg.camera_info_source == "parameters" else None
-        )
-        shadow = (
-            ShadowBiasFilter(self.scenario.imu, cfg.prior, cfg.shadow_position_std)
-            if cfg.estimator_profile == "openvins" and cfg.openvins_bias_source == "shadow_filter"
-            else None
-        )
-        self.tracker = BeliefTracker(cfg.estimator_profile, cfg.prior, shadow)
+        self.setup = pc.declare_setup(self)
+        cfg = self.config = self.setup.config
+        self.landmarks = pc.initial_map(cfg, self.setup.scenario)
+        self.intrinsics = cfg.camera if cfg.camera_info_source == "parameters" else None
+        self.tracker = tr = pc.make_belief_tracker(cfg, self.setup.scenario)
         self.receding: RecedingPlanner | None = None
         self.rng = np.random.default_rng(cfg.seed)
         self.warnings: deque[str] = deque(maxlen=100)
         self.stretches: list[Stretch] = []
         self.latencies: list[float] = []
-        self.paused = False
-        self._force = False
+        self.paused = self._force = False
         self._joints: cv.JointStateSample | None = None
         self._belief: tuple[float, Array, float] | None = None  # (stamp, P, wall time received)
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
@@ -98,23 +69,27 @@ class PlannerNode(Node):
         self.pub_traj = self.create_publisher(JointTrajectory, TRAJECTORY_TOPIC, 10)
         self.pub_path = self.create_publisher(Path, "/planner/path", 1)
         self.pub_tree = self.create_publisher(MarkerArray, "/planner/tree", 1)
-        sub = self.create_subscription
-        sub(Odometry, "/estimator/odometry", self._on_odometry, 50)
-        sub(Imu, "/estimator/imu_biases", self._on_biases, 50)
-        sub(Float64MultiArray, "/estimator/covariance", self._on_covariance, 50)
-        sub(JointState, "/joint_states", self._on_joints, 50)
-        if cfg.estimator_profile == "openvins" and cfg.openvins_bias_source == "shadow_filter":
-            sub(Imu, "/imu", self._on_imu, 500)
+        joints = partial(cv.joint_state_from_msg, names=JOINT_NAMES)
+        odometry = partial(cv.odometry_from_msg, frames=[cfg.world_frame])
+        inputs: list[tuple[Any, str, Callable[[Any], Any], Callable[[Any], None] | None]] = [
+            (JointState, "/joint_states", joints, None),
+            (Odometry, "/estimator/odometry", odometry, tr.on_odometry),
+            (Imu, "/estimator/imu_biases", cv.biases_from_msg, lambda b: tr.on_biases(*b[3:])),
+            (Float64MultiArray, "/estimator/covariance", cv.covariance_from_msg, tr.on_covariance),
+        ]
+        if pc.uses_shadow_filter(cfg):
+            inputs.append((Imu, "/imu", cv.imu_from_msg, lambda s: tr.on_imu(s.t, s.accel, s.gyro)))
+        for msg_type, topic, parse, feed in inputs:
+            depth = 500 if topic == "/imu" else 50
+            self.create_subscription(msg_type, topic, self._input(topic, parse, feed), depth)
         if cfg.map_source == "topic":
-            sub(PointCloud2, "/estimator/landmarks", self._on_landmarks, 1)
+            self.create_subscription(PointCloud2, "/estimator/landmarks", self._on_landmarks, 1)
         if cfg.sensor_model == "camera" and cfg.camera_info_source == "topic":
-            sub(CameraInfo, "/camera/camera/color/camera_info", self._on_camera_info, 1)
-        for name, handler in (
-            ("~/plan_now", self._srv_plan_now),
-            ("~/pause", self._srv_pause),
-            ("~/resume", self._srv_resume),
-        ):
-            self.create_service(Trigger, name, handler)
+            topic = "/camera/camera/color/camera_info"
+            self.create_subscription(CameraInfo, topic, self._on_camera_info, 1)
+        self.create_service(Trigger, "~/plan_now", self._srv_plan_now)
+        self.create_service(Trigger, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_timer(cfg.tick_period, self._tick)
         # Results are collected (published, logged) on the executor's thread, never the worker's.
         self.create_timer(_POLL_S, self._collect, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -142,42 +117,29 @@ class PlannerNode(Node):
         return self._job is not None
 
     # -- inputs -------------------------------------------------------------------------------
-    def _on_joints(self, msg: JointState) -> None:
-        sample = self._guard("/joint_states", cv.joint_state_from_msg, msg, JOINT_NAMES)
-        if sample is not None:
-            self._joints = sample
+    def _input(
+        self, topic: str, parse: Callable[[Any], Any], feed: Callable[[Any], None] | None
+    ) -> Callable[[Any], None]:
+        """A callback: parse (warn and drop on bad input), then keep the joint state or feed the
+        belief tracker, noting when a new belief was assembled."""
 
-    def _on_odometry(self, msg: Odometry) -> None:
-        frames = [self.config.world_frame]
-        odom = self._guard("/estimator/odometry", cv.odometry_from_msg, msg, frames)
-        if odom is not None:
-            self._track("odometry", self.tracker.on_odometry, odom)
+        def callback(msg: Any) -> None:
+            value = self._guard(topic, parse, msg)
+            if value is None:
+                return
+            if feed is None:
+                self._joints = value
+                return
+            before = self.tracker.belief
+            self._guard(topic, feed, value)
+            if self.tracker.belief is not before and self.tracker.belief is not None:
+                self._belief = (*self.tracker.belief, time.perf_counter())
 
-    def _on_biases(self, msg: Imu) -> None:
-        out = self._guard("/estimator/imu_biases", cv.biases_from_msg, msg)
-        if out is not None:
-            self._track("biases", self.tracker.on_biases, out[3], out[4])
-
-    def _on_covariance(self, msg: Float64MultiArray) -> None:
-        P = self._guard("/estimator/covariance", cv.covariance_from_msg, msg)
-        if P is not None:
-            self._track("/estimator/covariance", self.tracker.on_covariance, P)
-
-    def _on_imu(self, msg: Imu) -> None:
-        s = self._guard("/imu", cv.imu_from_msg, msg)
-        if s is not None:
-            self._track("/imu in the shadow filter", self.tracker.on_imu, s.t, s.accel, s.gyro)
-
-    def _track(self, what: str, fn: Any, *args: Any) -> None:
-        before = self.tracker.belief
-        self._guard(what, fn, *args)
-        if self.tracker.belief is not before and self.tracker.belief is not None:
-            self._belief = (*self.tracker.belief, time.perf_counter())
+        return callback
 
     def _on_landmarks(self, msg: PointCloud2) -> None:
-        pts = self._guard(
-            "/estimator/landmarks", cv.cloud_to_points, msg, [self.config.world_frame]
-        )
+        frames = [self.config.world_frame]
+        pts = self._guard("/estimator/landmarks", cv.cloud_to_points, msg, frames)
         if pts is None:
             return
         changed = self.landmarks is None or len(pts) != len(self.landmarks)
@@ -187,27 +149,12 @@ class PlannerNode(Node):
     def _on_camera_info(self, msg: CameraInfo) -> None:
         cam = self._guard("camera_info", cv.camera_info_from_msg, msg)
         if cam is not None and self.intrinsics is None:
-            K, noise = cam.K, self.config.camera.noise_std
-            self.intrinsics = CameraParams(K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.width, cam.height, noise)  # fmt: skip
+            self.intrinsics = pc.camera_params(cam, self.config.camera.noise_std)
 
     # -- planning -----------------------------------------------------------------------------
     def _pipeline(self) -> RecedingPlanner | None:
         if self.receding is None and self.landmarks is not None and self._joints is not None:
-            if self.config.sensor_model == "camera" and self.intrinsics is None:
-                return None
-            sensor = make_sensor(self.config, self.scenario, self.landmarks, self.intrinsics)
-            R_ref = None
-            if self.config.orientation_reference == "start":
-                R_ref = self.ur5.fk(self._joints.q)[:3, :3]
-            self.receding, _ = build_receding_planner(
-                self.settings,
-                self.config,
-                self.scenario,
-                self.arm_settings,
-                sensor,
-                R_ref,
-                self.ur5,
-            )
+            self.receding = self.setup.pipeline(self.landmarks, self.intrinsics, self._joints.q)
         return self.receding
 
     def _tick(self) -> None:
@@ -217,28 +164,19 @@ class PlannerNode(Node):
         if receding is None or not (self._force or receding.due(self.now())):
             return
         t_est, P, received = self._belief
-        age = self.now() - t_est
-        if age > self.config.max_estimate_age:
+        age, max_age = self.now() - t_est, self.config.max_estimate_age
+        if age > max_age:
             self.warn(
-                f"estimate is stale: age {age:.3f} s > max_estimate_age {self.config.max_estimate_age:g} s; not planning"
+                f"estimate is stale: age {age:.3f} s > max_estimate_age {max_age:g} s; not planning"
             )
             return
         self._force = False
-        now, q = self.now(), self._current_q().copy()
-        self._job = self._worker.submit(self._plan, receding, now, q, t_est, P, received)
-
-    def _plan(
-        self,
-        receding: RecedingPlanner,
-        now: float,
-        q: Array,
-        t_est: float,
-        P: Array,
-        received: float,
-    ) -> tuple[Stretch, float]:
-        """The worker thread's job. It makes no ROS call at all (not even the clock: with an events
-        executor that deadlocks); :meth:`_collect` publishes on the executor's thread."""
-        return receding.next_stretch(lambda: now, lambda: q, t_est, P, self.rng), received
+        now, q, rng = self.now(), self._joints.q.copy(), self.rng
+        # The worker makes no ROS call at all (not even the clock: with an events executor that
+        # deadlocks); _collect publishes on the executor's thread.
+        self._job = self._worker.submit(
+            lambda: (receding.next_stretch(lambda: now, lambda: q, t_est, P, rng), received)
+        )
 
     def _collect(self) -> None:
         job = self._job
@@ -252,21 +190,11 @@ class PlannerNode(Node):
         except ImuIppError as err:
             self.warn(f"no trajectory published: {err}")
 
-    def _current_q(self) -> Array:
-        assert self._joints is not None
-        return self._joints.q
-
     def publish(self, receding: RecedingPlanner, stretch: Stretch, received: float) -> None:
-        """Check once more, publish trajectory, path and tree, and commit the motion.
-
-        The published trajectory starts now (the stitched motion's remainder), at the joint state.
-        """
-        now, m = self.now(), stretch.motion
-        if now > m.t_start and receding.executing(now):
-            m = m.after(now)  # planning took a while: continue from where the arm is now
-        elif now > stretch.start.t0:
-            m = m.after(stretch.start.t0).shifted(now - stretch.start.t0)  # arm waits at t0's pose
-        receding.check(m, self._current_q())  # the last gate: raises rather than publish
+        """Gate once more (:meth:`RecedingPlanner.release`: re-timed to start now, at the joint
+        state), publish trajectory, path and tree, and commit the motion."""
+        assert self._joints is not None
+        m = receding.release(stretch, self.now(), self._joints.q)
         self.pub_traj.publish(
             cv.joint_trajectory_to_msg(JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0])
         )
@@ -277,11 +205,8 @@ class PlannerNode(Node):
         traj = plan.trajectory
         self.pub_path.publish(cv.path_to_msg(traj.t, traj.p, traj.R, frame))
         if plan.tree is not None:
-            self.pub_tree.publish(
-                cv.tree_to_markers(
-                    plan.tree.p, plan.tree.parent, plan.waypoint_positions, frame, m.t[0]
-                )
-            )
+            tree, waypoints = plan.tree, plan.waypoint_positions
+            self.pub_tree.publish(cv.tree_to_markers(tree.p, tree.parent, waypoints, frame, m.t[0]))
 
     # -- services -----------------------------------------------------------------------------
     def _srv_plan_now(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:

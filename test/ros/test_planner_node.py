@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import typing
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,8 +17,12 @@ from trajectory_msgs.msg import JointTrajectory
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.errors import ConfigError
+from imu_ipp_ros.core.errors import ConfigError, PlanningError
+from imu_ipp_ros.core.joint_motion import JointMotion
+from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
+from imu_ipp_ros.core.planning.rrt_star import PlanResult
 from imu_ipp_ros.core.scenario import config_path, read_yaml
+from imu_ipp_ros.core.trajectory import KinematicState
 from imu_ipp_ros.ros import conversions as cv
 from imu_ipp_ros.ros.belief_input import (
     BeliefPrior,
@@ -305,3 +310,48 @@ def test_the_tracker_needs_every_input_of_its_profile() -> None:
     full.on_odometry(_odometry(rng))
     full.on_covariance(np.eye(21))
     assert full.belief is not None
+
+
+def _release_setup() -> tuple[RecedingPlanner, Stretch]:
+    """A RecedingPlanner over a fake 6-joint arm (identity FK) with wide limits, and a stretch
+    planned at t0 = 10 s that moves joint 0 from 0 to 0.3 rad in 2 s."""
+
+    class Arm:
+        def fk(self, q: Any) -> np.ndarray:
+            return np.eye(4)
+
+    def unused(*_: Any) -> Any:
+        raise AssertionError("not used")
+
+    big = np.full(6, 10.0)
+    receding = RecedingPlanner(Arm(), unused, unused, None, SafetyLimits(-big, big, big, big))
+    q = np.zeros((2, 6))
+    q[1, 0] = 0.3
+    motion = JointMotion(np.array([10.0, 12.0]), q, np.zeros((2, 6)), np.zeros((2, 6)))
+    state = KinematicState.at_rest(np.zeros(3), np.eye(3), 10.0)
+    start = StretchStart(10.0, q[0], state, np.eye(21), generation=0, idle=True)
+    return receding, Stretch(motion, typing.cast(PlanResult, None), start, 0.0)
+
+
+def test_a_late_stretch_is_released_shifted_to_start_now_at_the_waiting_pose() -> None:
+    """Published 1.5 s after its planned start with the arm idle, the stretch starts now at its
+    start configuration and keeps its 2 s duration and end configuration."""
+    receding, stretch = _release_setup()
+    m = receding.release(stretch, 11.5, np.zeros(6))
+    assert m.t_start == pytest.approx(11.5) and m.t_end == pytest.approx(13.5)
+    np.testing.assert_allclose(m.q[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(m.q[-1], stretch.motion.q[-1], atol=1e-12)
+
+
+def test_a_stretch_released_while_the_arm_moves_continues_from_the_current_state() -> None:
+    """With the committed motion still running, the released motion starts now at the motion's
+    interpolated state there; a joint state elsewhere fails the final gate."""
+    receding, stretch = _release_setup()
+    receding.commit(stretch.motion)  # the same motion is now executing
+    q_mid = stretch.motion.evaluate([11.0])[0][0]
+    m = receding.release(stretch, 11.0, q_mid)
+    assert m.t_start == pytest.approx(11.0) and m.t_end == pytest.approx(12.0)
+    np.testing.assert_allclose(m.q[0], q_mid, atol=1e-12)
+    assert 0.0 < q_mid[0] < 0.3
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away from the current joint state"):
+        receding.release(stretch, 11.0, np.zeros(6))

@@ -292,6 +292,24 @@ class RecedingPlanner:
         if problem is not None:
             raise PlanningError(f"unsafe trajectory: {problem}")
 
+    def release(self, stretch: Stretch, now: float, q_now: ArrayLike) -> JointMotion:
+        """The stretch's motion re-timed for publication at ``now`` [s], after the final gate.
+
+        Planning took a while since :meth:`stitch`: if the committed motion still runs, the
+        published motion continues from where the arm is now (``motion.after(now)``); if the arm
+        already waits at rest at the stretch's start, the stretch is shifted to start now.
+
+        Raises:
+            PlanningError: from :meth:`check` (the motion is then not to be published).
+        """
+        m = stretch.motion
+        if now > m.t_start and self.executing(now):
+            m = m.after(now)
+        elif now > stretch.start.t0:
+            m = m.after(stretch.start.t0).shifted(now - stretch.start.t0)
+        self.check(m, q_now)
+        return m
+
     def commit(self, motion: JointMotion) -> None:
         """Record ``motion`` as published: the next stretch stitches onto it."""
         self.committed = motion
