@@ -24,6 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
     demo.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
     demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    demo.add_argument(
+        "--estimator-only",
+        action="store_true",
+        help="no ROS: only the ESKF on a simulated excited trajectory (fast)",
+    )
 
     bench = sub.add_parser("bench", help="benchmarks that print figures")
     bench_sub = bench.add_subparsers(dest="bench", required=True)
@@ -52,6 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "demo" and args.estimator_only:
+            from .estimator_demo import run_estimator_demo
+
+            return run_estimator_demo(args)
         if args.command == "demo":
             from .demo import run_demo
 

@@ -1,0 +1,29 @@
+"""The ``imu-ipp`` command line: sub-commands start and bad input ends with a one-line error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from imu_ipp_ros.cli import main
+
+
+def test_estimator_only_demo_writes_its_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`imu-ipp demo --estimator-only` runs the ESKF alone and saves the standard-deviation plot."""
+    code = main(["demo", "--estimator-only", "--duration", "6", "--out", str(tmp_path)])
+    assert code == 0
+    assert (tmp_path / "estimator_demo.png").stat().st_size > 10_000
+    assert "bias" in capsys.readouterr().out.lower()
+
+
+def test_package_errors_end_the_command_with_exit_code_2(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """An error of the package's tree (here a node budget below 2) is one line on stderr, exit 2."""
+    code = main(["bench", "plan", "--planner", "rrt_star", "--nodes", "1", "--json"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("imu-ipp: error:") and "nodes" in err.lower()
