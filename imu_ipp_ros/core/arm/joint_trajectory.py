@@ -19,6 +19,7 @@ Velocity and acceleration violations are either rejected or removed by uniform t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 from imu_ipp_ros.core.errors import InputError, KinematicsError
 from imu_ipp_ros.core.trajectory import Trajectory
 
+from . import ur_ik
 from .config import JointTrajectoryConfig
 from .ur5 import UR5
 from .ur_ik import wrap_angle
@@ -140,10 +142,16 @@ def quintic_spline(
     q: Array, qd: Array, qdd: Array, t: Array, s: Array
 ) -> tuple[Array, Array, Array]:
     """:func:`spline_points` at the same fractions ``s`` (S,) of every interval; each (N - 1, S, D)."""
-    n_int, n_s = len(t) - 1, len(s)
-    k = np.repeat(np.arange(n_int), n_s)
-    out = spline_points(q, qd, qdd, t, k, np.tile(s, n_int))
-    return tuple(x.reshape(n_int, n_s, -1) for x in out)  # type: ignore[return-value]
+    # The same fractions in every interval: one (S, 6) basis matrix per derivative, applied to all
+    # intervals' coefficients by a single matmul (no per-point basis as in spline_points).
+    h = np.diff(t)[:, None, None]
+    coef = np.stack([q[:-1], h[:, 0] * qd[:-1], h[:, 0] ** 2 * qdd[:-1], q[1:],
+                     h[:, 0] * qd[1:], h[:, 0] ** 2 * qdd[1:]], axis=1)  # fmt: skip
+    sp = s[:, None] ** _POWERS
+    dsp = _POWERS * s[:, None] ** np.maximum(_POWERS - 1, 0)
+    ddsp = _POWERS * (_POWERS - 1) * s[:, None] ** np.maximum(_POWERS - 2, 0)
+    x, dx, ddx = ((w @ _QUINTIC.T) @ coef for w in (sp, dsp, ddsp))  # (N - 1, S, D) each
+    return x, dx / h, ddx / h**2
 
 
 def _nearest_branch(
@@ -160,19 +168,52 @@ def _nearest_branch(
     return q[int(np.argmin(dist))]
 
 
-def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float) -> Array:
+def _poses(traj: Trajectory) -> Array:
+    """The IMU poses of a trajectory as homogeneous matrices, (N, 4, 4)."""
+    T = np.zeros((len(traj), 4, 4))
+    T[:, :3, :3] = traj.R
+    T[:, :3, 3] = traj.p
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def _first_off_nearest(ur5: UR5, sols: ur_ik.IKSolutions, Q: Array, branch: int) -> int:
+    """The first sample where the followed ``branch`` is not the nearest valid in-limits branch.
+
+    Following one branch index is what choosing, sample by sample, the branch nearest the previous
+    configuration gives, until two branches cross (they meet near a singularity and swap labels)
+    or the followed one leaves the limits; then the nearest is another index (or another
+    representation). Checked for all
+    samples of ``Q`` (M, 6) at once; ``M`` when the followed branch is the nearest throughout.
+    """
+    if len(Q) < 2:
+        return len(Q)
+    cand, inside = ur5.nearest_representation(sols.q[1 : len(Q)], Q[:-1, None, :])
+    ok = sols.valid[1 : len(Q)] & inside
+    with np.errstate(invalid="ignore"):
+        dist = np.where(ok, np.linalg.norm(cand - Q[:-1, None, :], axis=2), np.inf)
+    followed = np.linalg.norm(Q[1:] - Q[:-1], axis=1)
+    # Ties (branches that coincide) are not a swap; 1e-12 rad is far below any solution's spread.
+    outside = ((Q[1:] < ur5.lower) | (Q[1:] > ur5.upper)).any(axis=1)
+    off = outside | ~ok[:, branch] | (dist.min(axis=1) < followed - 1e-12)
+    return int(np.argmax(off)) + 1 if off.any() else len(Q)
+
+
+def _select_branches(
+    ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float, sols: ur_ik.IKSolutions | None = None
+) -> Array:
     """IK of every sample, following the branch nearest ``q_ref`` at the first sample; (N, 6).
+
+    ``sols`` are the closed-form branches of the samples when already computed (a batch of edges
+    solved in one call, :func:`to_joint_trajectories`), else they are solved here.
 
     The chosen branch is unwrapped along time in one vectorized pass (each step taken modulo 2 pi
     to its nearest representation). Where it stops existing or steps by more than ``max_jump``
     (two branches meeting at a singularity), the rest is chosen sample by sample, each the branch
     nearest the previous configuration.
     """
-    T = np.zeros((len(traj), 4, 4))
-    T[:, :3, :3] = traj.R
-    T[:, :3, 3] = traj.p
-    T[:, 3, 3] = 1.0
-    sols = ur5.ik_branches(T, q_ref[5])
+    if sols is None:
+        sols = ur5.ik_branches(_poses(traj), q_ref[5])
     missing = ~sols.valid.any(axis=1)
     if missing.any():
         i = int(np.argmax(missing))
@@ -189,6 +230,7 @@ def _select_branches(ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float) 
     Q = first + np.vstack([np.zeros((1, 6)), np.cumsum(steps, axis=0)])
     bad = ~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1, initial=0.0) > max_jump)
     start = int(np.argmax(bad)) + 1 if bad.any() else len(traj)
+    start = min(start, _first_off_nearest(ur5, sols, Q[:start], branch))
     for i in range(start, len(traj)):
         Q[i] = _nearest_branch(ur5, sols.q[i], sols.valid[i], Q[i - 1], i)
     # The closed form checked against Pinocchio's FK (model and DH parameters must agree).
@@ -310,10 +352,73 @@ def to_joint_trajectory(
         JointTrajectoryError: a check failed; ``reason`` says which (one of :data:`REASONS`).
     """
     cfg = JointTrajectoryConfig() if config is None else config
+    return _convert(ur5, traj, q_start, _reference(ur5, q_start), cfg)
+
+
+def _reference(ur5: UR5, q_start: Array | None) -> Array:
+    """The configuration the first IK is seeded with: ``q_start``, or ``home`` when ``None``."""
     ref = ur5.home if q_start is None else np.asarray(q_start, dtype=np.float64)
     if ref.shape != (6,) or not np.all(np.isfinite(ref)):
         raise InputError(f"q_start must be 6 finite joint angles [rad], got {q_start!r}")
-    Q = _select_branches(ur5, traj, ref, cfg.max_jump)
+    return ref
+
+
+def to_joint_trajectories(
+    ur5: UR5,
+    trajs: Sequence[Trajectory],
+    q_starts: Sequence[Array | None],
+    config: JointTrajectoryConfig | None = None,
+) -> list[JointTrajectory | JointTrajectoryError]:
+    """:func:`to_joint_trajectory` of a batch of edges, the closed-form IK of all their samples in
+    one vectorized call (the per-call cost of the IK dominates a ~20-sample edge).
+
+    Args:
+        ur5: The arm.
+        trajs: B IMU trajectories (as for :func:`to_joint_trajectory`).
+        q_starts: The B start configurations (6,) [rad] or ``None`` (``home`` seeds the IK).
+        config: Checks and retiming options (defaults when ``None``).
+
+    Returns:
+        Per edge, the joint trajectory or the :class:`JointTrajectoryError` it raised; each is
+        exactly what :func:`to_joint_trajectory` returns or raises for that edge alone.
+
+    Raises:
+        InputError: ``trajs`` and ``q_starts`` differ in length, or a ``q_start`` is not 6 finite
+            angles.
+    """
+    if len(trajs) != len(q_starts):
+        raise InputError(
+            f"q_starts must give one start per trajectory: {len(q_starts)} for {len(trajs)}"
+        )
+    cfg = JointTrajectoryConfig() if config is None else config
+    if not trajs:
+        return []
+    refs = [_reference(ur5, q) for q in q_starts]
+    lengths = np.array([len(tr) for tr in trajs])
+    ends = np.cumsum(lengths)
+    seeds = np.repeat([ref[5] for ref in refs], lengths)
+    sols = ur5.ik_branches(np.concatenate([_poses(tr) for tr in trajs]), seeds)
+    out: list[JointTrajectory | JointTrajectoryError] = []
+    for tr, q0, ref, b in zip(trajs, q_starts, refs, ends, strict=True):
+        a = b - len(tr)
+        part = ur_ik.IKSolutions(sols.q[a:b], sols.valid[a:b], sols.violation[a:b])
+        try:
+            out.append(_convert(ur5, tr, q0, ref, cfg, part))
+        except JointTrajectoryError as err:
+            out.append(err)
+    return out
+
+
+def _convert(
+    ur5: UR5,
+    traj: Trajectory,
+    q_start: Array | None,
+    ref: Array,
+    cfg: JointTrajectoryConfig,
+    sols: ur_ik.IKSolutions | None = None,
+) -> JointTrajectory:
+    """:func:`to_joint_trajectory` with the IK reference resolved (and the IK branches given)."""
+    Q = _select_branches(ur5, traj, ref, cfg.max_jump, sols)
     steps = np.abs(np.diff(np.vstack([ref[None], Q]) if q_start is not None else Q, axis=0))
     if steps.size and steps.max() > cfg.max_jump:
         k = int(np.argmax(steps.max(axis=1)))

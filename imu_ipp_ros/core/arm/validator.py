@@ -9,6 +9,7 @@ majority of trajectories were within the subspace").
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -16,7 +17,13 @@ from imu_ipp_ros.core.planning.validity import EdgeVerdict
 from imu_ipp_ros.core.trajectory import Trajectory
 
 from .config import JointTrajectoryConfig
-from .joint_trajectory import REASONS, JointTrajectoryError, to_joint_trajectory
+from .joint_trajectory import (
+    REASONS,
+    JointTrajectory,
+    JointTrajectoryError,
+    to_joint_trajectories,
+    to_joint_trajectory,
+)
 from .ur5 import UR5
 
 
@@ -39,10 +46,24 @@ class ArmEdgeValidator:
         try:
             joint = to_joint_trajectory(self.ur5, traj, q_start, self.config)
         except JointTrajectoryError as err:
-            self.counts[err.reason] += 1
-            return EdgeVerdict(err.reason)
+            return self._verdict(err)
+        return self._verdict(joint)
+
+    def validate_many(
+        self, trajs: Sequence[Trajectory], q_starts: Sequence[np.ndarray | None]
+    ) -> list[EdgeVerdict]:
+        """:meth:`__call__` of a batch of edges (one IK call for all their samples); same verdicts."""
+        verdicts = []
+        for out in to_joint_trajectories(self.ur5, trajs, q_starts, self.config):
+            verdicts.append(self._verdict(out))
+        return verdicts
+
+    def _verdict(self, out: JointTrajectory | JointTrajectoryError) -> EdgeVerdict:
+        if isinstance(out, JointTrajectoryError):
+            self.counts[out.reason] += 1
+            return EdgeVerdict(out.reason)
         self.counts["ok"] += 1
-        q_end = joint.positions[-1].copy()
+        q_end = out.positions[-1].copy()
         q_end.setflags(write=False)
         return EdgeVerdict(None, q_end)
 

@@ -198,6 +198,37 @@ class BeliefEdgeModel:
             out.update(zip(group, trajs, strict=True))
         return out
 
+    def _validate(
+        self,
+        starts: Sequence[NodeData],
+        given: Sequence[Trajectory | None],
+        connected: dict[int, Trajectory | str],
+        verdicts: Sequence[EdgeVerdict | None] | None,
+    ) -> dict[int, EdgeVerdict]:
+        """The validator's verdict on every connected edge without a known one.
+
+        A validator with a ``validate_many(trajs, q_starts)`` method (``ArmEdgeValidator``) gets
+        the edges in one call, which batches their IK; any other is called per edge.
+        """
+        out: dict[int, EdgeVerdict] = {}
+        todo: list[tuple[int, Trajectory]] = []
+        for i in range(len(starts)):
+            traj = given[i] or connected[i]
+            if self.validator is None or isinstance(traj, str):
+                continue
+            known = verdicts[i] if verdicts is not None else None
+            if known is not None:
+                out[i] = known
+            else:
+                todo.append((i, traj))
+        many = getattr(self.validator, "validate_many", None)
+        if many is not None and todo:
+            found = many([traj for _, traj in todo], [starts[i].q for i, _ in todo])
+            out.update(zip([i for i, _ in todo], found, strict=True))
+        elif self.validator is not None:
+            out.update((i, self.validator(traj, starts[i].q)) for i, traj in todo)
+        return out
+
     # -- the EdgeModel protocol --------------------------------------------------------------
     def edges(
         self,
@@ -215,6 +246,7 @@ class BeliefEdgeModel:
         result: list[Edge | str] = ["pending"] * B
         trajs: list[Trajectory | None] = [None] * B
         q_end: list[Array | None] = [None] * B
+        checked = self._validate(starts, given, connected, verdicts)
         for i in range(B):
             traj = given[i] or connected[i]
             if isinstance(traj, str):
@@ -222,8 +254,7 @@ class BeliefEdgeModel:
                 continue
             q_end[i] = starts[i].q
             if self.validator is not None:
-                known = verdicts[i] if verdicts is not None else None
-                verdict = known if known is not None else self.validator(traj, starts[i].q)
+                verdict = checked[i]
                 if not verdict.ok:
                     result[i] = str(verdict.reason)
                     continue
