@@ -71,8 +71,8 @@ class PlannerNode(Node):
         self.pub_tree = self.create_publisher(MarkerArray, "/planner/tree", 1)
         joints = partial(cv.joint_state_from_msg, names=JOINT_NAMES)
         odometry = partial(cv.odometry_from_msg, frames=[cfg.world_frame])
-        inputs: list[tuple[Any, str, Callable[[Any], Any], Callable[[Any], None] | None]] = [
-            (JointState, "/joint_states", joints, None),
+        inputs: list[tuple[Any, str, Callable[[Any], Any], Callable[[Any], None]]] = [
+            (JointState, "/joint_states", joints, lambda j: setattr(self, "_joints", j)),
             (Odometry, "/estimator/odometry", odometry, tr.on_odometry),
             (Imu, "/estimator/imu_biases", cv.biases_from_msg, lambda b: tr.on_biases(*b[3:])),
             (Float64MultiArray, "/estimator/covariance", cv.covariance_from_msg, tr.on_covariance),
@@ -118,17 +118,14 @@ class PlannerNode(Node):
 
     # -- inputs -------------------------------------------------------------------------------
     def _input(
-        self, topic: str, parse: Callable[[Any], Any], feed: Callable[[Any], None] | None
+        self, topic: str, parse: Callable[[Any], Any], feed: Callable[[Any], None]
     ) -> Callable[[Any], None]:
-        """A callback: parse (warn and drop on bad input), then keep the joint state or feed the
-        belief tracker, noting when a new belief was assembled."""
+        """A callback: parse (warn and drop on bad input), feed (the joint state, or the belief
+        tracker), and note when the tracker assembled a new belief."""
 
         def callback(msg: Any) -> None:
             value = self._guard(topic, parse, msg)
             if value is None:
-                return
-            if feed is None:
-                self._joints = value
                 return
             before = self.tracker.belief
             self._guard(topic, feed, value)
