@@ -52,12 +52,13 @@ class Timer:
             timer.samples += len(traj)
             return out
 
-        many = ArmEdgeValidator.validate_many
+        many = getattr(ArmEdgeValidator, "validate_many", None)  # absent before the batched hook
 
         def timed_many(
             v: ArmEdgeValidator, trajs: Sequence[Trajectory], qs: Sequence[np.ndarray | None]
         ) -> list[EdgeVerdict]:
             t0 = time.perf_counter()
+            assert many is not None
             out = many(v, trajs, qs)
             timer.validator = v
             timer.seconds += time.perf_counter() - t0
@@ -65,8 +66,9 @@ class Timer:
             timer.samples += sum(len(tr) for tr in trajs)
             return out
 
-        ArmEdgeValidator.__call__ = timed  # type: ignore[method-assign]
-        ArmEdgeValidator.validate_many = timed_many  # type: ignore[method-assign]
+        ArmEdgeValidator.__call__ = timed  # type: ignore[method-assign,assignment]
+        if many is not None:
+            ArmEdgeValidator.validate_many = timed_many  # type: ignore[method-assign,assignment]
 
     def reset(self) -> None:
         self.seconds, self.calls, self.samples = 0.0, 0, 0
@@ -82,11 +84,11 @@ def pipeline(nodes: int) -> tuple[Any, Any, Any]:
     arm_settings = load_arm_settings(config_path("arm.yaml"))
     cfg = PlannerNodeConfig(estimator_profile="imu_ipp")
     sensor = make_sensor(cfg, scenario, scenario.landmarks, None)
-    probe, _ = build_receding_planner(settings, cfg, scenario, arm_settings, sensor)
+    _, arm0 = build_receding_planner(settings, cfg, scenario, arm_settings, sensor)
     # orientation_reference: start (config/planner.yaml): orientations sampled around home's.
-    R_ref = probe.arm.fk(probe.arm.home)[:3, :3]
+    R_ref = arm0.fk(arm0.home)[:3, :3]
     receding, arm = build_receding_planner(
-        settings, cfg, scenario, arm_settings, sensor, R_ref, probe.arm
+        settings, cfg, scenario, arm_settings, sensor, R_ref, arm0
     )
     start = receding.start(0.0, arm.home, 0.0, scenario.prior.covariance())
     return receding, arm, start

@@ -257,31 +257,62 @@ def _select_branches(
     return Q
 
 
-def _joint_rates(ur5: UR5, traj: Trajectory, Q: Array, singular_cond: float) -> tuple[Array, Array]:
-    """Joint velocities and accelerations from the IMU twist and acceleration; (N, 6) each."""
+def _omega_dot(traj: Trajectory) -> Array:
+    """Body angular acceleration by differencing the sampled rates, (N, 3) [rad/s^2]."""
     n = len(traj)
     if n >= 3:
-        omega_dot = np.gradient(traj.omega, traj.t, axis=0, edge_order=2)
-    elif n == 2:
-        omega_dot = np.repeat(np.diff(traj.omega, axis=0) / np.diff(traj.t)[:, None], 2, axis=0)
-    else:
-        omega_dot = np.zeros((1, 3))
-    twist = np.concatenate([traj.v, np.einsum("nij,nj->ni", traj.R, traj.omega)], axis=1)
-    accel = np.concatenate([traj.a, np.einsum("nij,nj->ni", traj.R, omega_dot)], axis=1)
+        return np.asarray(np.gradient(traj.omega, traj.t, axis=0, edge_order=2))
+    if n == 2:
+        return np.repeat(np.diff(traj.omega, axis=0) / np.diff(traj.t)[:, None], 2, axis=0)
+    return np.zeros((1, 3))
+
+
+def _joint_rates(
+    ur5: UR5, trajs: Sequence[Trajectory], Qs: Sequence[Array], singular_cond: float
+) -> list[tuple[Array, Array] | JointTrajectoryError]:
+    """Joint velocities and accelerations from the IMU twist and acceleration, (N, 6) each, per edge.
+
+    All edges' samples go through the Jacobians, their condition numbers and the two solves
+    together (each is per sample, so batching changes no number); an edge with a sample at or
+    beyond ``singular_cond`` gets its "singularity" error instead.
+    """
+    ends = np.cumsum([len(Q) for Q in Qs])
+    Q = np.concatenate(Qs)
+    R = np.concatenate([tr.R for tr in trajs])
+    omega = np.concatenate([tr.omega for tr in trajs])
+    omega_dot = np.concatenate([_omega_dot(tr) for tr in trajs])
+    twist = np.concatenate([np.concatenate([tr.v for tr in trajs]),
+                            np.einsum("nij,nj->ni", R, omega)], axis=1)  # fmt: skip
+    accel = np.concatenate([np.concatenate([tr.a for tr in trajs]),
+                            np.einsum("nij,nj->ni", R, omega_dot)], axis=1)  # fmt: skip
     J = ur5.jacobians(Q)
     sv = np.linalg.svd(J, compute_uv=False)
     with np.errstate(divide="ignore"):
         cond = sv[:, 0] / sv[:, -1]
     singular = ~(cond < singular_cond)
-    if singular.any():
-        i = int(np.argmax(singular))
-        raise JointTrajectoryError(
-            "singularity", i, f"Jacobian condition number {cond[i]:.3g} >= {singular_cond:.3g}"
-        )
-    qd = np.asarray(np.linalg.solve(J, twist[..., None])[..., 0], dtype=np.float64)
-    rhs = accel - ur5.acceleration_drifts(Q, qd)
-    qdd = np.asarray(np.linalg.solve(J, rhs[..., None])[..., 0], dtype=np.float64)
-    return qd, qdd
+    out: list[tuple[Array, Array] | JointTrajectoryError] = []
+    good = np.ones(len(Q), dtype=bool)
+    for b, Qe in zip(ends, Qs, strict=True):
+        a = b - len(Qe)
+        if singular[a:b].any():
+            i = int(np.argmax(singular[a:b]))
+            out.append(JointTrajectoryError(
+                "singularity", i,
+                f"Jacobian condition number {cond[a + i]:.3g} >= {singular_cond:.3g}",
+            ))  # fmt: skip
+            good[a:b] = False
+        else:
+            out.append((np.empty(0), np.empty(0)))
+    qd, qdd = np.zeros((len(Q), 6)), np.zeros((len(Q), 6))
+    if good.any():
+        Jg = J[good]
+        qd[good] = np.linalg.solve(Jg, twist[good][..., None])[..., 0]
+        rhs = accel[good] - ur5.acceleration_drifts(Q[good], qd[good])
+        qdd[good] = np.linalg.solve(Jg, rhs[..., None])[..., 0]
+    for e, b in enumerate(ends):
+        if not isinstance(out[e], JointTrajectoryError):
+            out[e] = (qd[b - len(Qs[e]) : b], qdd[b - len(Qs[e]) : b])
+    return out
 
 
 def _collision_checkpoints(
@@ -351,8 +382,10 @@ def to_joint_trajectory(
     Raises:
         JointTrajectoryError: a check failed; ``reason`` says which (one of :data:`REASONS`).
     """
-    cfg = JointTrajectoryConfig() if config is None else config
-    return _convert(ur5, traj, q_start, _reference(ur5, q_start), cfg)
+    (out,) = to_joint_trajectories(ur5, [traj], [q_start], config)
+    if isinstance(out, JointTrajectoryError):
+        raise out
+    return out
 
 
 def _reference(ur5: UR5, q_start: Array | None) -> Array:
@@ -398,26 +431,43 @@ def to_joint_trajectories(
     ends = np.cumsum(lengths)
     seeds = np.repeat([ref[5] for ref in refs], lengths)
     sols = ur5.ik_branches(np.concatenate([_poses(tr) for tr in trajs]), seeds)
-    out: list[JointTrajectory | JointTrajectoryError] = []
-    for tr, q0, ref, b in zip(trajs, q_starts, refs, ends, strict=True):
+    # Stage by stage, each edge leaving at its first failed check (the order of REASONS).
+    out: list[JointTrajectory | JointTrajectoryError | None] = [None] * len(trajs)
+    positions: dict[int, Array] = {}
+    for e, (tr, q0, ref, b) in enumerate(zip(trajs, q_starts, refs, ends, strict=True)):
         a = b - len(tr)
         part = ur_ik.IKSolutions(sols.q[a:b], sols.valid[a:b], sols.violation[a:b])
         try:
-            out.append(_convert(ur5, tr, q0, ref, cfg, part))
+            positions[e] = _positions(ur5, tr, q0, ref, cfg, part)
         except JointTrajectoryError as err:
-            out.append(err)
-    return out
+            out[e] = err
+    live = list(positions)
+    if live:
+        rates = _joint_rates(
+            ur5, [trajs[e] for e in live], [positions[e] for e in live], cfg.singular_cond
+        )
+        for e, r in zip(live, rates, strict=True):
+            if isinstance(r, JointTrajectoryError):
+                out[e] = r
+                continue
+            try:
+                out[e] = _finish(ur5, trajs[e], positions[e], r[0], r[1], cfg)
+            except JointTrajectoryError as err:
+                out[e] = err
+    done = [o for o in out if o is not None]
+    assert len(done) == len(trajs)  # every edge left at a check or was finished
+    return done
 
 
-def _convert(
+def _positions(
     ur5: UR5,
     traj: Trajectory,
     q_start: Array | None,
     ref: Array,
     cfg: JointTrajectoryConfig,
-    sols: ur_ik.IKSolutions | None = None,
-) -> JointTrajectory:
-    """:func:`to_joint_trajectory` with the IK reference resolved (and the IK branches given)."""
+    sols: ur_ik.IKSolutions,
+) -> Array:
+    """Checked joint positions (N, 6): IK branch selection, then the jump from ``q_start``."""
     Q = _select_branches(ur5, traj, ref, cfg.max_jump, sols)
     steps = np.abs(np.diff(np.vstack([ref[None], Q]) if q_start is not None else Q, axis=0))
     if steps.size and steps.max() > cfg.max_jump:
@@ -429,7 +479,13 @@ def _convert(
             f"joint {ur5.joint_names[int(np.argmax(steps[k]))]} moves {steps[k].max():.3f} rad "
             f"in one step, more than max_jump {cfg.max_jump:.3f} rad",
         )
-    qd, qdd = _joint_rates(ur5, traj, Q, cfg.singular_cond)
+    return Q
+
+
+def _finish(
+    ur5: UR5, traj: Trajectory, Q: Array, qd: Array, qdd: Array, cfg: JointTrajectoryConfig
+) -> JointTrajectory:
+    """The spline's limits, the speed and acceleration limits and collisions; the trajectory."""
     t = traj.t - traj.t[0]
     if len(t) >= 2:
         s = np.arange(1, cfg.substeps + 1) / (cfg.substeps + 1)
