@@ -19,6 +19,7 @@ from imu_ipp_ros.core.arm.config import load_arm_settings
 from imu_ipp_ros.core.arm.joint_trajectory import to_joint_trajectory
 from imu_ipp_ros.core.arm.roadmap import load_or_build
 from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.arm.validator import ArmEdgeValidator
 from imu_ipp_ros.core.trajectory import Trajectory
 
 ARM_YAML = Path(__file__).resolve().parents[1] / "config" / "arm.yaml"
@@ -97,6 +98,14 @@ def main() -> None:
         (
             f"joint trajectory, {len(edge)}-sample edge (4 substeps)",
             per_call(lambda i: to_joint_trajectory(arm, edge, q0), 20) * 1e3,
+            "ms",
+        )
+    )
+    validator = ArmEdgeValidator(arm)
+    rows.append(
+        (
+            f"edge validator, batch of 8 {len(edge)}-sample edges, per edge",
+            per_call(lambda i: validator.validate_many([edge] * 8, [q0] * 8), 20) / 8 * 1e3,
             "ms",
         )
     )
