@@ -32,11 +32,12 @@ class RosHarness:
         rclpy.init(context=self.context, domain_id=101 + os.getpid() % 100)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok():
+        while self.context.ok() and not self._stop.is_set():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:  # the context went down while spinning
@@ -75,9 +76,12 @@ class RosHarness:
         return result
 
     def close(self) -> None:
+        # Stop spinning before destroying anything: a callback still running on the spin thread
+        # would otherwise publish through a destroyed node (InvalidHandle).
+        self._stop.set()
+        self._thread.join(timeout=2.0)
         for node in self.nodes:
             self.executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
         self.executor.shutdown(timeout_sec=1.0)
