@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from .core import so3
 from .core.errors import ConfigError
-from .core.scenario import config_path, load_scenario, read_yaml
+from .core.scenario import config_path, deep_merge, load_scenario, read_yaml
 
 Array = NDArray[np.float64]
 
@@ -77,17 +77,6 @@ class DemoResult:
     position_error: tuple[float, float] = (np.nan, np.nan)
 
 
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in over.items():
-        out[key] = (
-            _merge(out[key], value)
-            if isinstance(value, Mapping) and isinstance(out.get(key), Mapping)
-            else value
-        )
-    return out
-
-
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in d.items():
@@ -111,7 +100,7 @@ def _node_params(
     demo: Mapping[str, Any], node: str, base: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
     section = (demo.get(node) or {}).get("ros__parameters") or {}
-    return _merge(base or {}, section)
+    return deep_merge(base or {}, section)
 
 
 def _call(executor: Any, fn: Any, *args: Any) -> Any:
@@ -230,12 +219,12 @@ def run_closed_loop(
     # Fewer entities per wait set: the executor rebuilds it for every callback.
     common: dict[str, Any] = {"context": context, "start_parameter_services": False}
     try:
-        arm_params = _merge(
+        arm_params = deep_merge(
             _node_params(demo, "arm_sim_node"),
             {"seed": seed, "stepping": "external", "publish_clock": True},
         )
         arm = ArmSimNode(parameter_overrides=_parameters(arm_params), **common)
-        est_params = _merge(
+        est_params = deep_merge(
             _node_params(
                 demo,
                 "estimator_node",
@@ -244,7 +233,7 @@ def run_closed_loop(
             sim_time,
         )
         estimator = EstimatorNode(parameter_overrides=_parameters(est_params), **common)
-        plan_params = _merge(
+        plan_params = deep_merge(
             _node_params(demo, "planner_node", planner_base), {**sim_time, "seed": seed}
         )
         planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
