@@ -267,6 +267,27 @@ def _omega_dot(traj: Trajectory) -> Array:
     return np.zeros((1, 3))
 
 
+def _condition_numbers(J: Array, limit: float) -> Array:
+    """The 2-norm condition number of each Jacobian (M, 6, 6) wherever it may reach ``limit``; (M,).
+
+    ``cond_2(J) = s_max / s_min <= ||J||_F ||J^-1||_F``, so where that bound (an inverse, ~3x
+    cheaper than an SVD) is below ``limit`` the matrix is certainly well conditioned and the bound
+    is returned; only the others get their singular values. ``cond < limit`` is thus decided
+    exactly as by the SVD everywhere.
+    """
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            bound = np.linalg.norm(J, axis=(1, 2)) * np.linalg.norm(np.linalg.inv(J), axis=(1, 2))
+    except np.linalg.LinAlgError:  # an exactly singular sample: decide all by their SVD
+        bound = np.full(len(J), np.inf)
+    near = ~(bound < limit)
+    if near.any():
+        sv = np.linalg.svd(J[near], compute_uv=False)
+        with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 (J = 0) is NaN: singular
+            bound[near] = sv[:, 0] / sv[:, -1]
+    return np.asarray(bound, dtype=np.float64)
+
+
 def _joint_rates(
     ur5: UR5, trajs: Sequence[Trajectory], Qs: Sequence[Array], singular_cond: float
 ) -> list[tuple[Array, Array] | JointTrajectoryError]:
@@ -286,9 +307,7 @@ def _joint_rates(
     accel = np.concatenate([np.concatenate([tr.a for tr in trajs]),
                             np.einsum("nij,nj->ni", R, omega_dot)], axis=1)  # fmt: skip
     J = ur5.jacobians(Q)
-    sv = np.linalg.svd(J, compute_uv=False)
-    with np.errstate(divide="ignore"):
-        cond = sv[:, 0] / sv[:, -1]
+    cond = _condition_numbers(J, singular_cond)
     singular = ~(cond < singular_cond)
     out: list[tuple[Array, Array] | JointTrajectoryError] = []
     good = np.ones(len(Q), dtype=bool)

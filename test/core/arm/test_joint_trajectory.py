@@ -11,6 +11,7 @@ from joint_motion import JointMotion
 from imu_ipp_ros.core.arm.config import ArmSettings, JointLimits, JointTrajectoryConfig
 from imu_ipp_ros.core.arm.joint_trajectory import (
     JointTrajectoryError,
+    _condition_numbers,
     quintic_spline,
     to_joint_trajectory,
 )
@@ -182,3 +183,21 @@ def test_collision_between_samples_is_caught_on_the_joint_spline(
         to_joint_trajectory(arm, traj, motion.q0)
     sparse = JointTrajectoryConfig(collision_step=100.0)
     assert len(to_joint_trajectory(arm, traj, motion.q0, sparse)) == 2
+
+
+def test_condition_test_decides_like_the_svd_around_the_limit() -> None:
+    """cond < limit from the Frobenius-bound shortcut equals the SVD's answer, singular J included."""
+    rng = np.random.default_rng(3)
+    limit = 1e6
+    U = np.linalg.qr(rng.normal(size=(200, 6, 6)))[0]
+    V = np.linalg.qr(rng.normal(size=(200, 6, 6)))[0]
+    target = 10.0 ** rng.uniform(0.0, 9.0, 200)  # condition numbers on both sides of the limit
+    s = np.geomspace(np.ones(200), 1.0 / target, 6, axis=1)
+    J = np.einsum("nij,nj,nkj->nik", U, s, V)
+    J[7] = 0.0  # exactly singular: inv fails for the batch, the SVD decides
+    sv = np.linalg.svd(J, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        truth = sv[:, 0] / sv[:, -1] < limit
+    got = _condition_numbers(J, limit) < limit
+    np.testing.assert_array_equal(got, truth)
+    assert 50 < truth.sum() < 190  # both verdicts occur
