@@ -142,15 +142,23 @@ def quintic_spline(
     q: Array, qd: Array, qdd: Array, t: Array, s: Array
 ) -> tuple[Array, Array, Array]:
     """:func:`spline_points` at the same fractions ``s`` (S,) of every interval; each (N - 1, S, D)."""
+    return _spline_at(q, qd, qdd, t, np.arange(len(t) - 1), s)
+
+
+def _spline_at(
+    q: Array, qd: Array, qdd: Array, t: Array, k: NDArray[np.int_], s: Array
+) -> tuple[Array, Array, Array]:
+    """:func:`quintic_spline` on the intervals ``k`` (K,) only; each (K, S, D)."""
     # The same fractions in every interval: one (S, 6) basis matrix per derivative, applied to all
     # intervals' coefficients by a single matmul (no per-point basis as in spline_points).
-    h = np.diff(t)[:, None, None]
-    coef = np.stack([q[:-1], h[:, 0] * qd[:-1], h[:, 0] ** 2 * qdd[:-1], q[1:],
-                     h[:, 0] * qd[1:], h[:, 0] ** 2 * qdd[1:]], axis=1)  # fmt: skip
+    h = (t[k + 1] - t[k])[:, None, None]
+    h1 = h[:, 0]
+    coef = np.stack([q[k], h1 * qd[k], h1**2 * qdd[k], q[k + 1], h1 * qd[k + 1],
+                     h1**2 * qdd[k + 1]], axis=1)  # fmt: skip
     sp = s[:, None] ** _POWERS
     dsp = _POWERS * s[:, None] ** np.maximum(_POWERS - 1, 0)
     ddsp = _POWERS * (_POWERS - 1) * s[:, None] ** np.maximum(_POWERS - 2, 0)
-    x, dx, ddx = ((w @ _QUINTIC.T) @ coef for w in (sp, dsp, ddsp))  # (N - 1, S, D) each
+    x, dx, ddx = ((w @ _QUINTIC.T) @ coef for w in (sp, dsp, ddsp))  # (K, S, D) each
     return x, dx / h, ddx / h**2
 
 
@@ -465,14 +473,25 @@ def to_joint_trajectories(
         rates = _joint_rates(
             ur5, [trajs[e] for e in live], [positions[e] for e in live], cfg.singular_cond
         )
+        smooth: dict[int, tuple[Array, Array, Array]] = {}
         for e, r in zip(live, rates, strict=True):
             if isinstance(r, JointTrajectoryError):
                 out[e] = r
-                continue
-            try:
-                out[e] = _finish(ur5, trajs[e], positions[e], r[0], r[1], cfg)
-            except JointTrajectoryError as err:
-                out[e] = err
+            else:
+                smooth[e] = (positions[e], r[0], r[1])
+        ok = list(smooth)
+        if ok:
+            splines = _spline_checks(
+                ur5, [trajs[e] for e in ok], [smooth[e] for e in ok], cfg.substeps
+            )
+            for e, sp in zip(ok, splines, strict=True):
+                if isinstance(sp, JointTrajectoryError):
+                    out[e] = sp
+                    continue
+                try:
+                    out[e] = _finish(ur5, trajs[e], smooth[e], sp, cfg)
+                except JointTrajectoryError as err:
+                    out[e] = err
     done = [o for o in out if o is not None]
     assert len(done) == len(trajs)  # every edge left at a check or was finished
     return done
@@ -501,28 +520,65 @@ def _positions(
     return Q
 
 
+def _spline_checks(
+    ur5: UR5,
+    trajs: Sequence[Trajectory],
+    rates: Sequence[tuple[Array, Array, Array]],
+    substeps: int,
+) -> list[tuple[Array, float, float] | JointTrajectoryError]:
+    """The joint spline of every edge at once: its limits, and the peak speed and acceleration.
+
+    Args:
+        ur5: The arm.
+        trajs: The edges.
+        rates: Per edge ``(Q, qd, qdd)``, each (N, 6).
+        substeps: Spline points checked per interval.
+
+    Returns:
+        Per edge, the spline points ``xs`` (N - 1, S, 6) and the peak ratios of joint speed and
+        acceleration to their limits (over the knots and the spline points), or the
+        "joint_limit" error of the first interval whose spline leaves the limits.
+    """
+    n = np.array([len(tr) for tr in trajs])
+    Q, qd, qdd = (np.concatenate([r[j] for r in rates]) for j in range(3))
+    t = np.concatenate([tr.t - tr.t[0] for tr in trajs])
+    ends = np.cumsum(n)
+    k = np.concatenate([np.arange(b - m, b - 1) for b, m in zip(ends, n, strict=True)])
+    s = np.arange(1, substeps + 1) / (substeps + 1)
+    xs, dxs, ddxs = _spline_at(Q, qd, qdd, t, k, s)  # (K, S, 6), the edges' intervals in order
+    outside = np.asarray(((xs < ur5.lower) | (xs > ur5.upper)).any(axis=(1, 2)), dtype=bool)
+    v_int = (np.abs(dxs) / ur5.velocity_limit).max(axis=(1, 2), initial=0.0)
+    a_int = (np.abs(ddxs) / ur5.acceleration_limit).max(axis=(1, 2), initial=0.0)
+    v_knot = (np.abs(qd) / ur5.velocity_limit).max(axis=1)
+    a_knot = (np.abs(qdd) / ur5.acceleration_limit).max(axis=1)
+    out: list[tuple[Array, float, float] | JointTrajectoryError] = []
+    k_end = np.cumsum(n - 1)
+    for b, m, kb in zip(ends, n, k_end, strict=True):
+        ka = kb - (m - 1)
+        if outside[ka:kb].any():
+            out.append(JointTrajectoryError(
+                "joint_limit", int(np.argmax(outside[ka:kb])),
+                "the joint spline leaves the joint limits between samples",
+            ))  # fmt: skip
+            continue
+        # The samples are the spline's knots, so these maxima cover the whole executed motion.
+        ratio_v = max(float(v_knot[b - m : b].max()), float(v_int[ka:kb].max(initial=0.0)))
+        ratio_a = max(float(a_knot[b - m : b].max()), float(a_int[ka:kb].max(initial=0.0)))
+        out.append((xs[ka:kb], ratio_v, ratio_a))
+    return out
+
+
 def _finish(
-    ur5: UR5, traj: Trajectory, Q: Array, qd: Array, qdd: Array, cfg: JointTrajectoryConfig
+    ur5: UR5,
+    traj: Trajectory,
+    rates: tuple[Array, Array, Array],
+    spline: tuple[Array, float, float],
+    cfg: JointTrajectoryConfig,
 ) -> JointTrajectory:
-    """The spline's limits, the speed and acceleration limits and collisions; the trajectory."""
+    """The speed and acceleration limits and the collisions along the spline; the trajectory."""
+    Q, qd, qdd = rates
+    xs, ratio_v, ratio_a = spline
     t = traj.t - traj.t[0]
-    if len(t) >= 2:
-        s = np.arange(1, cfg.substeps + 1) / (cfg.substeps + 1)
-        xs, dxs, ddxs = quintic_spline(Q, qd, qdd, t, s)
-        outside = (xs < ur5.lower) | (xs > ur5.upper)
-        if outside.any():
-            k = int(np.flatnonzero(outside.any(axis=(1, 2)))[0])
-            raise JointTrajectoryError(
-                "joint_limit", k, "the joint spline leaves the joint limits between samples"
-            )
-        dense_qd = np.vstack([dxs.reshape(-1, 6), qd])
-        dense_qdd = np.vstack([ddxs.reshape(-1, 6), qdd])
-    else:
-        xs = np.zeros((0, cfg.substeps, 6))
-        dense_qd, dense_qdd = qd, qdd
-    # The samples are the spline's knots, so these maxima cover the whole executed motion.
-    ratio_v = float(np.max(np.abs(dense_qd) / ur5.velocity_limit))
-    ratio_a = float(np.max(np.abs(dense_qdd) / ur5.acceleration_limit))
     scale = _time_scale(ratio_v, ratio_a, cfg)
     keys, checkpoints = _collision_checkpoints(Q, qd, qdd, t, xs, cfg.collision_step)
     hit = ur5.first_collision(checkpoints)
