@@ -17,8 +17,8 @@ planner_node:
     rrt_star:
       # A small tree per stretch so 60 s of closed loop run in about two minutes on two cores
       # (the edge validator dominates, see CONTRACTS.md); the paper's 3000 nodes plan offline.
-      max_nodes: 12
-      k: 4
+      max_nodes: 100
+      k: 6
       budget: 12.0               # [s] longest stretch
       min_duration: 4.0          # [s] shortest stretch worth executing
       max_failed_samples: 60

@@ -16,12 +16,13 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-BAGS_DIR = REPO_ROOT.parent / "shared" / "data" / "bags"
+# ../shared/data/bags next to the checkout; IMU_IPP_BAGS points elsewhere (a clone in /tmp).
+BAGS_DIR = Path(os.environ.get("IMU_IPP_BAGS", REPO_ROOT.parent / "shared" / "data" / "bags"))
 
 
 @pytest.fixture(scope="session")
 def bags_dir() -> Path:
     """The read-only folder of real recorded bags (``../shared/data/bags``)."""
     if not BAGS_DIR.is_dir():
-        pytest.fail(f"real bags not found at {BAGS_DIR} (expected ../shared/data/bags)")
+        pytest.fail(f"real bags not found at {BAGS_DIR} (expected ../shared/data/bags or $IMU_IPP_BAGS)")
     return BAGS_DIR

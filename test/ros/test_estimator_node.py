@@ -28,6 +28,10 @@ def _params(**kw: Any) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in kw.items()]
 
 
+def _stamp(msg: Odometry) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 def _listen(ros: RosHarness) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {"odom": [], "bias": [], "cov": []}
     node = ros.node("estimator_listener")
@@ -178,10 +182,12 @@ def test_pose_update_shrinks_the_position_covariance(ros: RosHarness) -> None:
     pose_pub.publish(conv.pose_to_msg(1.4, np.zeros(3), np.eye(3), cov, "world"))
     assert ros.wait_for(lambda: np.sqrt(np.diag(est.filter.P)[:3]).max() < 2e-3, 5)  # type: ignore[union-attr]
     assert before.min() > 0.4 and not est.rejected
-    n = len(out["odom"])
-    imu_pub.publish(_imu(1.41, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
-    assert ros.wait_for(lambda: len(out["odom"]) > n, 5)
-    assert math.sqrt(out["odom"][-1].pose.covariance[0]) < 2e-3
+    imu_pub.publish(_imu(1.401, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    # odometry published before the update may still be in flight: wait for the message stamped
+    # at the new IMU sample. The 11 ms of prediction since the last IMU sample (1.39 s) add what
+    # one pose update leaves unobserved (velocity, accelerometer bias), so the bound is 1 cm.
+    assert ros.wait_for(lambda: bool(out["odom"]) and _stamp(out["odom"][-1]) > 1.401 - 1e-6, 5)
+    assert math.sqrt(out["odom"][-1].pose.covariance[0]) < 1e-2
 
 
 def test_shipped_estimator_yaml_starts_the_node(tmp_path: Path) -> None:
