@@ -24,5 +24,7 @@ BAGS_DIR = Path(os.environ.get("IMU_IPP_BAGS", REPO_ROOT.parent / "shared" / "da
 def bags_dir() -> Path:
     """The read-only folder of real recorded bags (``../shared/data/bags``)."""
     if not BAGS_DIR.is_dir():
-        pytest.fail(f"real bags not found at {BAGS_DIR} (expected ../shared/data/bags or $IMU_IPP_BAGS)")
+        pytest.fail(
+            f"real bags not found at {BAGS_DIR} (expected ../shared/data/bags or $IMU_IPP_BAGS)"
+        )
     return BAGS_DIR
