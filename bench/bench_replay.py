@@ -5,7 +5,9 @@ Run: ``.venv/bin/python bench/bench_replay.py [--duration 20] [--no-subscriber]`
 1. Max speed: the whole phidgets bag (27 928 messages, zstd chunks) at ``rate = 1e9``; messages/s
    from resume to the end (reader thread decompressing ahead, playback thread publishing bytes).
 2. Rates 1 and 4: the 250 Hz ``/imu/data_raw`` topic; lateness = time ``publish`` is called minus
-   the scheduled time (p50, p90, p99, max) and drift = slope of lateness over the run [ms/min];
+   the scheduled time (p50, p90, p99, max) and drift = change of the median lateness from the
+   first to the last fifth of the run per minute [ms/min] (medians, so that one scheduler stall
+   does not tilt it as it tilts a least-squares slope);
    the median duration of the publish call itself (DDS hand-over to the listener) is printed
    beside it.
 3. A bare loop doing the same hybrid sleep + spin to the same schedule (250 Hz x rate), with no
@@ -166,7 +168,7 @@ def main() -> int:
                 f"rate {rate:g}: median duration of the publish call {call:.3f} ms (not in lateness)"
             )
             minutes = (timing[:, 0] - timing[0, 0]) * 1e-9 / 60.0
-            drift = float(np.polyfit(minutes, late * 1e-6, 1)[0]) if minutes[-1] > 0 else 0.0
+            drift = _drift_ms_per_min(minutes, late * 1e-6)
             node.destroy_node()
             bare = _bare_loop(250.0 * rate, min(elapsed, 20.0))
             rows.append((f"replay rate {rate:g}", len(late), *_stats_ms(late), drift))
@@ -183,6 +185,15 @@ def main() -> int:
     for name, n, p50, p90, p99, mx, drift in rows:
         print(f"{name:<24} {n:>6} {p50:>7.3f} {p90:>7.3f} {p99:>7.3f} {mx:>7.2f} {drift:>12.4f}")
     return 0
+
+
+def _drift_ms_per_min(minutes: np.ndarray, late_ms: np.ndarray) -> float:
+    """Median lateness of the last fifth minus that of the first, per minute between them."""
+    fifth = len(late_ms) // 5
+    if fifth == 0 or minutes[-1] <= 0:
+        return 0.0
+    span = float(np.median(minutes[-fifth:]) - np.median(minutes[:fifth]))
+    return float(np.median(late_ms[-fifth:]) - np.median(late_ms[:fifth])) / span
 
 
 if __name__ == "__main__":

@@ -4,3 +4,14 @@ study:
   methods: [rrt_star, greedy]  # paper: the two compared planners
   runs: 50                 # paper (Monte Carlo count not stated for this study; the others use 50)
   duration_s: 390.0        # paper
+  rrt_star_path: shared    # paper: "the optimal RRT* path" against the greedy runs' average: one
+                           # chain of 3000-node trees grown from the forecast belief at the end of
+                           # the identical prior, flown in every run (per_run: each run replans from
+                           # its own filter, ~15 trees per run: hours instead of minutes)
+
+rrt_star:
+  k: 6                     # not in the paper: near-set cap; k = 10 costs 60 % more edges for under
+                           # 1 % of plan information rate (README, "What the near-set cap costs")
+  budget: 120.0            # not in the paper: a branch lasts at most 120 s ...
+  min_duration: 60.0       # ... and at least 60 s, so six or seven trees cover the 370 s after the
+                           # prior (eq. ipp alone prefers the first, steepest few seconds)

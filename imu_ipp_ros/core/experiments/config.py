@@ -205,8 +205,8 @@ class PlanningConfig:
 
     The planners' own settings are the ``greedy`` and ``rrt_star`` sections (``GreedyConfig``,
     ``RRTStarConfig`` of :mod:`imu_ipp_ros.core.planning`); ``greedy.duration`` is the closed-loop
-    horizon (plan that long, fly it with the filter, replan), and RRT* replans when its extracted
-    branch has been flown.
+    horizon (plan that long, fly it with the filter, replan); RRT* plans its next tree from the end
+    of its extracted branch (``study.rrt_star_path``).
 
     Attributes:
         bounds_min: lower corner of the sampling box in W [m].
@@ -255,12 +255,16 @@ class StudyConfig:
         runs: Monte Carlo runs per method (paper: 50).
         duration_s: total simulated time per run, prior exploration included [s].
         record_rate_hz: rate of the recorded error series [Hz]; the filter runs faster.
+        rrt_star_path: ``"shared"``: one chain of RRT* plans, grown from the forecast covariance at
+            the end of the identical prior and flown unchanged in every run (the paper's "optimal
+            RRT* path"); ``"per_run"``: each run replans from its own filter when a branch ends.
     """
 
     methods: tuple[str, ...] = ()
     runs: int = 50
     duration_s: float = 600.0
     record_rate_hz: float = 2.0
+    rrt_star_path: str = "shared"
 
     def __post_init__(self) -> None:
         methods = tuple(str(m) for m in self.methods)
@@ -278,6 +282,10 @@ class StudyConfig:
             raise ConfigError(f"study.runs (--runs) must be an integer >= 1, got {self.runs}")
         _positive("study.duration_s", self.duration_s)
         _positive("study.record_rate_hz", self.record_rate_hz)
+        if self.rrt_star_path not in ("shared", "per_run"):
+            raise ConfigError(
+                f"study.rrt_star_path must be 'shared' or 'per_run', got {self.rrt_star_path!r}"
+            )
 
 
 @dataclass(frozen=True)

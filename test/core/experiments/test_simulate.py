@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.errors import ExperimentError
+from imu_ipp_ros.core.errors import ConfigError, ExperimentError
 from imu_ipp_ros.core.experiments.config import ExperimentConfig
+from imu_ipp_ros.core.experiments.planners import shared_rrt_star_path
 from imu_ipp_ros.core.experiments.simulate import (
+    METHOD_SPECS,
     RunSimulator,
     draw_run_noise,
     prior_trajectory,
@@ -127,3 +130,44 @@ def test_unknown_method_is_rejected(small_config: SmallConfig) -> None:
     cfg = small_config("gp-vs-minsnap")
     with pytest.raises(ExperimentError, match=r"unknown method 'lissajous'; valid methods"):
         simulate_run(cfg, "lissajous", 0, 0)
+
+
+def _small_rrt(small_config: SmallConfig, path: str) -> ExperimentConfig:
+    cfg = small_config("rrt-vs-greedy", runs=2, duration_s=14.0)
+    return dataclasses.replace(
+        cfg,
+        study=dataclasses.replace(cfg.study, rrt_star_path=path),
+        rrt_star=dataclasses.replace(
+            cfg.rrt_star, max_nodes=25, budget=4.0, min_duration=2.0, max_step=1.0
+        ),
+    )
+
+
+def test_shared_rrt_star_path_is_one_chain_of_trees_flown_by_every_run(
+    small_config: SmallConfig,
+) -> None:
+    """``shared``: the path starts where the prior ends, covers the run, and every run flies it
+    (one planner call, the same accelerations) with its own noise (different errors)."""
+    cfg = _small_rrt(small_config, "shared")
+    path = shared_rrt_star_path(cfg, METHOD_SPECS["rrt_star"], 3)
+    assert path.t_start == pytest.approx(cfg.prior.duration_s)
+    assert path.t_end >= cfg.study.duration_s
+    assert path.t_end - path.t_start > 2 * cfg.rrt_star.budget  # several trees, chained
+    a, b = simulate_run(cfg, "rrt_star", 0, 3), simulate_run(cfg, "rrt_star", 1, 3)
+    assert a["planner_calls"] == b["planner_calls"] == 1
+    assert a["accel_rms"] == b["accel_rms"]
+    assert a["position_error_m"] != b["position_error_m"]
+
+
+def test_per_run_rrt_star_replans_from_each_runs_filter(small_config: SmallConfig) -> None:
+    """``per_run``: each run grows its own trees (its planner stream), several per run."""
+    cfg = _small_rrt(small_config, "per_run")
+    a, b = simulate_run(cfg, "rrt_star", 0, 3), simulate_run(cfg, "rrt_star", 1, 3)
+    assert a["planner_calls"] >= 2
+    assert a["accel_rms"] != b["accel_rms"]
+
+
+def test_unknown_rrt_star_path_mode_is_rejected(small_config: SmallConfig) -> None:
+    cfg = small_config("rrt-vs-greedy")
+    with pytest.raises(ConfigError, match=r"study.rrt_star_path must be 'shared' or 'per_run'"):
+        dataclasses.replace(cfg.study, rrt_star_path="once")
