@@ -15,8 +15,9 @@ planner_node:
     estimator_profile: imu_ipp   # the package's estimator publishes the full covariance
     lead_time: 2.0               # [s] plan the next stretch 2 s before the current one ends
     rrt_star:
-      # A small tree per stretch so 60 s of closed loop run in about two minutes on two cores
-      # (the edge validator dominates, see CONTRACTS.md); the paper's 3000 nodes plan offline.
+      # 100 nodes per stretch: ~2.8 s per plan with the UR5 edge validator (about half of it),
+      # so 60 s of closed loop run in about a minute on two cores; the paper's 3000 nodes plan
+      # offline (imu-ipp bench plan).
       max_nodes: 100
       k: 6
       budget: 12.0               # [s] longest stretch

@@ -7,7 +7,7 @@ study:
   rrt_star_path: shared    # paper: "the optimal RRT* path" against the greedy runs' average: one
                            # chain of 3000-node trees grown from the forecast belief at the end of
                            # the identical prior, flown in every run (per_run: each run replans from
-                           # its own filter, ~15 trees per run: hours instead of minutes)
+                           # its own filter, six or seven trees per run: ~1 h instead of minutes)
 
 rrt_star:
   k: 6                     # not in the paper: near-set cap; k = 10 costs 60 % more edges for under
