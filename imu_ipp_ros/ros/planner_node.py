@@ -168,11 +168,14 @@ class PlannerNode(Node):
             )
             return
         self._force = False
-        now, q, rng = self.now(), self._joints.q.copy(), self.rng
+        now, q, t_q, rng = self.now(), self._joints.q.copy(), self._joints.t, self.rng
         # The worker makes no ROS call at all (not even the clock: with an events executor that
         # deadlocks); _collect publishes on the executor's thread.
         self._job = self._worker.submit(
-            lambda: (receding.next_stretch(lambda: now, lambda: q, t_est, P, rng), received)
+            lambda: (
+                receding.next_stretch(lambda: now, lambda: q, t_est, P, rng, lambda: t_q),
+                received,
+            )
         )
 
     def _collect(self) -> None:
@@ -191,7 +194,7 @@ class PlannerNode(Node):
         """Gate once more (:meth:`RecedingPlanner.release`: re-timed to start now, at the joint
         state), publish trajectory, path and tree, and commit the motion."""
         assert self._joints is not None
-        m = receding.release(stretch, self.now(), self._joints.q)
+        m = receding.release(stretch, self.now(), self._joints.q, self._joints.t)
         self.pub_traj.publish(
             cv.joint_trajectory_to_msg(JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0])
         )

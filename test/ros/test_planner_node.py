@@ -355,3 +355,17 @@ def test_a_stretch_released_while_the_arm_moves_continues_from_the_current_state
     assert 0.0 < q_mid[0] < 0.3
     with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away from the current joint state"):
         receding.release(stretch, 11.0, np.zeros(6))
+
+
+def test_the_gate_compares_a_late_joint_state_with_the_committed_motion_at_its_stamp() -> None:
+    """A joint state 0.3 s old lags the moving arm by more than the tolerance: with its stamp it
+    is checked against where the committed motion was then and passes; off the motion, it fails."""
+    receding, stretch = _release_setup()
+    receding.commit(stretch.motion)
+    q_then = stretch.motion.evaluate([10.7])[0][0]
+    with pytest.raises(PlanningError, match=r"starts 0\.0[5-9]\d* rad away"):
+        receding.release(stretch, 11.0, q_then)  # no stamp: compared with the motion now
+    m = receding.release(stretch, 11.0, q_then, 10.7)
+    assert m.t_start == pytest.approx(11.0)
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
+        receding.release(stretch, 11.0, q_then + 0.06, 10.7)

@@ -247,7 +247,12 @@ class RecedingPlanner:
         return plan, stretch
 
     def stitch(
-        self, start: StretchStart, stretch: JointMotion, now: float, q_now: ArrayLike
+        self,
+        start: StretchStart,
+        stretch: JointMotion,
+        now: float,
+        q_now: ArrayLike,
+        q_time: float | None = None,
     ) -> JointMotion:
         """The motion to publish at ``now`` and its safety check (steps 4 and 5).
 
@@ -264,17 +269,34 @@ class RecedingPlanner:
             motion = self.committed.after(now).then(stretch)
         else:
             motion = stretch.shifted(now - start.t0)
-        self.check(motion, q_now)
+        self.check(motion, q_now, q_time)
         return motion
 
-    def check(self, motion: JointMotion, q_now: ArrayLike) -> None:
-        """The final, independent gate: starts at ``q_now`` and passes :func:`check_motion`.
+    def _expected_q(self, motion: JointMotion, q_time: float | None) -> Array:
+        """Where the arm should be at the joint state's stamp ``q_time``: on the committed motion
+        while that runs (a joint state is a few ms old, and at π rad/s 16 ms are 0.05 rad), else
+        at ``motion``'s first point."""
+        c = self.committed
+        if q_time is None or c is None or not (c.t_start <= q_time < motion.t_start):
+            return motion.q[0]
+        return c.evaluate([min(q_time, c.t_end)])[0][0]
+
+    def check(self, motion: JointMotion, q_now: ArrayLike, q_time: float | None = None) -> None:
+        """The final, independent gate: starts at the arm's joint state and passes
+        :func:`check_motion`.
+
+        Args:
+            motion: The motion about to be published.
+            q_now: The latest joint state [rad].
+            q_time: Its stamp [s]; when it predates ``motion`` and the committed motion runs,
+                ``q_now`` is compared with the committed motion at that stamp.
 
         Raises:
             PlanningError: naming the violation.
         """
         L = self.limits
-        offset = float(np.max(np.abs(motion.q[0] - np.asarray(q_now, dtype=np.float64))))
+        expected = self._expected_q(motion, q_time)
+        offset = float(np.max(np.abs(expected - np.asarray(q_now, dtype=np.float64))))
         if offset > self.config.start_tolerance:
             raise PlanningError(
                 f"unsafe trajectory: it starts {offset:.3g} rad away from the current joint state "
@@ -292,7 +314,9 @@ class RecedingPlanner:
         if problem is not None:
             raise PlanningError(f"unsafe trajectory: {problem}")
 
-    def release(self, stretch: Stretch, now: float, q_now: ArrayLike) -> JointMotion:
+    def release(
+        self, stretch: Stretch, now: float, q_now: ArrayLike, q_time: float | None = None
+    ) -> JointMotion:
         """The stretch's motion re-timed for publication at ``now`` [s], after the final gate.
 
         Planning took a while since :meth:`stitch`: if the committed motion still runs, the
@@ -307,7 +331,7 @@ class RecedingPlanner:
             m = m.after(now)
         elif now > stretch.start.t0:
             m = m.after(stretch.start.t0).shifted(now - stretch.start.t0)
-        self.check(m, q_now)
+        self.check(m, q_now, q_time)
         return m
 
     def commit(self, motion: JointMotion) -> None:
@@ -328,8 +352,10 @@ class RecedingPlanner:
         t_est: float,
         P_est: ArrayLike,
         rng: np.random.Generator,
+        q_time: Callable[[], float | None] = lambda: None,
     ) -> Stretch:
-        """Steps 1-5 in one call; ``now`` and ``q_now`` are read again after planning.
+        """Steps 1-5 in one call; ``now``, ``q_now`` and its stamp ``q_time`` are read again
+        after planning.
 
         Raises:
             ImuIppError: anything that prevents a safe stretch (nothing is committed then).
@@ -337,5 +363,5 @@ class RecedingPlanner:
         tic = time.perf_counter()
         start = self.start(now(), q_now(), t_est, P_est)
         plan, stretch = self.plan(start, rng)
-        motion = self.stitch(start, stretch, now(), q_now())
+        motion = self.stitch(start, stretch, now(), q_now(), q_time())
         return Stretch(motion, plan, start, time.perf_counter() - tic)
