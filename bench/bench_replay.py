@@ -164,8 +164,11 @@ def main() -> int:
             timing = np.array([r[1:] for r in node.timing if r[0] == TOPIC], dtype=np.int64)
             late = timing[:, 1] - timing[:, 0]
             call = np.median(timing[:, 2] - timing[:, 1]) * 1e-6
+            worst = int(np.argmax(late))
             print(
-                f"rate {rate:g}: median duration of the publish call {call:.3f} ms (not in lateness)"
+                f"rate {rate:g}: median duration of the publish call {call:.3f} ms (not in "
+                f"lateness); the worst lateness is message {worst} of {len(late)}, "
+                f"{(timing[worst, 0] - timing[0, 0]) * 1e-9:.2f} s into the run"
             )
             minutes = (timing[:, 0] - timing[0, 0]) * 1e-9 / 60.0
             drift = _drift_ms_per_min(minutes, late * 1e-6)
