@@ -371,6 +371,16 @@ def run_study(
     summary_path = out / SUMMARY_FILE
     last_write = time.perf_counter()
     bar = tqdm(total=total, initial=total - len(tasks), desc=experiment, disable=not progress)
+    if (
+        progress
+        and config.study.rrt_star_path == "shared"
+        and any(t.method == "rrt_star" for t in tasks)
+    ):
+        # The first RRT* runs wait for the shared path: say why the bar does not move yet.
+        bar.write(
+            f"{experiment}: each worker first grows the shared RRT* path "
+            f"({config.rrt_star.max_nodes}-node trees up to {config.study.duration_s:g} s)"
+        )
     try:
         with runs_path.open("a") as sink:
             for task, future in _completed(executor, task_fn, tasks):
