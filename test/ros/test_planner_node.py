@@ -358,14 +358,18 @@ def test_a_stretch_released_while_the_arm_moves_continues_from_the_current_state
 
 
 def test_the_gate_compares_a_late_joint_state_with_the_committed_motion_at_its_stamp() -> None:
-    """A joint state 0.3 s old lags the moving arm by more than the tolerance: with its stamp it
-    is checked against where the committed motion was then and passes; off the motion, it fails."""
+    """A joint state 0.2 s old lags the moving arm by more than the tolerance: with its stamp it
+    is checked against where the committed motion was then and passes; off the motion, or older
+    than 0.25 s (a stalled joint-state stream), it fails."""
     receding, stretch = _release_setup()
     receding.commit(stretch.motion)
-    q_then = stretch.motion.evaluate([10.7])[0][0]
+    q_then = stretch.motion.evaluate([10.8])[0][0]
     with pytest.raises(PlanningError, match=r"starts 0\.0[5-9]\d* rad away"):
         receding.release(stretch, 11.0, q_then)  # no stamp: compared with the motion now
-    m = receding.release(stretch, 11.0, q_then, 10.7)
+    m = receding.release(stretch, 11.0, q_then, 10.8)
     assert m.t_start == pytest.approx(11.0)
     with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
-        receding.release(stretch, 11.0, q_then + 0.06, 10.7)
+        receding.release(stretch, 11.0, q_then + 0.06, 10.8)
+    q_stalled = stretch.motion.evaluate([10.5])[0][0]  # 0.5 s old: the stream has stalled
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
+        receding.release(stretch, 11.0, q_stalled, 10.5)

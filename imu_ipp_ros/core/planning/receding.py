@@ -149,6 +149,11 @@ class Stretch:
     planning_s: float
 
 
+_MAX_JOINT_STATE_LAG = 0.25
+"""[s] A joint state older than this (31 ticks of the UR driver's 125 Hz) is compared with the
+motion's first point, not with the committed motion at its stamp."""
+
+
 class RecedingPlanner:
     """Plans stretches and stitches them onto the committed motion (see the module docstring).
 
@@ -279,6 +284,8 @@ class RecedingPlanner:
         c = self.committed
         if q_time is None or c is None or not (c.t_start <= q_time < motion.t_start):
             return motion.q[0]
+        if motion.t_start - q_time > _MAX_JOINT_STATE_LAG:
+            return motion.q[0]  # a stalled joint-state stream proves nothing about the arm now
         return c.evaluate([min(q_time, c.t_end)])[0][0]
 
     def check(self, motion: JointMotion, q_now: ArrayLike, q_time: float | None = None) -> None:
