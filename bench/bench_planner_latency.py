@@ -8,7 +8,7 @@ it planned (the time the arm takes to execute it). Target: latency below one str
 and below ``lead_time`` for the arm never to wait. The demo runs lock-step (simulated time waits for
 the planner), so the loop itself is identical whatever the latency.
 
-    .venv/bin/python bench/bench_planner_latency.py [--duration 30] [--nodes 12 30]
+    .venv/bin/python bench/bench_planner_latency.py [--duration 30] [--nodes 12 30] [--shipped]
 """
 
 from __future__ import annotations
@@ -25,9 +25,14 @@ from imu_ipp_ros.core.scenario import config_path, read_yaml
 from imu_ipp_ros.demo import run_closed_loop
 
 
-def run(nodes: int, duration: float, out: Path) -> dict[str, float]:
+def run(nodes: int, duration: float, out: Path, shipped: bool = False) -> dict[str, float]:
     demo = read_yaml(config_path("demo.yaml"))
-    demo["planner_node"]["ros__parameters"]["rrt_star"]["max_nodes"] = nodes
+    params = demo["planner_node"]["ros__parameters"]
+    if shipped:  # the online settings of config/planner.yaml: its RRT* section and lead time
+        planner = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+        params["rrt_star"] = dict(planner["rrt_star"])
+        params["lead_time"] = planner["lead_time"]
+    params["rrt_star"]["max_nodes"] = nodes
     path = out / f"demo_{nodes}.yaml"
     path.write_text(yaml.safe_dump(demo))
     result = run_closed_loop(out / f"run_{nodes}", duration, 0, demo_file=path)
@@ -50,14 +55,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run")
     parser.add_argument("--nodes", type=int, nargs="+", default=[12, 30], help="RRT* node budgets")
+    parser.add_argument(
+        "--shipped",
+        action="store_true",
+        help="config/planner.yaml's RRT* section and lead_time instead of the demo's",
+    )
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.nodes:
-            rows.append(run(n, args.duration, Path(tmp)))
+            rows.append(run(n, args.duration, Path(tmp), args.shipped))
+    settings = "config/planner.yaml" if args.shipped else "config/demo.yaml"
     print(
-        f"planner latency, estimate -> published trajectory ({args.duration:g} s closed loop each)"
+        f"planner latency, estimate -> published trajectory ({args.duration:g} s closed loop "
+        f"each, RRT* and lead time of {settings})"
     )
     print(
         f"{'nodes':>6} {'plans':>6} {'p50 [s]':>8} {'p90 [s]':>8} {'max [s]':>8} "

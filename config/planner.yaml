@@ -15,9 +15,9 @@ planner_node:
                              # accelerometer bias is known to about 1 cm/s^2 per axis
 
     rrt_star:                # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
-      max_nodes: 300         # online: ~3.3 s per plan with the UR5 validator here, inside
-                             # lead_time; the paper's 3000 (no goal) take ~10x longer, so they
-                             # run offline (imu-ipp bench plan --nodes 3000)
+      max_nodes: 200         # online: the next stretch must be planned within lead_time
+                             # (bench/bench_planner_latency.py --shipped); the paper's 3000 (no
+                             # goal) take ~15x longer, so they run offline (imu-ipp bench plan)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
       k: 6                   # near-set cap: see README (best cost vs k) for what it costs
@@ -67,9 +67,9 @@ planner_node:
     shadow_position_std: 0.005    # [m] floor of the shadow filter's position update noise
     world_frame: base_link        # frame of the estimate, the map and the plan (the UR5 base)
     max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
-    lead_time: 6.0                # [s] plan the next stretch when the current one has 6 s left:
-                                  # ~2x what a 300-node plan takes (bench/bench_arm_validator.py),
-                                  # and below the 10 s shortest stretch (rrt_star.min_duration)
+    lead_time: 8.0                # [s] plan the next stretch when the current one has 8 s left:
+                                  # more than a 200-node plan takes in closed loop, and below the
+                                  # 10 s shortest stretch (rrt_star.min_duration)
     start_tolerance: 0.05         # [rad] a trajectory's first point vs the joint state (one 125 Hz
                                   # tick at pi rad/s is 0.025 rad)
     tick_period: 0.1              # [s] how often the node checks whether to plan
