@@ -57,3 +57,21 @@ def random_motion(
         traces.extend(edge.bias_trace)  # type: ignore[arg-type]
         node = edge.end
     return np.array(times), np.array(traces)
+
+
+def assert_beats_random_motion(
+    bias_trace_end: float, duration: float, max_step: float, orientation_weight: float
+) -> None:
+    """The plan's final bias trace is below that of three random reachable motions (same
+    steering distance, same connector) at the same time after the start."""
+    for seed in range(3):
+        t, trace = random_motion(
+            model(),
+            SCENARIO.start_node(),
+            SCENARIO.bounds,
+            duration,
+            np.random.default_rng(100 + seed),
+            max_step,
+            orientation_weight,
+        )
+        assert bias_trace_end < np.interp(duration, t, trace)

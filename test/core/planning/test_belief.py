@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from belief_problem import SCENARIO, SETTINGS, model, random_motion
+from belief_problem import SCENARIO, SETTINGS, assert_beats_random_motion, model
 
 from imu_ipp_ros.core.cost import edge_cost
 from imu_ipp_ros.core.errors import PlanningError
@@ -75,18 +75,13 @@ def test_rrt_plan_reduces_the_bias_trace_faster_than_random_reachable_motion() -
     result = plan_rrt_star(
         SCENARIO.start_node(), model(), SCENARIO.bounds, config, np.random.default_rng(1)
     )
-    T = result.trajectory.duration
-    for seed in range(3):
-        t, trace = random_motion(
-            model(),
-            SCENARIO.start_node(),
-            SCENARIO.bounds,
-            T,
-            np.random.default_rng(100 + seed),
-            config.max_step,
-            config.orientation_weight,
-        )
-        assert result.bias_trace[-1] < np.interp(T, t, trace)
+    assert result.bias_trace is not None
+    assert_beats_random_motion(
+        float(result.bias_trace[-1]),
+        result.trajectory.duration,
+        config.max_step,
+        config.orientation_weight,
+    )
 
 
 class _FakeArm:

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from belief_problem import SCENARIO, SETTINGS, model, random_motion
+from belief_problem import SCENARIO, SETTINGS, assert_beats_random_motion, model
 
 from imu_ipp_ros.core.cost import bias_uncertainty
 from imu_ipp_ros.core.errors import ConfigError, PlanningError
@@ -32,18 +32,13 @@ def test_greedy_reduces_the_bias_trace_faster_than_random_reachable_motion() -> 
     """Choosing the best of 5 candidates by Δtr(P_b) ends with a smaller bias trace than random
     reachable poses (same steering distance, same connector) at the same time."""
     result = _plan(mode="bias")
-    T = result.trajectory.duration
-    for seed in range(3):
-        t, trace = random_motion(
-            model(),
-            SCENARIO.start_node(),
-            SCENARIO.bounds,
-            T,
-            np.random.default_rng(100 + seed),
-            CONFIG.max_step,
-            CONFIG.orientation_weight,
-        )
-        assert result.bias_trace[-1] < np.interp(T, t, trace)
+    assert result.bias_trace is not None
+    assert_beats_random_motion(
+        float(result.bias_trace[-1]),
+        result.trajectory.duration,
+        CONFIG.max_step,
+        CONFIG.orientation_weight,
+    )
 
 
 class _Recorder:
