@@ -36,7 +36,7 @@ from .streams import run_generator
 if TYPE_CHECKING:
     from .simulate import MethodSpec, Planner, RunSimulator
 
-__all__ = ["information_planner", "shared_rrt_star_path"]
+__all__ = ["information_planner", "shared_rrt_star_path", "uses_shared_path"]
 
 
 def _edge_model(config: ExperimentConfig, spec: MethodSpec) -> BeliefEdgeModel:
@@ -68,8 +68,9 @@ def shared_rrt_star_path(config: ExperimentConfig, spec: MethodSpec, seed: int) 
     Trees are grown one after another, each from the end of the last one's extracted branch with
     the forecast covariance there, until the path covers ``study.duration_s``. The first starts at
     the end of the prior exploration with the covariance forecast along it from the filter's initial
-    covariance. Deterministic in ``(config, seed)`` (the planner stream of run 0), so every worker
-    process, local or on Dask, computes the same path; each computes it once (cached).
+    covariance. Deterministic in ``(config, seed)`` (the planner stream of run 0). The study runner
+    grows it once, as one task on its executor, and hands it to every run; a direct
+    :func:`.simulate.simulate_run` grows it here (cached per process).
     """
     from .simulate import initial_covariance, prior_trajectory
 
@@ -91,12 +92,27 @@ def shared_rrt_star_path(config: ExperimentConfig, spec: MethodSpec, seed: int) 
     return Trajectory.concatenate(parts)
 
 
+def uses_shared_path(config: ExperimentConfig, method: str) -> bool:
+    """Whether runs of ``method`` fly the study's shared RRT* path."""
+    from .simulate import METHOD_SPECS
+
+    spec = METHOD_SPECS.get(method)
+    return (
+        spec is not None and spec.planner == "rrt_star" and config.study.rrt_star_path == "shared"
+    )
+
+
 def information_planner(
-    config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
+    config: ExperimentConfig,
+    spec: MethodSpec,
+    seed: int,
+    run_index: int,
+    shared_path: Trajectory | None = None,
 ) -> Planner:
-    """The greedy or RRT* planner of ``spec``, scoring edges with ``spec.cost_mode``."""
+    """The greedy or RRT* planner of ``spec``, scoring edges with ``spec.cost_mode``; a shared
+    RRT* path already grown (by the study runner, once for all runs) is passed as ``shared_path``."""
     if spec.planner == "rrt_star" and config.study.rrt_star_path == "shared":
-        path = shared_rrt_star_path(config, spec, seed)
+        path = shared_path if shared_path is not None else shared_rrt_star_path(config, spec, seed)
 
         def fly_shared(start: KinematicState, sim: RunSimulator) -> Trajectory:
             if abs(start.t - path.t_start) > 1e-6:

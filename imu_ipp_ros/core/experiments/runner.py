@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import dataclasses
 import json
 import os
 import time
@@ -24,6 +25,7 @@ from typing import Any
 from tqdm import tqdm
 
 from ..errors import ExperimentError
+from ..trajectory import Trajectory
 from .config import ExperimentConfig, from_mapping
 from .metrics import method_series, method_summary
 
@@ -38,6 +40,7 @@ __all__ = [
     "check_out_dir",
     "connect_scheduler",
     "execute_task",
+    "grow_shared_path",
     "local_executor",
     "read_records",
     "run_study",
@@ -64,6 +67,7 @@ class RunTask:
         run_index: the Monte Carlo run index (the pairing key).
         seed: the study seed.
         config: :meth:`ExperimentConfig.to_dict` of the study (plain data, cheap to ship).
+        shared_path: the study's shared RRT* path for the runs that fly it, else ``None``.
     """
 
     experiment: str
@@ -71,6 +75,7 @@ class RunTask:
     run_index: int
     seed: int
     config: Mapping[str, Any]
+    shared_path: Trajectory | None = None
 
 
 def execute_task(task: RunTask) -> dict[str, Any]:
@@ -78,9 +83,18 @@ def execute_task(task: RunTask) -> dict[str, Any]:
     from .simulate import simulate_run
 
     config = from_mapping(ExperimentConfig, task.config)
-    record = simulate_run(config, task.method, task.run_index, task.seed)
+    record = simulate_run(config, task.method, task.run_index, task.seed, task.shared_path)
     record["experiment"] = task.experiment
     return record
+
+
+def grow_shared_path(config: Mapping[str, Any], seed: int) -> Trajectory:
+    """Grow the study's shared RRT* path in a worker (a top-level function, as :func:`execute_task`)."""
+    from .planners import shared_rrt_star_path
+    from .simulate import METHOD_SPECS
+
+    study = from_mapping(ExperimentConfig, config)
+    return shared_rrt_star_path(study, METHOD_SPECS["rrt_star"], seed)
 
 
 class SerialExecutor(cf.Executor):
@@ -117,6 +131,49 @@ def _completed(
     finally:
         for pending in futures:
             pending.cancel()
+
+
+def _in_order(
+    executor: cf.Executor,
+    task_fn: Callable[[RunTask], dict[str, Any]],
+    tasks: Sequence[RunTask],
+    config: ExperimentConfig,
+    plain: Mapping[str, Any],
+    seed: int,
+    note: Callable[[str], None],
+) -> Iterator[tuple[RunTask, cf.Future[Any]]]:
+    """:func:`_completed` over ``tasks``; the runs that fly the shared RRT* path wait for it.
+
+    The path is grown once, as one task on the executor (so on a cluster it runs on a worker and
+    every run flies the very same path), while the other runs proceed; then its runs follow.
+    """
+    from .planners import uses_shared_path
+
+    later = [t for t in tasks if uses_shared_path(config, t.method)]
+    now = [t for t in tasks if not uses_shared_path(config, t.method)]
+    path_future = None
+    if later:
+        note(
+            f"growing the shared RRT* path ({config.rrt_star.max_nodes}-node trees up to "
+            f"{config.study.duration_s:g} s) on one worker; its {len(later)} runs follow"
+        )
+        path_future = executor.submit(grow_shared_path, plain, seed)
+    try:
+        yield from _completed(executor, task_fn, now)
+        if path_future is None:
+            return
+        try:
+            path = path_future.result()
+        except Exception as err:
+            raise ExperimentError(
+                f"growing the shared RRT* path failed: {type(err).__name__}: {err}"
+            ) from err
+        yield from _completed(
+            executor, task_fn, [dataclasses.replace(t, shared_path=path) for t in later]
+        )
+    finally:
+        if path_future is not None:
+            path_future.cancel()
 
 
 @contextlib.contextmanager
@@ -371,19 +428,10 @@ def run_study(
     summary_path = out / SUMMARY_FILE
     last_write = time.perf_counter()
     bar = tqdm(total=total, initial=total - len(tasks), desc=experiment, disable=not progress)
-    if (
-        progress
-        and config.study.rrt_star_path == "shared"
-        and any(t.method == "rrt_star" for t in tasks)
-    ):
-        # The first RRT* runs wait for the shared path: say why the bar does not move yet.
-        bar.write(
-            f"{experiment}: each worker first grows the shared RRT* path "
-            f"({config.rrt_star.max_nodes}-node trees up to {config.study.duration_s:g} s)"
-        )
+    note: Callable[[str], None] = bar.write if progress else (lambda _: None)
     try:
         with runs_path.open("a") as sink:
-            for task, future in _completed(executor, task_fn, tasks):
+            for task, future in _in_order(executor, task_fn, tasks, config, plain, seed, note):
                 try:
                     record = future.result()
                 except Exception as err:

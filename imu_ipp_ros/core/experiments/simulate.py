@@ -380,8 +380,15 @@ def waypoint_planner(
     return plan
 
 
-def make_planner(config: ExperimentConfig, method: str, seed: int, run_index: int) -> Planner:
-    """The closed-loop planner of ``method``.
+def make_planner(
+    config: ExperimentConfig,
+    method: str,
+    seed: int,
+    run_index: int,
+    shared_path: Trajectory | None = None,
+) -> Planner:
+    """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
+    (:func:`.planners.shared_rrt_star_path`, which grows it otherwise).
 
     Raises:
         ExperimentError: for an unknown method name.
@@ -393,11 +400,15 @@ def make_planner(config: ExperimentConfig, method: str, seed: int, run_index: in
         return waypoint_planner(config, spec, seed, run_index)
     from .planners import information_planner
 
-    return information_planner(config, spec, seed, run_index)
+    return information_planner(config, spec, seed, run_index, shared_path)
 
 
 def simulate_run(
-    config: ExperimentConfig, method: str, run_index: int, seed: int
+    config: ExperimentConfig,
+    method: str,
+    run_index: int,
+    seed: int,
+    shared_path: Trajectory | None = None,
 ) -> dict[str, Any]:
     """Simulate run ``run_index`` of ``method`` and return its record (see :mod:`.metrics`).
 
@@ -405,7 +416,7 @@ def simulate_run(
         ExperimentError: for an unknown method; estimation errors of the filter propagate.
     """
     started, cpu_started = time.perf_counter(), time.process_time()
-    plan = make_planner(config, method, seed, run_index)
+    plan = make_planner(config, method, seed, run_index, shared_path)
     noise = draw_run_noise(config, seed, run_index)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
     sim = RunSimulator(config, noise, prior.state_at(0))

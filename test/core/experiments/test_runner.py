@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -19,10 +20,12 @@ from imu_ipp_ros.core.experiments.metrics import method_series, method_summary, 
 from imu_ipp_ros.core.experiments.runner import (
     RUNS_FILE,
     SUMMARY_FILE,
+    RunTask,
     SerialExecutor,
     StudyResult,
     build_summary,
     connect_scheduler,
+    execute_task,
     local_executor,
     run_study,
 )
@@ -300,3 +303,46 @@ def test_summary_of_mismatched_time_grids_is_rejected(reference: StudyResult) ->
     recs[1]["t"] = recs[1]["t"][:-1]
     with pytest.raises(ExperimentError, match=r"run 1 of method 'gp' has a different time grid"):
         method_summary(method_series(recs))
+
+
+def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
+    small_config: SmallConfig, tmp_path: Path
+) -> None:
+    """run_study grows the shared path as one task and hands the same path to every RRT* run
+    (greedy runs get none); two worker processes give the in-process summary."""
+    cfg = small_config("rrt-vs-greedy", runs=2, duration_s=14.0)
+    cfg = dataclasses.replace(
+        cfg,
+        rrt_star=dataclasses.replace(
+            cfg.rrt_star, max_nodes=25, budget=4.0, min_duration=2.0, max_step=1.0
+        ),
+    )
+    seen: dict[str, list[Any]] = {"rrt_star": [], "greedy": []}
+
+    def recording(task: RunTask) -> dict[str, Any]:
+        seen[task.method].append(task.shared_path)
+        return execute_task(task)
+
+    serial = run_study(
+        "rrt-vs-greedy",
+        cfg,
+        seed=1,
+        out_dir=tmp_path / "serial",
+        executor=SerialExecutor(),
+        progress=False,
+        task_fn=recording,
+    )
+    first = seen["rrt_star"][0]
+    assert first is not None and all(p is first for p in seen["rrt_star"])
+    assert seen["greedy"] == [None, None]
+    assert first.t_start == pytest.approx(cfg.prior.duration_s)
+    with local_executor(2) as executor:
+        pooled = run_study(
+            "rrt-vs-greedy",
+            cfg,
+            seed=1,
+            out_dir=tmp_path / "pool",
+            executor=executor,
+            progress=False,
+        )
+    assert pooled.summary == serial.summary
