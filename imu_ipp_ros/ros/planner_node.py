@@ -109,7 +109,9 @@ class PlannerNode(Node):
             return fn(*args)
         except ImuIppError as err:
             self.warn(f"ignoring {what}: {err}")
-            return None
+        except Exception as err:  # a bug must not take the node down: drop the input, say so
+            self.warn(f"ignoring {what} after an unexpected {type(err).__name__}: {err}")
+        return None
 
     @property
     def busy(self) -> bool:
@@ -189,6 +191,8 @@ class PlannerNode(Node):
                 self.publish(self.receding, stretch, received)
         except ImuIppError as err:
             self.warn(f"no trajectory published: {err}")
+        except Exception as err:  # as in _guard: nothing is published, the node keeps running
+            self.warn(f"no trajectory published after an unexpected {type(err).__name__}: {err}")
 
     def publish(self, receding: RecedingPlanner, stretch: Stretch, received: float) -> None:
         """Gate once more (:meth:`RecedingPlanner.release`: re-timed to start now, at the joint

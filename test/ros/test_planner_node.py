@@ -149,6 +149,26 @@ def test_bad_input_is_warned_about_and_never_planned_from(
     assert ros.trigger("/planner_node/resume").success
 
 
+def test_an_unexpected_error_in_planning_is_logged_and_the_node_keeps_serving(
+    ros: RosHarness, arm: UR5, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A bug in the planning pipeline (here: a RuntimeError) publishes nothing and is reported;
+    the node stays up, answers its services and plans again at the next tick."""
+
+    def broken(*_: Any, **__: Any) -> Stretch:
+        raise RuntimeError("injected failure")
+
+    monkeypatch.setattr(RecedingPlanner, "next_stretch", broken)
+    planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
+    feeder = Feeder(ros, arm)
+    pattern = "no trajectory published after an unexpected RuntimeError: injected failure"
+    assert ros.wait_for(lambda: sum(pattern in w for w in planner.warnings) >= 2, 15.0), list(
+        planner.warnings
+    )
+    assert feeder.trajectories == []
+    assert ros.trigger("/planner_node/pause").success
+
+
 def test_non_positive_definite_full_covariance_is_rejected(ros: RosHarness, arm: UR5) -> None:
     """Profile imu_ipp: an indefinite 21x21 covariance is warned about and not planned from."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="imu_ipp"))
