@@ -30,7 +30,7 @@ A bad message (NaN, time going backwards, unknown landmark, singular covariance,
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -189,55 +189,66 @@ class EstimatorNode(Node):
         self.create_subscription(Range, cfg.range_topic, self._on_range, 100)
 
     # --- input callbacks ------------------------------------------------------------------------
-    def _reject(self, kind: str, err: ImuIppError) -> None:
+    def _reject(self, kind: str, err: Exception) -> None:
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
-        self.get_logger().warning(f"ignoring {kind} message: {err}", throttle_duration_sec=1.0)
+        what = "" if isinstance(err, ImuIppError) else f"an unexpected {type(err).__name__}: "
+        self.get_logger().warning(
+            f"ignoring {kind} message: {what}{err}", throttle_duration_sec=1.0
+        )
+
+    def _safely(self, kind: str, handle: Callable[[], None]) -> None:
+        """Run one message's handling; a bad message (or a bug) is counted, logged and dropped,
+        and the filter keeps its last good state: the node never dies on a message."""
+        try:
+            handle()
+        except Exception as err:
+            self._reject(kind, err)
 
     def _on_imu(self, msg: Imu) -> None:
-        try:
+        def handle() -> None:
             s = conv.imu_from_msg(msg, self.config.imu_frames or None)
             self._process(s.t, s.accel, s.gyro)
-        except ImuIppError as err:
-            self._reject("imu", err)
+
+        self._safely("imu", handle)
 
     def _on_gyro(self, msg: Imu) -> None:
-        try:
+        def handle() -> None:
             s = conv.imu_from_msg(msg, self.config.imu_frames or None)
             for t, a, w in self._sync.add_gyro(s.t, s.gyro):
                 self._process(t, a, w)
-        except ImuIppError as err:
-            self._reject("gyro", err)
+
+        self._safely("gyro", handle)
 
     def _on_accel(self, msg: Imu) -> None:
-        try:
+        def handle() -> None:
             s = conv.imu_from_msg(msg, self.config.imu_frames or None)
             for t, a, w in self._sync.add_accel(s.t, s.accel):
                 self._process(t, a, w)
-        except ImuIppError as err:
-            self._reject("accel", err)
+
+        self._safely("accel", handle)
 
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        if self.filter is None:
-            return
-        try:
+        def handle() -> None:
+            assert self.filter is not None
             m = conv.pose_from_msg(msg, [self.config.world_frame])
             sensor = PoseSensor(m.p, m.R, m.P)
             self.filter.update(sensor, sensor.measurement)
-        except ImuIppError as err:
-            self._reject("pose", err)
+
+        if self.filter is not None:
+            self._safely("pose", handle)
 
     def _on_range(self, msg: Range) -> None:
-        if self.filter is None:
-            return
-        try:
+        def handle() -> None:
+            assert self.filter is not None
             if self._range_sensor is None:
                 raise ConfigError("range received but no 'landmarks' parameter is set")
             m = conv.range_from_msg(msg)
             self.filter.update(
                 self._range_sensor, Measurement(np.array([m.landmark_id]), np.array([[m.distance]]))
             )
-        except ImuIppError as err:
-            self._reject("range", err)
+
+        if self.filter is not None:
+            self._safely("range", handle)
 
     # --- filter ---------------------------------------------------------------------------------
     def _process(self, t: float, accel: Array, gyro: Array) -> None:

@@ -156,6 +156,39 @@ def test_separate_gyro_and_accel_streams_are_united_and_initialise_the_filter(
     assert roll == pytest.approx(0.1, abs=1e-9)
 
 
+def test_an_unexpected_error_in_an_update_is_counted_and_the_filter_keeps_its_state(
+    ros: RosHarness, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A bug inside the filter update (here an injected ZeroDivisionError) drops that message:
+    it is counted, the filter keeps its last good covariance and the node keeps publishing."""
+    out = _listen(ros)
+    est = ros.add(
+        EstimatorNode, parameter_overrides=_params(publish_rate=1000.0, init_duration=0.2)
+    )
+    node = ros.node("mocap")
+    imu_pub = node.create_publisher(Imu, "/imu", QOS)
+    pose_pub = node.create_publisher(PoseWithCovarianceStamped, "/pose", 10)
+    assert ros.wait_for(
+        lambda: imu_pub.get_subscription_count() > 0 and pose_pub.get_subscription_count() > 0, 10
+    )
+    for k in range(40):
+        imu_pub.publish(_imu(1.0 + 0.01 * k, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    assert ros.wait_for(lambda: est.filter is not None, 10)
+    assert est.filter is not None
+    P_before = est.filter.P.copy()
+
+    def broken(*_: Any) -> None:
+        raise ZeroDivisionError("injected")
+
+    monkeypatch.setattr(est.filter, "update", broken)
+    pose_pub.publish(conv.pose_to_msg(1.395, np.zeros(3), np.eye(3), np.eye(6) * 1e-6, "world"))
+    assert ros.wait_for(lambda: est.rejected.get("pose") == 1, 5)
+    np.testing.assert_array_equal(est.filter.P, P_before)
+    n = len(out["odom"])
+    imu_pub.publish(_imu(1.40, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    assert ros.wait_for(lambda: len(out["odom"]) > n, 5)
+
+
 def test_pose_update_shrinks_the_position_covariance(ros: RosHarness) -> None:
     """After initialisation, a PoseWithCovarianceStamped of the sensor frame with 1 mm position
     std cuts the published IMU position std from 0.5 m to below 2 mm (the extrinsic lever arm is
