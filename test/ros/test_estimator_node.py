@@ -156,14 +156,15 @@ def test_separate_gyro_and_accel_streams_are_united_and_initialise_the_filter(
     assert roll == pytest.approx(0.1, abs=1e-9)
 
 
-def test_an_unexpected_error_in_an_update_is_counted_and_the_filter_keeps_its_state(
-    ros: RosHarness, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """A bug inside the filter update (here an injected ZeroDivisionError) drops that message:
-    it is counted, the filter keeps its last good covariance and the node keeps publishing."""
+def _initialised_with_pose_source(
+    ros: RosHarness, **params: Any
+) -> tuple[dict[str, list[Any]], EstimatorNode, Any, Any]:
+    """An estimator initialised from 0.4 s of still IMU at 1.0-1.39 s, with an IMU and a pose
+    publisher connected to it: (listener, node, imu publisher, pose publisher)."""
     out = _listen(ros)
     est = ros.add(
-        EstimatorNode, parameter_overrides=_params(publish_rate=1000.0, init_duration=0.2)
+        EstimatorNode,
+        parameter_overrides=_params(publish_rate=1000.0, init_duration=0.2, **params),
     )
     node = ros.node("mocap")
     imu_pub = node.create_publisher(Imu, "/imu", QOS)
@@ -173,7 +174,16 @@ def test_an_unexpected_error_in_an_update_is_counted_and_the_filter_keeps_its_st
     )
     for k in range(40):
         imu_pub.publish(_imu(1.0 + 0.01 * k, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
-    assert ros.wait_for(lambda: est.filter is not None, 10)
+    assert ros.wait_for(lambda: est.filter is not None and est.filter.t > 1.39 - 1e-9, 10)
+    return out, est, imu_pub, pose_pub
+
+
+def test_an_unexpected_error_in_an_update_is_counted_and_the_filter_keeps_its_state(
+    ros: RosHarness, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A bug inside the filter update (here an injected ZeroDivisionError) drops that message:
+    it is counted, the filter keeps its last good covariance and the node keeps publishing."""
+    out, est, imu_pub, pose_pub = _initialised_with_pose_source(ros)
     assert est.filter is not None
     P_before = est.filter.P.copy()
 
@@ -193,22 +203,7 @@ def test_pose_update_shrinks_the_position_covariance(ros: RosHarness) -> None:
     """After initialisation, a PoseWithCovarianceStamped of the sensor frame with 1 mm position
     std cuts the published IMU position std from 0.5 m to below 2 mm (the extrinsic lever arm is
     known to 0.1 mm here; with the default 1 cm it would bound the IMU position at ~1 cm)."""
-    out = _listen(ros)
-    est = ros.add(
-        EstimatorNode,
-        parameter_overrides=_params(
-            publish_rate=1000.0, init_duration=0.2, sigma_r0=0.5, sigma_c0=1e-4
-        ),
-    )
-    node = ros.node("mocap")
-    imu_pub = node.create_publisher(Imu, "/imu", QOS)
-    pose_pub = node.create_publisher(PoseWithCovarianceStamped, "/pose", 10)
-    assert ros.wait_for(
-        lambda: imu_pub.get_subscription_count() > 0 and pose_pub.get_subscription_count() > 0, 10
-    )
-    for k in range(40):
-        imu_pub.publish(_imu(1.0 + 0.01 * k, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
-    assert ros.wait_for(lambda: est.filter is not None, 10)
+    out, est, imu_pub, pose_pub = _initialised_with_pose_source(ros, sigma_r0=0.5, sigma_c0=1e-4)
     assert est.filter is not None
     before = np.sqrt(np.diag(est.filter.P)[:3])
     cov = np.diag([1e-6] * 3 + [1e-4] * 3)
