@@ -309,7 +309,7 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
     small_config: SmallConfig, tmp_path: Path
 ) -> None:
     """run_study grows the shared path as one task and hands the same path to every RRT* run
-    (greedy runs get none); two worker processes give the in-process summary."""
+    (greedy runs get none); two worker processes and a Dask cluster give the in-process summary."""
     cfg = small_config("rrt-vs-greedy", runs=2, duration_s=14.0)
     cfg = dataclasses.replace(
         cfg,
@@ -346,3 +346,19 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
             progress=False,
         )
     assert pooled.summary == serial.summary
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+        ) as cluster,
+        connect_scheduler(cluster.scheduler_address) as dask_executor,
+    ):
+        on_dask = run_study(
+            "rrt-vs-greedy",
+            cfg,
+            seed=1,
+            out_dir=tmp_path / "dask",
+            executor=dask_executor,
+            progress=False,
+        )
+    assert on_dask.summary == serial.summary
