@@ -323,29 +323,24 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
         seen[task.method].append(task.shared_path)
         return execute_task(task)
 
-    serial = run_study(
-        "rrt-vs-greedy",
-        cfg,
-        seed=1,
-        out_dir=tmp_path / "serial",
-        executor=SerialExecutor(),
-        progress=False,
-        task_fn=recording,
-    )
+    def study(name: str, executor: Any, **kw: Any) -> StudyResult:
+        return run_study(
+            "rrt-vs-greedy",
+            cfg,
+            seed=1,
+            out_dir=tmp_path / name,
+            executor=executor,
+            progress=False,
+            **kw,
+        )
+
+    serial = study("serial", SerialExecutor(), task_fn=recording)
     first = seen["rrt_star"][0]
     assert first is not None and all(p is first for p in seen["rrt_star"])
     assert seen["greedy"] == [None, None]
     assert first.t_start == pytest.approx(cfg.prior.duration_s)
     with local_executor(2) as executor:
-        pooled = run_study(
-            "rrt-vs-greedy",
-            cfg,
-            seed=1,
-            out_dir=tmp_path / "pool",
-            executor=executor,
-            progress=False,
-        )
-    assert pooled.summary == serial.summary
+        assert study("pool", executor).summary == serial.summary
     distributed = pytest.importorskip("distributed")
     with (
         distributed.LocalCluster(
@@ -353,12 +348,4 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
         ) as cluster,
         connect_scheduler(cluster.scheduler_address) as dask_executor,
     ):
-        on_dask = run_study(
-            "rrt-vs-greedy",
-            cfg,
-            seed=1,
-            out_dir=tmp_path / "dask",
-            executor=dask_executor,
-            progress=False,
-        )
-    assert on_dask.summary == serial.summary
+        assert study("dask", dask_executor).summary == serial.summary
