@@ -92,14 +92,16 @@ def shared_rrt_star_path(config: ExperimentConfig, spec: MethodSpec, seed: int) 
     return Trajectory.concatenate(parts)
 
 
+def _flies_shared_path(config: ExperimentConfig, spec: MethodSpec) -> bool:
+    return spec.planner == "rrt_star" and config.study.rrt_star_path == "shared"
+
+
 def uses_shared_path(config: ExperimentConfig, method: str) -> bool:
     """Whether runs of ``method`` fly the study's shared RRT* path."""
     from .simulate import METHOD_SPECS
 
     spec = METHOD_SPECS.get(method)
-    return (
-        spec is not None and spec.planner == "rrt_star" and config.study.rrt_star_path == "shared"
-    )
+    return spec is not None and _flies_shared_path(config, spec)
 
 
 def information_planner(
@@ -111,7 +113,7 @@ def information_planner(
 ) -> Planner:
     """The greedy or RRT* planner of ``spec``, scoring edges with ``spec.cost_mode``; a shared
     RRT* path already grown (by the study runner, once for all runs) is passed as ``shared_path``."""
-    if spec.planner == "rrt_star" and config.study.rrt_star_path == "shared":
+    if _flies_shared_path(config, spec):
         path = shared_path if shared_path is not None else shared_rrt_star_path(config, spec, seed)
 
         def fly_shared(start: KinematicState, sim: RunSimulator) -> Trajectory:

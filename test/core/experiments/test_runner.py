@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,19 @@ def _run(config: ExperimentConfig, out: Path, seed: int = 0, **kw: Any) -> Study
         progress=False,
         **kw,
     )
+
+
+@contextlib.contextmanager
+def _dask_executor() -> Iterator[Any]:
+    """The executor of an in-process Dask LocalCluster, reached through its scheduler address."""
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+        ) as cluster,
+        connect_scheduler(cluster.scheduler_address) as executor,
+    ):
+        yield executor
 
 
 @pytest.fixture(scope="module")
@@ -118,13 +132,7 @@ def test_dask_local_cluster_gives_the_same_summary(
     small_config: SmallConfig, reference: StudyResult, tmp_path: Path
 ) -> None:
     """Runs shipped to a Dask LocalCluster through its executor give the local summary."""
-    distributed = pytest.importorskip("distributed")
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-        ) as cluster,
-        connect_scheduler(cluster.scheduler_address) as executor,
-    ):
+    with _dask_executor() as executor:
         result = _run(small_config(STUDY, RUNS, DURATION), tmp_path / "dask", executor=executor)
     assert result.summary == reference.summary
 
@@ -341,11 +349,5 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
     assert first.t_start == pytest.approx(cfg.prior.duration_s)
     with local_executor(2) as executor:
         assert study("pool", executor).summary == serial.summary
-    distributed = pytest.importorskip("distributed")
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-        ) as cluster,
-        connect_scheduler(cluster.scheduler_address) as dask_executor,
-    ):
+    with _dask_executor() as dask_executor:
         assert study("dask", dask_executor).summary == serial.summary
