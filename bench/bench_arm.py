@@ -20,7 +20,7 @@ from imu_ipp_ros.core.arm.joint_trajectory import to_joint_trajectory
 from imu_ipp_ros.core.arm.roadmap import load_or_build
 from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.arm.validator import ArmEdgeValidator
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 ARM_YAML = Path(__file__).resolve().parents[1] / "config" / "arm.yaml"
 

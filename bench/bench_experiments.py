@@ -11,8 +11,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from imu_ipp_ros.core.experiments.config import load_study_config
-from imu_ipp_ros.core.experiments.simulate import simulate_run
+from imu_ipp_ros.experiments.config import load_study_config
+from imu_ipp_ros.experiments.simulate import simulate_run
 
 STUDIES = {
     "adaptive-vs-position": (600.0, ("adaptive", "position_trace")),

@@ -1,6 +1,6 @@
 """Forecast throughput: predict + one range update (6 landmarks in range), 21-dim error state.
 
-Prints filter steps per second of :class:`imu_ipp_ros.core.forecast.Forecaster` batched over 64
+Prints filter steps per second of :class:`imu_ipp_ros.core.estimation.forecast.Forecaster` batched over 64
 trajectories and for a single trajectory, and of a plain numpy loop doing ``F @ P @ F.T + Q`` (dense
 21×21, one trajectory at a time) on the same number of steps, measured in the same run.
 Run: ``.venv/bin/python bench/bench_forecast.py``.
@@ -14,10 +14,10 @@ from collections.abc import Callable
 import numpy as np
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.forecast import Forecaster
-from imu_ipp_ros.core.imu import ImuNoise
-from imu_ipp_ros.core.sensors import RangeSensor
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.imu import ImuNoise
+from imu_ipp_ros.core.estimation.sensors import RangeSensor
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 RATE_HZ = 20.0
 STEPS = 200

@@ -1,7 +1,7 @@
 """GP connect throughput: one 6-DoF segment of 2 s sampled at 20 Hz (41 samples).
 
-Prints, for :class:`imu_ipp_ros.core.gp.GPConnector` and (for reference)
-:class:`imu_ipp_ros.core.minsnap.MinSnapConnector`: µs per segment and segments per second when
+Prints, for :class:`imu_ipp_ros.core.trajectories.gp.GPConnector` and (for reference)
+:class:`imu_ipp_ros.core.trajectories.minsnap.MinSnapConnector`: µs per segment and segments per second when
 batched (``connect_many`` from one start, ``connect_pairs`` from distinct starts; B segments at
 once, weights cached) and for a single ``connect``; plus the one-off cost of building the cached
 weight matrices (Gram matrix, Cholesky, prediction matrices) for a new segment length.
@@ -17,10 +17,10 @@ from collections.abc import Callable
 import numpy as np
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.connectors import BoundaryConnector
-from imu_ipp_ros.core.gp import GPConnector
-from imu_ipp_ros.core.minsnap import MinSnapConnector
-from imu_ipp_ros.core.trajectory import KinematicState
+from imu_ipp_ros.core.trajectories.connectors import BoundaryConnector
+from imu_ipp_ros.core.trajectories.gp import GPConnector
+from imu_ipp_ros.core.trajectories.minsnap import MinSnapConnector
+from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 
 DURATION = 2.0
 BATCH = 2000

@@ -1,6 +1,6 @@
 """Minimum-snap solve time (Richter, Bry & Roy closed form) through M waypoints in 3-D.
 
-Prints the time of :func:`imu_ipp_ros.core.minsnap.minimum_snap` for M = 3, 10, 30, 100 random
+Prints the time of :func:`imu_ipp_ros.core.trajectories.minsnap.minimum_snap` for M = 3, 10, 30, 100 random
 waypoints with trapezoid time allocation (v_max 0.5 m/s, a_max 1 m/s², config/trajectory.yaml),
 and of evaluating the result at 20 Hz. Target (issue 3): ≤ 1 ms for 10 waypoints in 3-D.
 Run: ``.venv/bin/python bench/bench_minsnap.py``.
@@ -13,8 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from imu_ipp_ros.core.minsnap import minimum_snap
-from imu_ipp_ros.core.time_allocation import allocate_times
+from imu_ipp_ros.core.trajectories.minsnap import minimum_snap
+from imu_ipp_ros.core.trajectories.time_allocation import allocate_times
 
 REPEATS = 200
 

@@ -3,9 +3,9 @@ and z"): saves the per-axis acceleration plot and prints peak and RMS accelerati
 
 Both trajectories pass through the same waypoints at the same knot times, allocated by the shared
 trapezoid rule for the same v_max and a_max (config/trajectory.yaml). The GP trajectory is what the
-planner builds: consecutive :class:`~imu_ipp_ros.core.gp.GPConnector` segments, each node with
+planner builds: consecutive :class:`~imu_ipp_ros.core.trajectories.gp.GPConnector` segments, each node with
 v = a = 0 ("higher derivatives constrained to zero"); the minimum-snap one is the single C⁴
-polynomial of :func:`~imu_ipp_ros.core.minsnap.minimum_snap` through all waypoints.
+polynomial of :func:`~imu_ipp_ros.core.trajectories.minsnap.minimum_snap` through all waypoints.
 Run: ``.venv/bin/python bench/plot_gp_vs_minsnap.py OUT_DIR [--seed 0] [--waypoints 8]``.
 """
 
@@ -20,11 +20,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from imu_ipp_ros.core.connectors import ConnectorConfig
-from imu_ipp_ros.core.gp import GPConnector, load_trajectory_config
-from imu_ipp_ros.core.minsnap import minimum_snap
-from imu_ipp_ros.core.time_allocation import allocate_times
-from imu_ipp_ros.core.trajectory import KinematicState, Trajectory
+from imu_ipp_ros.core.trajectories.connectors import ConnectorConfig
+from imu_ipp_ros.core.trajectories.gp import GPConnector, load_trajectory_config
+from imu_ipp_ros.core.trajectories.minsnap import minimum_snap
+from imu_ipp_ros.core.trajectories.time_allocation import allocate_times
+from imu_ipp_ros.core.trajectories.trajectory import KinematicState, Trajectory
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "trajectory.yaml"
 

@@ -1,4 +1,4 @@
-# estimator_node: the 21-state ESKF (imu_ipp_ros.core.eskf) on ROS topics
+# estimator_node: the 21-state ESKF (imu_ipp_ros.core.estimation.eskf) on ROS topics
 #   ros2 run imu_ipp_ros estimator_node --ros-args --params-file config/estimator.yaml
 # Every key is a parameter of imu_ipp_ros.ros.estimator_node.EstimatorNodeConfig; a misspelt key
 # stops start-up. Only the estimation parameters are set here; topics and frames keep their defaults.
@@ -21,7 +21,7 @@ estimator_node:
                                  #   (30x the white noise; hand-held jitter is well above it)
     init_gravity_tol: 1.0        # [m/s^2] allowed | |f| - g | while still: catches motion and unit
                                  #   errors, tolerates uncalibrated accelerometer scale
-    gravity: 9.81                # [m/s^2] as core.trajectory.GRAVITY_W
+    gravity: 9.81                # [m/s^2] as core.trajectories.trajectory.GRAVITY_W
     initial_position: [0.0, 0.0, 0.0]  # [m] IMU start position in world_frame: the origin, i.e.
                                  #   the world frame is where the IMU starts (set it when the world
                                  #   is a fixed frame, e.g. the arm's base_link: fk(home))

@@ -1,4 +1,4 @@
-# Planner parameters (imu_ipp_ros.core.scenario.load_planner_settings), as a ROS 2 parameter file for
+# Planner parameters (imu_ipp_ros.core.planning.scenario.load_planner_settings), as a ROS 2 parameter file for
 # planner_node. The ROS node adds its own node-only keys next to these sections; inside a section an
 # unknown key is an error. "paper" marks values from the paper; every other value gives its reason.
 planner_node:
@@ -7,7 +7,7 @@ planner_node:
     connector_kind: gp       # paper: GP regression connect (minsnap is the baseline)
     update_every: 1          # a range update after every 20 Hz forecast step (the sensor's rate)
 
-    cost:                    # imu_ipp_ros.core.cost.CostConfig
+    cost:                    # imu_ipp_ros.core.planning.cost.CostConfig
       mode: adaptive         # paper eq. (utility_fxn); "position" is the non-adaptive baseline
       criterion: A           # paper: A-optimality (trace); "D" = log-det for comparison
       delta: sqrt_trace      # not in the paper: delta = sqrt(tr P_b), the RMS of the six bias stds
@@ -45,7 +45,7 @@ planner_node:
       roadmap_probability: 0.0
       max_failed_steps: 20
 
-    connector:               # imu_ipp_ros.core.connectors.ConnectorConfig
+    connector:               # imu_ipp_ros.core.trajectories.connectors.ConnectorConfig
       rate_hz: 20.0          # paper: the GP trajectory is sampled at 20 Hz
       v_max: 0.5             # [m/s] not in the paper: a moderate UR5 tool speed
       a_max: 1.0             # [m/s^2] not in the paper: well inside the UR5's joint limits
@@ -53,7 +53,7 @@ planner_node:
       alpha_max: 2.0         # [rad/s^2]
       min_duration: 0.5      # [s] no segment shorter than 10 samples
 
-    gp:                      # imu_ipp_ros.core.gp.GPConfig
+    gp:                      # imu_ipp_ros.core.trajectories.gp.GPConfig
       length_scale_ratio: 0.5  # length scale = T/2: smooth, and the end constraints still bind
       position_std: 0.3        # [m] prior std of the displacement, about a segment's length
       rotation_std: 0.5        # [rad] prior std of the rotation vector, about a segment's turn

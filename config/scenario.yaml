@@ -1,6 +1,6 @@
 # The default simulation scenario of the planner (imu-ipp bench plan, the planner tests, the demo):
 # a UR5 carries an IMU + range sensor in its workspace; everything is in the UR5 base_link frame W
-# (z up). Loaded by imu_ipp_ros.core.scenario.load_scenario into frozen, validated dataclasses; an
+# (z up). Loaded by imu_ipp_ros.core.planning.scenario.load_scenario into frozen, validated dataclasses; an
 # unknown key is an error. "paper" marks values from the paper; every other value gives its reason.
 
 landmarks:
@@ -21,7 +21,7 @@ range_sensor:
   noise_std: 0.02       # paper: 0.02 m range noise
   max_range: 3.0        # not in the paper: covers every beacon from every pose in the bounds (< 2.6 m)
 
-imu:                    # imu_ipp_ros.core.imu.ImuNoise
+imu:                    # imu_ipp_ros.core.estimation.imu.ImuNoise
   accel_noise_std: 0.0196    # paper [m/s^2] per sample
   gyro_noise_std: 0.0017     # paper [rad/s] per sample
   accel_bias_rw_std: 1.0e-4  # not in the paper: MEMS datasheet order [m/s^2/sqrt(s)]

@@ -1,4 +1,4 @@
-# Connector parameters for imu_ipp_ros (read by imu_ipp_ros.core.gp.load_trajectory_config).
+# Connector parameters for imu_ipp_ros (read by imu_ipp_ros.core.trajectories.gp.load_trajectory_config).
 # A plain YAML file (not a ROS parameter file): nodes and experiments take its path as a parameter.
 # Every key is required to be known: a misspelt key is a ConfigError, not a silent default, and the
 # values below equal the dataclass defaults (a test checks it).

@@ -58,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "demo" and args.estimator_only:
-            from .estimator_demo import run_estimator_demo
+            from .experiments.estimator_demo import run_estimator_demo
 
             return run_estimator_demo(args)
         if args.command == "demo":
@@ -66,10 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return run_demo(args)
         if args.command == "bench":
-            from .core.planning.bench import run_plan_bench
+            from .experiments.bench import run_plan_bench
 
             return run_plan_bench(args)
-        from .core.experiments.cli import run_experiment_command
+        from .experiments.cli import run_experiment_command
 
         return run_experiment_command(args)
     except ImuIppError as err:

@@ -13,7 +13,7 @@ worker thread), simulated time waits for it (lock-step), so the run is faster th
 independent of the machine's speed; the real planning latency is measured and reported against the
 stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
 
-At the end the MCAP file is read back (``core.bag``) for a figure (``<out>/demo.png``: bias and
+At the end the MCAP file is read back (``ros.bag``) for a figure (``<out>/demo.png``: bias and
 position standard deviations over time, the executed 3-D path) and a summary on stdout.
 """
 
@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from .core import so3
 from .core.errors import ConfigError
-from .core.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
 
 Array = NDArray[np.float64]
 
@@ -302,7 +302,7 @@ def read_series(mcap: Path) -> dict[str, Array]:
         ``bias_trace``, ``position_var`` (N,), ``t_truth``, ``p_truth`` (M, 3), ``t_est``,
         ``p_est`` (K, 3), ``t_segments`` (S,).
     """
-    from .core.bag import BagReader, decode
+    from .ros.bag import BagReader, decode
 
     cov: list[tuple[float, Array]] = []
     truth: list[tuple[float, Array]] = []

@@ -15,7 +15,7 @@ def test_estimator_only_demo_writes_its_figure(
     """`imu-ipp demo --estimator-only` runs the ESKF alone and saves the standard-deviation plot."""
     code = main(["demo", "--estimator-only", "--duration", "6", "--out", str(tmp_path)])
     assert code == 0
-    assert (tmp_path / "estimator_demo.png").stat().st_size > 10_000
+    assert (tmp_path / "experiments.estimator_demo.png").stat().st_size > 10_000
     assert "bias" in capsys.readouterr().out.lower()
 
 

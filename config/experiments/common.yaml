@@ -1,5 +1,5 @@
 # Parameters shared by the paper's three simulation studies (imu-ipp experiment ...).
-# Every key maps onto a frozen dataclass of imu_ipp_ros.core.experiments.config (or the module named
+# Every key maps onto a frozen dataclass of imu_ipp_ros.experiments.config (or the module named
 # in the section comment); a misspelt key is an error that lists the valid ones. Values the paper
 # gives are marked "paper"; every other value carries the reason it was chosen.
 
@@ -53,7 +53,7 @@ prior:
   extrinsic_position_std: 1.0e-3  # [m] the lever arm is calibrated
   extrinsic_rotation_std: 1.0e-3  # [rad]
 
-connector:                 # imu_ipp_ros.core.connectors.ConnectorConfig (shared by GP and min snap)
+connector:                 # imu_ipp_ros.core.trajectories.connectors.ConnectorConfig (shared by GP and min snap)
   rate_hz: 20.0            # paper: 20 Hz sampling of the GP trajectory
   v_max: 1.0               # not in the paper: time allocation [m/s], a drone-like pace
   a_max: 1.0               # not in the paper: [m/s^2]; the same for GP and min snap (paper: "same
@@ -62,13 +62,13 @@ connector:                 # imu_ipp_ros.core.connectors.ConnectorConfig (shared
   alpha_max: 2.0           # [rad/s^2]
   min_duration: 1.0        # [s] no segment shorter than 20 samples
 
-gp:                        # imu_ipp_ros.core.gp.GPConfig (SE kernel hyperparameters)
+gp:                        # imu_ipp_ros.core.trajectories.gp.GPConfig (SE kernel hyperparameters)
   length_scale_ratio: 0.5  # not in the paper: length scale = 0.5 x segment duration, so a segment is
                            # about two length scales: smooth, but the constraints at both ends bind
   position_std: 0.3        # not in the paper: prior std of the displacement (scale-free per segment)
   rotation_std: 0.5        # prior std of the rotation vector [rad]
 
-cost:                      # imu_ipp_ros.core.cost.CostConfig (the method sets cost.mode)
+cost:                      # imu_ipp_ros.core.planning.cost.CostConfig (the method sets cost.mode)
   criterion: A             # paper: A-optimality (trace)
   delta: sqrt_trace        # not in the paper: delta = sqrt(tr(P_b)), one number over both biases
   threshold: 0.02          # lambda, not in the paper: the bias block is "converged" once its RMS std

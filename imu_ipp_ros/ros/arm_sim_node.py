@@ -7,7 +7,7 @@ positions, velocities and accelerations), at the driver's ``rate_hz`` (125 Hz), 
 
 * ``/joint_states`` (sensor_msgs/JointState: positions and velocities of the six UR joints);
 * ``/imu`` (sensor_msgs/Imu in ``imu_frame``): the executed motion's specific force and body rate
-  with random-walk biases and white noise (``core.imu.simulate_imu``);
+  with random-walk biases and white noise (``core.estimation.imu.simulate_imu``);
 * ``/ranges`` (sensor_msgs/Range, ``frame_id = landmark_<id>``, as ``estimator_node`` consumes them)
   to the scenario's landmarks at ``range_rate_hz``;
 * ``/arm_sim/ground_truth`` (nav_msgs/Odometry): the true IMU pose, and ``/arm_sim/true_biases``
@@ -34,11 +34,11 @@ from sensor_msgs.msg import Imu, JointState, Range
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.arm.config import JOINT_NAMES, load_arm_settings
+from ..core.arm.flange_sim import FlangeSimulator, SimStep
+from ..core.arm.joint_motion import JointMotion
 from ..core.arm.ur5 import UR5
 from ..core.errors import ConfigError, ImuIppError, InputError
-from ..core.flange_sim import FlangeSimulator, SimStep
-from ..core.joint_motion import JointMotion
-from ..core.scenario import config_path, load_scenario
+from ..core.planning.scenario import config_path, load_scenario
 from . import conversions as cv
 from .node_main import run_node
 from .params import declare_config, param_field

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.errors import ConfigError, CovarianceError, InputError
-from ..core.eskf import ESKF, NominalState
-from ..core.imu import ImuNoise
-from ..core.sensors import STATE_DIM, Measurement
+from ..core.estimation.eskf import ESKF, NominalState
+from ..core.estimation.imu import ImuNoise
+from ..core.estimation.sensors import STATE_DIM, Measurement
 from .conversions import OdometryEstimate, check_covariance
 
 Array = NDArray[np.float64]
@@ -170,7 +170,7 @@ def assemble_openvins(
 
 @dataclass(frozen=True)
 class PositionFix:
-    """A position measurement of the IMU origin in W: ``z = r`` (a :class:`~core.sensors.Sensor`).
+    """A position measurement of the IMU origin in W: ``z = r`` (a :class:`~core.estimation.sensors.Sensor`).
 
     Used by :class:`ShadowBiasFilter` to turn odometry positions into updates; the three rows are
     the three axes (ids 0, 1, 2).

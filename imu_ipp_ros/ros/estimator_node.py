@@ -1,18 +1,18 @@
-"""``estimator_node``: the 21-state ESKF (``core.eskf``) on ROS topics.
+"""``estimator_node``: the 21-state ESKF (``core.estimation.eskf``) on ROS topics.
 
 Inputs:
 
 - ``imu_topic`` (sensor_msgs/Imu, default ``/imu``): a united IMU stream; or, with
   ``separate_imu_streams``, RealSense's ``gyro/sample`` and ``accel/sample`` streams, the accelerometer
-  linearly interpolated onto the gyro times (:class:`~imu_ipp_ros.ros.imu_sync.GyroAccelSync`).
+  linearly interpolated onto the gyro times (:class:`~imu_ipp_ros.core.estimation.imu_sync.GyroAccelSync`).
 - ``pose_topic`` (geometry_msgs/PoseWithCovarianceStamped): pose of the exteroceptive sensor frame in
-  the world, covariance position then rotation (:mod:`imu_ipp_ros.core.pose_sensor`).
+  the world, covariance position then rotation (:mod:`imu_ipp_ros.core.estimation.pose_sensor`).
 - ``range_topic`` (sensor_msgs/Range, ``header.frame_id = "landmark_<id>"``): range to a landmark
   of the map given by the ``landmarks`` / ``landmark_ids`` parameters (the simulation's sensor).
 
 Static initialisation: the first ``init_duration`` seconds in which the gyro is still (per-axis std
 below ``init_max_gyro_std``) and the mean specific force has gravity's magnitude give roll, pitch
-and the gyro bias (``core.eskf.static_initialization``); position and yaw are the known start pose
+and the gyro bias (``core.estimation.eskf.static_initialization``); position and yaw are the known start pose
 ``initial_position`` [m] and ``initial_yaw`` [rad] (default: the origin, yaw 0), i.e.
 ``r = initial_position`` and ``R = R_z(initial_yaw) R_y(pitch) R_x(roll)``; their uncertainty is
 ``sigma_r0`` and ``sigma_yaw0``. (A later pose fix goes to ``pose_topic`` as an ordinary update.)
@@ -44,12 +44,12 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core import so3
 from ..core.errors import ConfigError, EstimationError, ImuIppError, TimestampError
-from ..core.eskf import ESKF, EskfConfig, NominalState, static_initialization
-from ..core.imu import ImuNoise
-from ..core.pose_sensor import PoseSensor
-from ..core.sensors import Measurement, RangeSensor
+from ..core.estimation.eskf import ESKF, EskfConfig, NominalState, static_initialization
+from ..core.estimation.imu import ImuNoise
+from ..core.estimation.imu_sync import GyroAccelSync
+from ..core.estimation.pose_sensor import PoseSensor
+from ..core.estimation.sensors import Measurement, RangeSensor
 from . import conversions as conv
-from .imu_sync import GyroAccelSync
 from .node_main import run_node
 from .params import ParamSpec, declare_config, param_field
 

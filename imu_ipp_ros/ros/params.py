@@ -30,7 +30,7 @@ How to use it in a node (planner_node, arm_sim_node, ... follow the same pattern
 Supported field types: ``bool``, ``int``, ``float``, ``str``, ``typing.Literal["a", "b", ...]``
 (a string parameter whose choices are the literal's values), ``tuple[bool|int|float|str, ...]``,
 the same with ``| None`` (optional: unset is ``None``), and nested frozen dataclasses (declared as
-dotted names, ``noise.accel_noise_std``). Fields of dataclasses you do not own (e.g. ``core.imu
+dotted names, ``noise.accel_noise_std``). Fields of dataclasses you do not own (e.g. ``core.estimation.imu
 .ImuNoise``) get their descriptors from the ``specs`` mapping of :func:`declare_config` instead of
 ``param_field`` metadata. An integer given for a float parameter (``-p rate:=2``) is accepted as
 ``2.0``. :func:`parameter_defaults` lists the dotted names and defaults, so a test can check that a

@@ -2,7 +2,7 @@
 
 Two groups of ROS parameters, both in ``config/planner.yaml`` (``planner_node: ros__parameters:``):
 
-* the planner's own settings (:class:`~imu_ipp_ros.core.scenario.PlannerSettings`: ``planner``,
+* the planner's own settings (:class:`~imu_ipp_ros.core.planning.scenario.PlannerSettings`: ``planner``,
   ``cost.*``, ``rrt_star.*``, ``greedy.*``, ``connector.*``, ``gp.*``), declared here with
   descriptors taken from the dataclasses' docstrings, the allowed strings of their ``Literal`` types
   and the ranges of :data:`SETTINGS_RANGES`; the dataclasses validate the values again;
@@ -30,27 +30,27 @@ from rclpy.node import Node
 
 from ..core import so3
 from ..core.arm.config import ArmSettings, load_arm_settings
+from ..core.arm.joint_motion import JointMotion
 from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
 from ..core.errors import ConfigError
-from ..core.forecast import Forecaster
-from ..core.gp import GPConnector
-from ..core.joint_motion import JointMotion
+from ..core.estimation.forecast import Forecaster
+from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
 from ..core.planning.belief import BeliefEdgeModel, NodeData
 from ..core.planning.greedy import plan_greedy
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
 from ..core.planning.rrt_star import PlanResult, plan_rrt_star
 from ..core.planning.sampling import PoseBounds
-from ..core.scenario import (
+from ..core.planning.scenario import (
     PlannerSettings,
     Scenario,
     config_path,
     load_scenario,
     read_yaml,
 )
-from ..core.sensors import PinholeCamera, RangeSensor, Sensor
-from ..core.trajectory import Trajectory
+from ..core.trajectories.gp import GPConnector
+from ..core.trajectories.trajectory import Trajectory
 from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
 from .conversions import CameraIntrinsics
 from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
@@ -362,7 +362,7 @@ def build_receding_planner(
     forecaster = Forecaster(scenario.imu, [sensor])
     connector: Any = GPConnector(settings.connector, settings.gp)
     if settings.connector_kind == "minsnap":
-        from ..core.minsnap import MinSnapConnector
+        from ..core.trajectories.minsnap import MinSnapConnector
 
         connector = MinSnapConnector(settings.connector)
     model = BeliefEdgeModel(

@@ -35,8 +35,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from ..core.bag import BagMessage, BagReader
 from ..core.errors import BagError, ConfigError
+from .bag import BagMessage, BagReader
 from .conversions import time_from_ns
 from .node_main import run_node
 from .params import declare_config, param_field

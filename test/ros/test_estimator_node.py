@@ -16,8 +16,8 @@ from ros_harness import RosHarness
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64MultiArray
 
-from imu_ipp_ros.core.bag import BagReader, decode
 from imu_ipp_ros.ros import conversions as conv
+from imu_ipp_ros.ros.bag import BagReader, decode
 from imu_ipp_ros.ros.estimator_node import EstimatorNode
 from imu_ipp_ros.ros.replay_node import ReplayNode
 

@@ -16,13 +16,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
+from imu_ipp_ros.core.arm.joint_motion import JointMotion
 from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.errors import ConfigError, PlanningError
-from imu_ipp_ros.core.joint_motion import JointMotion
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
 from imu_ipp_ros.core.planning.rrt_star import PlanResult
-from imu_ipp_ros.core.scenario import config_path, read_yaml
-from imu_ipp_ros.core.trajectory import KinematicState
+from imu_ipp_ros.core.planning.scenario import config_path, read_yaml
+from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 from imu_ipp_ros.ros import conversions as cv
 from imu_ipp_ros.ros.belief_input import (
     BeliefPrior,
@@ -287,9 +287,9 @@ def test_the_shadow_filter_learns_the_biases_from_imu_and_odometry_positions(arm
     """OpenVINS publishes no bias covariance: the shadow ESKF, fed the simulated IMU and the true
     positions as odometry, shrinks the accelerometer-bias std from the prior and its estimate lies
     within 3σ of the simulator's bias."""
-    from imu_ipp_ros.core.flange_sim import FlangeSimulator
-    from imu_ipp_ros.core.joint_motion import JointMotion
-    from imu_ipp_ros.core.scenario import load_scenario
+    from imu_ipp_ros.core.arm.flange_sim import FlangeSimulator
+    from imu_ipp_ros.core.arm.joint_motion import JointMotion
+    from imu_ipp_ros.core.planning.scenario import load_scenario
 
     sc = load_scenario()
     b_f = np.array([0.05, -0.08, 0.06])

@@ -20,8 +20,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, MagneticField
 from std_msgs.msg import String
 
-from imu_ipp_ros.core.bag import BagReader, decode
 from imu_ipp_ros.core.errors import BagError, ConfigError
+from imu_ipp_ros.ros.bag import BagReader, decode
 from imu_ipp_ros.ros.replay_node import ReplayNode
 
 TYPES = {"/imu/data_raw": Imu, "/imu/mag": MagneticField}

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from imu_ipp_ros.core.arm.joint_motion import JointMotion, check_motion
 from imu_ipp_ros.core.errors import PlanningError
-from imu_ipp_ros.core.joint_motion import JointMotion, check_motion
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits
 
 J = 6

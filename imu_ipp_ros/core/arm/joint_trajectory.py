@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imu_ipp_ros.core.errors import InputError, KinematicsError
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 from . import ur_ik
 from .config import JointTrajectoryConfig

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 from .config import JointTrajectoryConfig
 from .joint_trajectory import (

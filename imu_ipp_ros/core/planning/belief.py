@@ -5,7 +5,7 @@ start nodes and ``B`` goal poses it returns ``B`` scored edges (or rejection rea
 :class:`BeliefEdgeModel`: a connector (GP or minimum snap, CONTRACTS.md) joins the start node's full
 kinematic state to the goal pose, an :class:`~.validity.EdgeValidator` may reject the sampled poses,
 and one batched :meth:`Forecaster.forecast` call propagates every start covariance along its edge
-(paper §Covariance Propagation, eqs. pred1/upd2); :func:`~imu_ipp_ros.core.cost.edge_cost` scores it
+(paper §Covariance Propagation, eqs. pred1/upd2); :func:`~imu_ipp_ros.core.planning.cost.edge_cost` scores it
 (eqs. utility_fxn/planning_cost).
 
 The belief of a node is its kinematic state (the mean of ``r, v, R`` along a plan is the planned
@@ -23,9 +23,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..cost import CostConfig, bias_trace, edge_cost, position_trace
 from ..errors import PlanningError, TrajectoryError
-from ..trajectory import KinematicState, Trajectory
+from ..trajectories.trajectory import KinematicState, Trajectory
+from .cost import CostConfig, bias_trace, edge_cost, position_trace
 from .validity import EdgeValidator, EdgeVerdict
 
 Array = NDArray[np.float64]

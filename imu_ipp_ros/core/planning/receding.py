@@ -18,7 +18,7 @@ left, the next stretch is planned:
    arm never stops between stretches as long as planning takes less than ``lead_time``. A stretch
    that comes late (the committed motion ended meanwhile, the arm is at rest at ``q0``) is shifted to
    start now.
-5. **Gate.** :func:`~imu_ipp_ros.core.joint_motion.check_motion` checks the stitched motion
+5. **Gate.** :func:`~imu_ipp_ros.core.arm.joint_motion.check_motion` checks the stitched motion
    independently (limits and collisions at and between waypoints) and that it starts at the current
    configuration; a motion that fails is never committed.
 
@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..arm.joint_motion import JointMotion, KinematicArm, check_motion, imu_motion
 from ..errors import ConfigError, InputError, PlanningError
-from ..joint_motion import JointMotion, KinematicArm, check_motion, imu_motion
-from ..trajectory import KinematicState, Trajectory
+from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import NodeData, check_covariance
 from .rrt_star import PlanResult
 

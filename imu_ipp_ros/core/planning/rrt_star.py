@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ConfigError, PlanningError
-from ..trajectory import KinematicState, Trajectory
+from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import Edge, EdgeModel, NodeData, check_covariance, initial_traces
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, pose_distance, steer
 from .validity import EdgeVerdict

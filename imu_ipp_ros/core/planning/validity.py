@@ -12,7 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 __all__ = ["EdgeValidator", "EdgeVerdict"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 
 class JointMotion:

@@ -17,7 +17,7 @@ from imu_ipp_ros.core.arm.joint_trajectory import (
 )
 from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.errors import InputError
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 RETIME = JointTrajectoryConfig(retime=True)
 

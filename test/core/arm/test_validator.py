@@ -11,7 +11,7 @@ from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.arm.validator import ArmEdgeValidator
 from imu_ipp_ros.core.errors import InputError
 from imu_ipp_ros.core.planning.validity import EdgeValidator, EdgeVerdict
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 
 def test_feasible_edge_is_accepted_with_the_end_configuration(

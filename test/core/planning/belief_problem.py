@@ -8,14 +8,14 @@ import numpy as np
 
 from imu_ipp_ros.core.planning.belief import BeliefEdgeModel, Edge, NodeData
 from imu_ipp_ros.core.planning.sampling import PoseBounds, steer
-from imu_ipp_ros.core.planning.validity import EdgeValidator
-from imu_ipp_ros.core.scenario import (
+from imu_ipp_ros.core.planning.scenario import (
     PlannerSettings,
     Scenario,
     build_edge_model,
     load_planner_settings,
     load_scenario,
 )
+from imu_ipp_ros.core.planning.validity import EdgeValidator
 
 SCENARIO: Scenario = load_scenario()
 SETTINGS: PlannerSettings = load_planner_settings()

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from imu_ipp_ros.core.planning.belief import Edge, NodeData
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 Array = NDArray[np.float64]
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from belief_problem import SCENARIO, SETTINGS, assert_beats_random_motion, model
 
-from imu_ipp_ros.core.cost import edge_cost
 from imu_ipp_ros.core.errors import PlanningError
 from imu_ipp_ros.core.planning.belief import NodeData
+from imu_ipp_ros.core.planning.cost import edge_cost
 from imu_ipp_ros.core.planning.rrt_star import plan_rrt_star
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 CONFIG = dataclasses.replace(
     SETTINGS.rrt_star, max_nodes=30, k=6, budget=1000.0, min_duration=0.0, batch=4

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from imu_ipp_ros.core import cost
-from imu_ipp_ros.core.cost import CostConfig
 from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError, NonFiniteError
+from imu_ipp_ros.core.planning import cost
+from imu_ipp_ros.core.planning.cost import CostConfig
 
 
 def _random_spd(rng: np.random.Generator, B: int) -> np.ndarray:

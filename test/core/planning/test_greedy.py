@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from belief_problem import SCENARIO, SETTINGS, assert_beats_random_motion, model
 
-from imu_ipp_ros.core.cost import bias_uncertainty
 from imu_ipp_ros.core.errors import ConfigError, PlanningError
 from imu_ipp_ros.core.planning.belief import NodeData
+from imu_ipp_ros.core.planning.cost import bias_uncertainty
 from imu_ipp_ros.core.planning.greedy import GreedyConfig, plan_greedy
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
-from imu_ipp_ros.core.trajectory import Trajectory
+from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 CONFIG = dataclasses.replace(SETTINGS.greedy, duration=8.0)
 

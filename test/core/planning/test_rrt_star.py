@@ -13,7 +13,7 @@ from imu_ipp_ros.core.errors import ConfigError, PlanningError
 from imu_ipp_ros.core.planning.belief import NodeData
 from imu_ipp_ros.core.planning.rrt_star import RRTStarConfig, plan_rrt_star
 from imu_ipp_ros.core.planning.sampling import PoseBounds, mixture_sampler, rotation_angle, steer
-from imu_ipp_ros.core.trajectory import KinematicState
+from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 
 # A thin slab: effectively 2-D, so a few hundred nodes cover it densely.
 BOUNDS = PoseBounds(np.zeros(3), np.array([1.0, 1.0, 0.02]))

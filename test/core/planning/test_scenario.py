@@ -11,7 +11,7 @@ import yaml
 
 from imu_ipp_ros.cli import main
 from imu_ipp_ros.core.errors import ConfigError
-from imu_ipp_ros.core.scenario import config_path, load_planner_settings, load_scenario
+from imu_ipp_ros.core.planning.scenario import config_path, load_planner_settings, load_scenario
 
 REPO = Path(__file__).resolve().parents[3]
 

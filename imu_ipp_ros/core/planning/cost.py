@@ -1,0 +1,195 @@
+"""Information utilities of the planner: A- and D-optimality of covariance blocks, the adaptive trace.
+
+All functions are batched over ``B`` covariances of the 21-dim error state (order ``δr, δv, δθ,
+δb_f, δb_w, δc, δz``; CONTRACTS.md). The bias block ``P_b = [P_bf, P_bw]`` is the 6×6 block at indices
+``9:15`` and the position block ``P_r`` the 3×3 block at ``0:3``.
+
+The adaptive utility is the paper's eq. (utility_fxn), used as the edge cost of eq.
+(planning_cost)::
+
+    c(π_k:k+1) = u(P_b,k+1) − u(P_b,k)   if δ(P_k) ≥ λ
+                 u(P_r,k+1) − u(P_r,k)   otherwise
+
+with ``u = tr`` (A-optimality, the paper's choice) or ``u = log det`` (D-optimality, for comparison).
+The bias uncertainty ``δ`` is evaluated on the covariance at the start of the segment (the paper's
+case split is on ``k``); its definition is configurable (:class:`CostConfig`). A negative cost is an
+information gain: the trace went down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ConfigError, CovarianceError, InputError, NonFiniteError
+
+Array = NDArray[np.float64]
+
+POSITION = slice(0, 3)
+"""Indices of ``δr`` in the error state."""
+BIAS = slice(9, 15)
+"""Indices of ``[δb_f, δb_w]`` in the error state."""
+STATE_DIM = 21
+
+Criterion = Literal["A", "D"]
+Mode = Literal["adaptive", "position", "bias"]
+Delta = Literal["max_std", "sqrt_trace", "max_accel_bias_std"]
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """How an edge is scored.
+
+    Attributes:
+        mode: ``"adaptive"`` (eq. utility_fxn: bias block while ``δ ≥ λ``, position block after),
+            ``"position"`` (the paper's non-adaptive baseline: always the position block) or
+            ``"bias"`` (always the bias block).
+        criterion: ``"A"`` (trace, the paper's A-optimality) or ``"D"`` (log-determinant via
+            Cholesky, D-optimality).
+        delta: definition of the bias uncertainty ``δ``: ``"max_std"`` the largest standard
+            deviation of the six bias components (mixes [m/s^2] and [rad/s]), ``"sqrt_trace"``
+            ``sqrt(tr(P_b))``, ``"max_accel_bias_std"`` the largest accelerometer-bias standard
+            deviation [m/s^2].
+        threshold: ``λ``, the bias convergence threshold, in the unit of ``δ``; > 0.
+    """
+
+    mode: Mode = "adaptive"
+    criterion: Criterion = "A"
+    delta: Delta = "sqrt_trace"
+    threshold: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("adaptive", "position", "bias"):
+            raise ConfigError(
+                f"cost.mode must be 'adaptive', 'position' or 'bias', got {self.mode!r}"
+            )
+        if self.criterion not in ("A", "D"):
+            raise ConfigError(f"cost.criterion must be 'A' or 'D', got {self.criterion!r}")
+        if self.delta not in ("max_std", "sqrt_trace", "max_accel_bias_std"):
+            raise ConfigError(
+                "cost.delta must be 'max_std', 'sqrt_trace' or 'max_accel_bias_std', "
+                f"got {self.delta!r}"
+            )
+        if not (np.isfinite(self.threshold) and self.threshold > 0):
+            raise ConfigError(f"cost.threshold (λ) must be finite and > 0, got {self.threshold}")
+
+
+def _batch(P: ArrayLike, name: str = "P") -> Array:
+    """``P`` as a (B, 21, 21) float64 array; a single (21, 21) matrix becomes B = 1."""
+    arr = np.asarray(P, dtype=np.float64)
+    if arr.ndim == 2:
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[1:] != (STATE_DIM, STATE_DIM):
+        raise InputError(
+            f"{name} must have shape (21, 21) or (B, 21, 21), got {np.asarray(P).shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.isfinite(arr).reshape(arr.shape[0], -1).all(axis=1))[0])
+        raise NonFiniteError(f"{name}[{bad}] holds NaN or inf")
+    return arr
+
+
+def block_trace(P: ArrayLike, block: slice) -> Array:
+    """A-optimality ``tr(P[block, block])`` of each covariance, shape (B,)."""
+    arr = _batch(P)
+    return np.einsum("bii->b", arr[:, block, block])
+
+
+def bias_trace(P: ArrayLike) -> Array:
+    """``tr(P_b)`` of the 6×6 bias block ``[δb_f, δb_w]``, shape (B,) [mixed units²]."""
+    return block_trace(P, BIAS)
+
+
+def position_trace(P: ArrayLike) -> Array:
+    """``tr(P_r)`` of the 3×3 position block, shape (B,) [m^2]."""
+    return block_trace(P, POSITION)
+
+
+def block_logdet(P: ArrayLike, block: slice) -> Array:
+    """D-optimality ``log det(P[block, block])`` via Cholesky, shape (B,).
+
+    Raises:
+        CovarianceError: when a block is not positive definite (names the batch index).
+    """
+    sub = _batch(P)[:, block, block]
+    try:
+        L = np.linalg.cholesky(sub)
+    except np.linalg.LinAlgError:
+        bad = [
+            i
+            for i in range(sub.shape[0])
+            if np.any(np.linalg.eigvalsh(0.5 * (sub[i] + sub[i].T)) <= 0)
+        ]
+        raise CovarianceError(
+            f"covariance block {block.start}:{block.stop} is not positive definite "
+            f"at batch indices {bad[:5]}"
+        ) from None
+    return 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+
+
+def bias_uncertainty(P: ArrayLike, definition: Delta = "sqrt_trace") -> Array:
+    """The bias uncertainty ``δ`` of eq. (utility_fxn) for each covariance, shape (B,).
+
+    Args:
+        P: Covariances, shape (21, 21) or (B, 21, 21).
+        definition: See :attr:`CostConfig.delta`.
+    """
+    arr = _batch(P)
+    diag = np.clip(np.diagonal(arr[:, BIAS, BIAS], axis1=1, axis2=2), 0.0, None)
+    if definition == "sqrt_trace":
+        return np.sqrt(diag.sum(axis=1))
+    if definition == "max_std":
+        return np.sqrt(diag.max(axis=1))
+    if definition == "max_accel_bias_std":
+        return np.sqrt(diag[:, :3].max(axis=1))
+    raise ConfigError(
+        f"delta definition must be 'max_std', 'sqrt_trace' or 'max_accel_bias_std', got {definition!r}"
+    )
+
+
+def utility(P: ArrayLike, block: slice, criterion: Criterion = "A") -> Array:
+    """``tr`` (A) or ``log det`` (D) of a block of each covariance, shape (B,)."""
+    return block_trace(P, block) if criterion == "A" else block_logdet(P, block)
+
+
+def bias_phase(P_start: ArrayLike, config: CostConfig) -> NDArray[np.bool_]:
+    """Whether each segment starting at ``P_start`` is scored on the bias block, shape (B,)."""
+    arr = _batch(P_start, "P_start")
+    if config.mode == "bias":
+        return np.ones(arr.shape[0], dtype=bool)
+    if config.mode == "position":
+        return np.zeros(arr.shape[0], dtype=bool)
+    return bias_uncertainty(arr, config.delta) >= config.threshold
+
+
+def edge_cost(P_start: ArrayLike, P_end: ArrayLike, config: CostConfig) -> Array:
+    """The edge cost ``c(π_k:k+1)`` of eqs. (utility_fxn)/(planning_cost), batched, shape (B,).
+
+    Args:
+        P_start: Covariance at the segment start ``P_k``, (21, 21) (shared) or (B, 21, 21).
+        P_end: Covariance at the segment end ``P_k+1``, (B, 21, 21).
+        config: Mode, criterion, ``δ`` and ``λ``.
+
+    Returns:
+        ``u(P_k+1) − u(P_k)`` of the block selected by ``δ(P_k) ≥ λ`` (adaptive mode).
+    """
+    end = _batch(P_end, "P_end")
+    start = _batch(P_start, "P_start")
+    if start.shape[0] == 1 and end.shape[0] > 1:
+        start = np.broadcast_to(start, end.shape)
+    if start.shape != end.shape:
+        raise InputError(
+            f"P_start {start.shape} and P_end {end.shape} must hold the same number of matrices"
+        )
+    use_bias = bias_phase(start, config)
+    out = np.empty(end.shape[0])
+    for flag, block in ((True, BIAS), (False, POSITION)):
+        sel = use_bias == flag
+        if sel.any():
+            out[sel] = utility(end[sel], block, config.criterion) - utility(
+                start[sel], block, config.criterion
+            )
+    return out

@@ -1,0 +1,82 @@
+"""``imu-ipp bench plan``: plan once on the default simulation scenario and report figures.
+
+``--planner rrt_star --nodes N`` grows an N-node belief RRT*; ``--planner greedy --nodes N`` plans N
+forecast steps greedily (N / rate_hz seconds; the paper's 12000 steps are 600 s at 20 Hz). The
+scenario is ``config/scenario.yaml`` (or ``--config``) and the planner parameters
+``config/planner.yaml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import ConfigError
+from ..core.planning.greedy import plan_greedy
+from ..core.planning.rrt_star import PlanResult, plan_rrt_star
+from ..core.planning.scenario import build_edge_model, load_planner_settings, load_scenario
+
+
+def run_plan(planner: str, nodes: int, seed: int, config: str | None = None) -> PlanResult:
+    """Plan once on the scenario and return the result (used by the CLI and bench scripts).
+
+    Raises:
+        ConfigError: for an unknown planner or a node count < 2.
+        PlanningError: when planning fails.
+    """
+    if nodes < 2:
+        raise ConfigError(f"--nodes must be >= 2, got {nodes}")
+    scenario = load_scenario(config)
+    settings = load_planner_settings()
+    model = build_edge_model(scenario, settings)
+    rng = np.random.default_rng(seed)
+    start = scenario.start_node()
+    if planner == "rrt_star":
+        rrt = dataclasses.replace(settings.rrt_star, max_nodes=int(nodes))
+        return plan_rrt_star(start, model, scenario.bounds, rrt, rng)
+    if planner == "greedy":
+        greedy = dataclasses.replace(settings.greedy, duration=nodes / settings.connector.rate_hz)
+        return plan_greedy(start, model, scenario.bounds, greedy, rng)
+    raise ConfigError(f"--planner must be 'rrt_star' or 'greedy', got {planner!r}")
+
+
+def summary(planner: str, result: PlanResult) -> dict[str, Any]:
+    """The figures ``bench plan`` prints, as a JSON-ready dict."""
+    s = result.stats
+    out: dict[str, Any] = {
+        "planner": planner,
+        "nodes": s.nodes,
+        "seconds": round(s.seconds, 4),
+        "samples": s.samples,
+        "edges_evaluated": s.edges_evaluated,
+        "rewires": s.rewires,
+        "rewires_rejected": s.rewires_rejected,
+        "repropagated_edges": s.repropagated_edges,
+        "filter_steps": s.filter_steps,
+        "best_cost": result.cost,
+        "plan_duration_s": result.trajectory.duration,
+        "plan_waypoints": len(result.waypoint_positions),
+        "rejections": dict(s.rejections),
+    }
+    if result.bias_trace is not None and result.position_trace is not None:
+        out["bias_trace_start"] = float(result.bias_trace[0])
+        out["bias_trace_end"] = float(result.bias_trace[-1])
+        out["position_trace_end"] = float(result.position_trace[-1])
+    return out
+
+
+def run_plan_bench(args: argparse.Namespace) -> int:
+    """Entry point of ``imu-ipp bench plan``; prints one JSON object (``--json``) or a table."""
+    result = run_plan(args.planner, args.nodes, args.seed, args.config)
+    figures = summary(args.planner, result)
+    figures["seed"] = args.seed
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            print(f"{key:>20}: {value}")
+    return 0

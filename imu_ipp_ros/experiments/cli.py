@@ -1,0 +1,174 @@
+"""``imu-ipp experiment {adaptive-vs-position,rrt-vs-greedy,gp-vs-minsnap,all}``.
+
+Everything that can be wrong is checked before the first run: the configs (unknown keys, runs < 1, a
+duration not longer than the prior exploration, unknown methods), the output folders (no silent
+overwrite; a resume must match), the seed and worker count, and the Dask scheduler's reachability.
+Then each study runs (:func:`.runner.run_study`) and leaves in its folder ``runs.jsonl``,
+``summary.json``, ``study.json``, ``timing.json``, its figures and ``table.md``; ``all`` puts each
+study in a subfolder and writes a combined ``table.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from concurrent.futures import Executor
+from pathlib import Path
+
+from ..core.errors import ExperimentError
+from .config import STUDY_FILES, ExperimentConfig, load_study_config
+from .metrics import method_series
+from .plots import write_figures
+from .runner import (
+    StudyResult,
+    check_out_dir,
+    connect_scheduler,
+    local_executor,
+    run_study,
+)
+from .studies import STUDIES
+from .table import study_table
+
+__all__ = ["run_experiment_command", "write_study_outputs"]
+
+
+def write_study_outputs(result: StudyResult) -> list[Path]:
+    """Write the figures and ``table.md`` of a finished (or partial) study; return the paths."""
+    study = STUDIES[result.summary["experiment"]]
+    series = {}
+    for method in result.summary["methods"]:
+        series[method] = method_series([r for r in result.records if r["method"] == method])
+    paths = write_figures(result.out_dir, study.figures, series, result.records, study.title)
+    table = result.out_dir / "table.md"
+    table.write_text(study_table(study, result.summary, result.records))
+    return [*paths, table]
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """Treat SIGTERM like Ctrl-C (partial summary written, ``--resume`` finishes) while running."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _executor(args: argparse.Namespace) -> Iterator[Executor]:
+    if args.scheduler:
+        with connect_scheduler(args.scheduler) as executor:
+            yield executor
+    else:
+        with local_executor(args.workers) as executor:
+            yield executor
+
+
+def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -> int:
+    """Run the study (or all three) described by the parsed ``imu-ipp experiment`` arguments.
+
+    Args:
+        args: ``name``, ``runs``, ``duration``, ``seed``, ``workers``, ``out``, ``scheduler``,
+            ``resume``, ``config`` (see ``imu_ipp_ros.cli.build_parser``).
+        progress: show progress bars.
+
+    Returns:
+        0 on success, 130 when interrupted (the partial results are kept; ``--resume`` finishes).
+
+    Raises:
+        ConfigError, ExperimentError: bad input, before any run starts.
+    """
+    names = list(STUDY_FILES) if args.name == "all" else [args.name]
+    if args.name != "all" and args.name not in STUDY_FILES:
+        raise ExperimentError(
+            f"unknown experiment {args.name!r}; valid experiments: {[*STUDY_FILES, 'all']}"
+        )
+    if args.seed < 0:
+        raise ExperimentError(f"--seed must be >= 0, got {args.seed}")
+    if args.scheduler is None and args.workers < 1:
+        raise ExperimentError(f"--workers must be >= 1, got {args.workers}")
+    configs: dict[str, ExperimentConfig] = {
+        name: load_study_config(
+            name, override_file=args.config, runs=args.runs, duration_s=args.duration
+        )
+        for name in names
+    }
+    root = Path(args.out)
+    dirs = {name: root / name if len(names) > 1 else root for name in names}
+    for name in names:
+        check_out_dir(name, configs[name], args.seed, dirs[name], args.resume)
+    results: list[StudyResult] = []
+    with _terminate_as_interrupt(), _executor(args) as executor:
+        for name in names:
+            try:
+                result = run_study(
+                    name,
+                    configs[name],
+                    seed=args.seed,
+                    out_dir=dirs[name],
+                    executor=executor,
+                    resume=args.resume,
+                    progress=progress,
+                )
+            except KeyboardInterrupt:
+                print(
+                    f"imu-ipp: interrupted; the finished runs and a partial summary are in "
+                    f"{dirs[name]}; rerun with --resume to finish",
+                    file=sys.stderr,
+                )
+                return 130
+            write_study_outputs(result)
+            _append_timing(dirs[name] / "timing.json", result, args)
+            results.append(result)
+            _print_summary(result)
+    if len(names) > 1:
+        sections = [(r.out_dir / "table.md").read_text() for r in results]
+        (root / "table.md").write_text("# Simulation studies\n\n" + "\n".join(sections))
+    return 0
+
+
+def _append_timing(path: Path, result: StudyResult, args: argparse.Namespace) -> None:
+    """Add this invocation's wall time to ``timing.json`` (a resume adds to the first run's)."""
+    entries = []
+    if path.is_file():
+        old = json.loads(path.read_text())
+        entries = old.get("invocations", [old])
+    entries.append(
+        {
+            "wall_time_s": result.wall_time_s,
+            "executed_runs": result.executed,
+            "workers": None if args.scheduler else args.workers,
+            "scheduler": args.scheduler,
+            "resume": bool(args.resume),
+        }
+    )
+    total = sum(e["wall_time_s"] for e in entries)
+    path.write_text(
+        json.dumps({"total_wall_time_s": total, "invocations": entries}, indent=1) + "\n"
+    )
+
+
+def _print_summary(result: StudyResult) -> None:
+    s = result.summary
+    print(
+        f"{s['experiment']}: {sum(s['completed_runs'].values())} runs in {result.out_dir} "
+        f"({result.executed} executed in {result.wall_time_s:.1f} s)"
+    )
+    for name, m in s["methods"].items():
+        print(
+            f"  {name:>15}: final pos RMSE {m['final_position_rmse_m']:.4g} m, "
+            f"mean {m['mean_position_rmse_m']:.4g} m; final accel bias RMSE "
+            f"{m['final_accel_bias_rmse']:.4g} m/s^2, mean {m['mean_accel_bias_rmse']:.4g}"
+        )

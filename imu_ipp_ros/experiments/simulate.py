@@ -1,0 +1,453 @@
+"""One Monte Carlo run of the free-flying 6-DoF simulation (paper §Results).
+
+A run of method ``m`` with index ``i``:
+
+1. draws its truth from the per-run streams (:mod:`.streams`, shared by every method): the initial
+   biases and their random walk (eqs. 8–9) on the whole IMU time grid, the IMU white noise, the
+   range noise and the filter's initial estimation error;
+2. flies the identical prior exploration trajectory (:func:`prior_trajectory`) with the ESKF running
+   on the simulated IMU (eqs. 3–4) and range measurements to the known landmarks (the map);
+3. from the prior's end, plans with method ``m`` from the filter's covariance, executes the plan
+   (perfect tracking: the executed motion is the planned one), keeps the ESKF running on the
+   measurements along it, and replans when the plan runs out, until the run's duration;
+4. records ‖r̂ − r‖, ‖b̂_f − b_f‖ and ‖b̂_w − b_w‖ over time.
+
+The measurements are the paper's models evaluated on pre-drawn streams — ``f̃ = R_WIᵀ(a − g) + b_f +
+η_f`` and ``ω̃ = ω + b_ω + η_ω`` at the grid times ``k / rate`` — so that run ``i`` of every method
+sees the same biases and the same noise samples at the same instants, whatever its trajectory.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..core import so3
+from ..core.errors import ExperimentError
+from ..core.estimation.eskf import ESKF, NominalState
+from ..core.estimation.imu import ImuNoise
+from ..core.estimation.sensors import Measurement, RangeSensor
+from ..core.trajectories.connectors import BoundaryConnector, ConnectorConfig
+from ..core.trajectories.gp import GPConfig, GPConnector
+from ..core.trajectories.trajectory import KinematicState, Trajectory
+from .config import ExperimentConfig, PlanningConfig, PriorConfig
+from .streams import run_generator
+
+__all__ = [
+    "METHOD_SPECS",
+    "MethodSpec",
+    "RunNoise",
+    "RunSimulator",
+    "draw_run_noise",
+    "make_connector",
+    "prior_trajectory",
+    "simulate_run",
+]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """How a method chooses its motion.
+
+    Attributes:
+        planner: ``"greedy"``, ``"rrt_star"`` or ``"waypoints"`` (a fixed random waypoint sequence,
+            the same for every method of the run: the GP-vs-min-snap study).
+        cost_mode: the planner's cost (``"adaptive"`` trace or ``"position"`` trace); ``None`` for
+            waypoints.
+        connector: ``"gp"`` or ``"minsnap"``.
+    """
+
+    planner: Literal["greedy", "rrt_star", "waypoints"]
+    cost_mode: Literal["adaptive", "position"] | None
+    connector: Literal["gp", "minsnap"]
+
+
+METHOD_SPECS = {
+    "adaptive": MethodSpec("greedy", "adaptive", "gp"),
+    "position_trace": MethodSpec("greedy", "position", "gp"),
+    "rrt_star": MethodSpec("rrt_star", "adaptive", "gp"),
+    "greedy": MethodSpec("greedy", "adaptive", "gp"),
+    "gp": MethodSpec("waypoints", None, "gp"),
+    "minsnap": MethodSpec("waypoints", None, "minsnap"),
+}
+"""Every method name of :data:`.config.METHODS` and what it runs."""
+
+
+def prior_trajectory(cfg: PriorConfig, rate_hz: float) -> Trajectory:
+    """The prior exploration: a Lissajous loop with a sinusoidal attitude wobble, in closed form.
+
+    ``p(t) = c + A ⊙ sin(w t)``, ``v``, ``a`` its derivatives; ``R(t) = Exp(φ(t))`` with
+    ``φ(t) = B ⊙ sin(w t)`` and body rate ``ω = J_r(φ) φ̇`` (Solà et al. 2018, eq. 143); ``w`` =
+    2π / period per axis. Sampled at ``rate_hz`` over ``duration_s`` rounded to the grid.
+    """
+    n = round(cfg.duration_s * rate_hz)
+    t = np.arange(n + 1) / rate_hz
+    w = 2 * np.pi / np.asarray(cfg.period_s)
+    amp = np.asarray(cfg.amplitude_m)
+    att = np.asarray(cfg.attitude_amplitude_rad)
+    s, c = np.sin(t[:, None] * w), np.cos(t[:, None] * w)
+    p = np.asarray(cfg.center) + amp * s
+    v = amp * w * c
+    a = -amp * w**2 * s
+    phi = att * s
+    dphi = att * w * c
+    omega = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
+    return Trajectory(t, p, v, a, so3.exp(phi), omega)
+
+
+@dataclass(frozen=True)
+class RunNoise:
+    """The truth and noise of one run on the IMU grid ``t_k = k / rate``, k = 0..N.
+
+    Attributes:
+        rate_hz: IMU rate [Hz].
+        accel_bias: true accelerometer bias, (N+1, 3) [m/s^2].
+        gyro_bias: true gyroscope bias, (N+1, 3) [rad/s].
+        accel_noise: accelerometer white noise, (N+1, 3) [m/s^2].
+        gyro_noise: gyroscope white noise, (N+1, 3) [rad/s].
+        range_noise: range noise per landmark, (N+1, L) [m].
+        init_error: the filter's initial error ``(δr, δv, δθ)``, (9,) [m, m/s, rad].
+    """
+
+    rate_hz: float
+    accel_bias: Array
+    gyro_bias: Array
+    accel_noise: Array
+    gyro_noise: Array
+    range_noise: Array
+    init_error: Array
+
+    @property
+    def steps(self) -> int:
+        """N, the number of filter steps of the run."""
+        return int(self.accel_bias.shape[0] - 1)
+
+
+def draw_run_noise(config: ExperimentConfig, seed: int, run_index: int) -> RunNoise:
+    """Draw run ``run_index``'s truth and noise from its streams (method-independent)."""
+    rate = config.sensors.imu_rate_hz
+    n = round(config.study.duration_s * rate)
+    dt = 1.0 / rate
+    truth = run_generator(seed, run_index, "truth")
+    tc = config.truth
+    b_f0 = truth.normal(0.0, tc.accel_bias_std, 3)
+    b_w0 = truth.normal(0.0, tc.gyro_bias_std, 3)
+    walk_f = truth.standard_normal((n + 1, 3)) * (tc.accel_bias_rw_std * np.sqrt(dt))
+    walk_w = truth.standard_normal((n + 1, 3)) * (tc.gyro_bias_rw_std * np.sqrt(dt))
+    walk_f[0] = walk_w[0] = 0.0
+    pc = config.prior
+    init_std = np.repeat([pc.position_std, pc.velocity_std, pc.attitude_std], 3)
+    init_error = truth.standard_normal(9) * init_std
+    imu = run_generator(seed, run_index, "imu_noise")
+    accel_noise = imu.standard_normal((n + 1, 3)) * config.sensors.accel_noise_std
+    gyro_noise = imu.standard_normal((n + 1, 3)) * config.sensors.gyro_noise_std
+    ranges = run_generator(seed, run_index, "range_noise")
+    n_landmarks = len(config.landmarks.positions)
+    range_noise = ranges.standard_normal((n + 1, n_landmarks)) * config.sensors.range_noise_std
+    return RunNoise(
+        rate_hz=rate,
+        accel_bias=b_f0 + np.cumsum(walk_f, axis=0),
+        gyro_bias=b_w0 + np.cumsum(walk_w, axis=0),
+        accel_noise=accel_noise,
+        gyro_noise=gyro_noise,
+        range_noise=range_noise,
+        init_error=init_error,
+    )
+
+
+def filter_noise(config: ExperimentConfig) -> ImuNoise:
+    """The filter's (and the forecast's) IMU noise model: the true one (a consistent filter)."""
+    return ImuNoise(
+        accel_noise_std=config.sensors.accel_noise_std,
+        gyro_noise_std=config.sensors.gyro_noise_std,
+        accel_bias_rw_std=config.truth.accel_bias_rw_std,
+        gyro_bias_rw_std=config.truth.gyro_bias_rw_std,
+        rate_hz=config.sensors.imu_rate_hz,
+    )
+
+
+def range_sensor(config: ExperimentConfig) -> RangeSensor:
+    """The range sensor over the configured landmark map."""
+    return RangeSensor(
+        np.asarray(config.landmarks.positions),
+        noise_std=config.sensors.range_noise_std,
+        max_range=config.sensors.max_range_m,
+    )
+
+
+def initial_covariance(config: ExperimentConfig) -> Array:
+    """The filter's initial covariance (21, 21): diagonal, matching how the truth is drawn."""
+    pc, tc = config.prior, config.truth
+    std = np.repeat(
+        [
+            pc.position_std,
+            pc.velocity_std,
+            pc.attitude_std,
+            tc.accel_bias_std,
+            tc.gyro_bias_std,
+            pc.extrinsic_position_std,
+            pc.extrinsic_rotation_std,
+        ],
+        3,
+    )
+    return np.diag(std**2)
+
+
+class RunSimulator:
+    """Executes trajectories on the truth of one run, with the ESKF following on the measurements.
+
+    Args:
+        config: the study configuration.
+        noise: the run's truth and noise (:func:`draw_run_noise`).
+        start: the true kinematic state at ``t = 0``.
+    """
+
+    def __init__(self, config: ExperimentConfig, noise: RunNoise, start: KinematicState) -> None:
+        self.config = config
+        self.noise = noise
+        self.sensor = range_sensor(config)
+        self.lever_arm = np.asarray(config.sensors.lever_arm_m)
+        self.rate_hz = noise.rate_hz
+        n = noise.steps
+        self.position_error = np.zeros(n + 1)
+        self.accel_bias_error = np.zeros(n + 1)
+        self.gyro_bias_error = np.zeros(n + 1)
+        self.range_updates = 0
+        e = noise.init_error
+        state = NominalState(
+            r=start.p + e[0:3],
+            v=start.v + e[3:6],
+            R=start.R @ so3.exp(e[6:9]),
+            c=self.lever_arm,
+        )
+        accel0, gyro0 = self._imu(np.array([0]), start.R[None], start.a[None], start.omega[None])
+        self.filter = ESKF(
+            state,
+            initial_covariance(config),
+            filter_noise(config),
+            imu0=(accel0[0], gyro0[0]),
+        )
+        self._record(0, start.p, state)
+        self.k = 0
+
+    @property
+    def done(self) -> bool:
+        """Whether the run's last grid time has been reached."""
+        return self.k >= self.noise.steps
+
+    @property
+    def t(self) -> float:
+        """Time of the last filter step [s]."""
+        return self.k / self.rate_hz
+
+    def _imu(self, ks: NDArray[np.int_], R: Array, a: Array, omega: Array) -> tuple[Array, Array]:
+        """Accelerometer and gyroscope readings at grid indices ``ks`` (eqs. 3–4)."""
+        from ..core.trajectories.trajectory import GRAVITY_W
+
+        f = np.einsum("nji,nj->ni", R, a - GRAVITY_W)
+        nz = self.noise
+        return f + nz.accel_bias[ks] + nz.accel_noise[ks], omega + nz.gyro_bias[ks] + nz.gyro_noise[
+            ks
+        ]
+
+    def _record(self, k: int, p_true: Array, state: NominalState) -> None:
+        self.position_error[k] = np.linalg.norm(state.r - p_true)
+        self.accel_bias_error[k] = np.linalg.norm(state.b_f - self.noise.accel_bias[k])
+        self.gyro_bias_error[k] = np.linalg.norm(state.b_w - self.noise.gyro_bias[k])
+
+    def execute(self, traj: Trajectory) -> None:
+        """Fly ``traj`` from the current time to its end (or the run's end), filtering along it.
+
+        Raises:
+            ExperimentError: when ``traj`` does not start at the current time.
+        """
+        if abs(traj.t_start - self.t) > 1e-6:
+            raise ExperimentError(
+                f"a trajectory starting at {traj.t_start:.6f} s cannot continue the run at "
+                f"{self.t:.6f} s"
+            )
+        k_end = min(self.noise.steps, int(np.floor(traj.t_end * self.rate_hz + 1e-6)))
+        if k_end <= self.k:
+            return
+        ks = np.arange(self.k + 1, k_end + 1)
+        truth = traj.evaluate(np.clip(ks / self.rate_hz, traj.t_start, traj.t_end))
+        accel, gyro = self._imu(ks, truth.R, truth.a, truth.omega)
+        ranges, _, visible = self.sensor.model(truth.p, truth.R, self.lever_arm, np.eye(3))
+        noisy = ranges[..., 0] + self.noise.range_noise[ks]
+        every = self.config.sensors.range_every
+        dt = 1.0 / self.rate_hz
+        ids = self.sensor.ids
+        for j, k in enumerate(ks):
+            self.filter.predict(accel[j], gyro[j], dt)
+            seen = visible[j]
+            if k % every == 0 and seen.any():
+                self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
+                self.range_updates += 1
+            self._record(int(k), truth.p[j], self.filter.state)
+        self.k = k_end
+
+    def series(self, record_rate_hz: float) -> dict[str, list[float]]:
+        """The error series on the record grid (every ``rate / record_rate`` steps, end included)."""
+        step = max(1, round(self.rate_hz / record_rate_hz))
+        idx = np.arange(0, self.noise.steps + 1, step)
+        if idx[-1] != self.noise.steps:
+            idx = np.append(idx, self.noise.steps)
+        return {
+            "t": (idx / self.rate_hz).tolist(),
+            "position_error_m": self.position_error[idx].tolist(),
+            "accel_bias_error": self.accel_bias_error[idx].tolist(),
+            "gyro_bias_error": self.gyro_bias_error[idx].tolist(),
+        }
+
+
+def make_connector(name: str, config: ExperimentConfig) -> BoundaryConnector:
+    """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits.
+
+    Connectors are stateless apart from their cache of weight matrices, so one instance per
+    configuration and thread is shared by all the runs a worker executes (per thread: the cache is
+    a plain dict, and a Dask worker may run several threads).
+    """
+    if name not in ("gp", "minsnap"):
+        raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
+    return _connector(name, config.connector, config.gp, threading.get_ident())
+
+
+@functools.lru_cache(maxsize=16)
+def _connector(
+    name: str, connector: ConnectorConfig, gp: GPConfig, thread: int
+) -> BoundaryConnector:
+    if name == "gp":
+        return GPConnector(connector, gp)
+    from ..core.trajectories.minsnap import MinSnapConnector
+
+    return MinSnapConnector(connector)
+
+
+def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
+    """``n`` rotations with uniformly random axes and angles uniform in [0, max_angle], (n, 3, 3)."""
+    axis = rng.standard_normal((n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    return so3.exp(axis * rng.uniform(0.0, max_angle, (n, 1)))
+
+
+def next_waypoint(
+    rng: np.random.Generator, p: Array, R: Array, cfg: PlanningConfig
+) -> tuple[Array, Array]:
+    """A pose within ``step_radius_m`` and ``rotation_step_rad`` of ``(p, R)``, inside the bounds."""
+    direction = rng.standard_normal(3)
+    direction /= np.linalg.norm(direction)
+    step = direction * cfg.step_radius_m * rng.uniform(0.5, 1.0)
+    goal_p = np.clip(p + step, cfg.bounds_min, cfg.bounds_max)
+    goal_R = R @ _random_rotations(rng, 1, cfg.rotation_step_rad)[0]
+    return goal_p, goal_R
+
+
+Planner = Callable[[KinematicState, RunSimulator], Trajectory]
+"""Plans the next stretch from the executed state and the filter: returns a trajectory to fly."""
+
+
+def waypoint_planner(
+    config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
+) -> Planner:
+    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for both)."""
+    connector = make_connector(spec.connector, config)
+    rng = run_generator(seed, run_index, "waypoints")
+    pose: list[Array] = []
+
+    def plan(start: KinematicState, sim: RunSimulator) -> Trajectory:
+        # Waypoints follow the previous waypoint, not the flown state, so they are identical for
+        # every connector; the first leaves from the prior's end.
+        p, R = (start.p, start.R) if not pose else (pose[0], pose[1])
+        parts = []
+        state = start
+        for _ in range(config.planning.waypoint_segments):
+            p, R = next_waypoint(rng, p, R, config.planning)
+            seg = connector.connect(state, p, R)
+            parts.append(seg)
+            state = seg.final_state
+        pose[:] = [p, R]
+        return Trajectory.concatenate(parts)
+
+    return plan
+
+
+def make_planner(
+    config: ExperimentConfig,
+    method: str,
+    seed: int,
+    run_index: int,
+    shared_path: Trajectory | None = None,
+) -> Planner:
+    """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
+    (:func:`.planners.shared_rrt_star_path`, which grows it otherwise).
+
+    Raises:
+        ExperimentError: for an unknown method name.
+    """
+    if method not in METHOD_SPECS:
+        raise ExperimentError(f"unknown method {method!r}; valid methods: {list(METHOD_SPECS)}")
+    spec = METHOD_SPECS[method]
+    if spec.planner == "waypoints":
+        return waypoint_planner(config, spec, seed, run_index)
+    from .planners import information_planner
+
+    return information_planner(config, spec, seed, run_index, shared_path)
+
+
+def simulate_run(
+    config: ExperimentConfig,
+    method: str,
+    run_index: int,
+    seed: int,
+    shared_path: Trajectory | None = None,
+) -> dict[str, Any]:
+    """Simulate run ``run_index`` of ``method`` and return its record (see :mod:`.metrics`).
+
+    Raises:
+        ExperimentError: for an unknown method; estimation errors of the filter propagate.
+    """
+    started, cpu_started = time.perf_counter(), time.process_time()
+    plan = make_planner(config, method, seed, run_index, shared_path)
+    noise = draw_run_noise(config, seed, run_index)
+    prior = prior_trajectory(config.prior, config.connector.rate_hz)
+    sim = RunSimulator(config, noise, prior.state_at(0))
+    sim.execute(prior)
+    plan_start = sim.t
+    state = prior.final_state
+    executed: list[Trajectory] = []
+    calls = 0
+    while not sim.done:
+        traj = plan(state, sim)
+        calls += 1
+        sim.execute(traj)
+        executed.append(traj)
+        state = traj.final_state
+    record: dict[str, Any] = {
+        "method": method,
+        "run": run_index,
+        "seed": seed,
+        "plan_start_s": plan_start,
+        **sim.series(config.study.record_rate_hz),
+        "filter_steps": noise.steps,
+        "range_updates": sim.range_updates,
+        "planner_calls": calls,
+    }
+    flown = Trajectory.concatenate(executed)
+    keep = flown.t <= config.study.duration_s + 1e-9
+    accel = flown.a[keep]
+    record["accel_rms"] = np.sqrt(np.mean(accel**2, axis=0)).tolist()
+    record["accel_peak"] = np.abs(accel).max(axis=0).tolist()
+    if run_index == 0:
+        record["accel_profile"] = {"t": flown.t[keep].tolist(), "a": accel.tolist()}
+    record["wall_s"] = time.perf_counter() - started
+    record["cpu_s"] = time.process_time() - cpu_started
+    return record

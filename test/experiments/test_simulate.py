@@ -1,0 +1,173 @@
+"""The run simulation: the prior trajectory, the IMU model, the pairing of runs across methods."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from imu_ipp_ros.core import so3
+from imu_ipp_ros.core.errors import ConfigError, ExperimentError
+from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
+from imu_ipp_ros.experiments.config import ExperimentConfig
+from imu_ipp_ros.experiments.planners import shared_rrt_star_path
+from imu_ipp_ros.experiments.simulate import (
+    METHOD_SPECS,
+    RunSimulator,
+    draw_run_noise,
+    prior_trajectory,
+    simulate_run,
+)
+from imu_ipp_ros.experiments.streams import run_generator
+
+SmallConfig = Callable[..., ExperimentConfig]
+
+
+def test_prior_trajectory_derivatives_match_finite_differences(small_config: SmallConfig) -> None:
+    """v and a of the closed-form prior are the derivatives of p; ω is the body rate of R."""
+    cfg = small_config("gp-vs-minsnap")
+    rate = 1000.0
+    traj = prior_trajectory(cfg.prior, rate)
+    dt = 1.0 / rate
+    v_fd = (traj.p[2:] - traj.p[:-2]) / (2 * dt)
+    a_fd = (traj.v[2:] - traj.v[:-2]) / (2 * dt)
+    np.testing.assert_allclose(traj.v[1:-1], v_fd, atol=1e-5)
+    np.testing.assert_allclose(traj.a[1:-1], a_fd, atol=1e-5)
+    # Body rate: R(t + dt) ≈ R(t) Exp(ω dt), central difference on the group.
+    w_fd = so3.log(np.swapaxes(traj.R[:-2], 1, 2) @ traj.R[2:]) / (2 * dt)
+    np.testing.assert_allclose(traj.omega[1:-1], w_fd, atol=1e-5)
+
+
+def test_simulated_imu_matches_the_imu_module_on_the_same_biases(small_config: SmallConfig) -> None:
+    """The harness's readings equal ``imu.simulate_imu`` (eqs. 3–4) when both carry no noise."""
+    cfg = small_config("gp-vs-minsnap")
+    traj = prior_trajectory(cfg.prior, cfg.sensors.imu_rate_hz)
+    noise = draw_run_noise(cfg, 3, 1)
+    sim = RunSimulator(cfg, noise, traj.state_at(0))
+    ks = np.arange(len(traj))
+    accel, gyro = sim._imu(ks, traj.R, traj.a, traj.omega)
+    quiet = ImuNoise(0.0, 0.0, 0.0, 0.0, rate_hz=cfg.sensors.imu_rate_hz)
+    ref = simulate_imu(
+        traj,
+        quiet,
+        np.random.default_rng(0),
+        accel_bias0=noise.accel_bias[0],
+        gyro_bias0=noise.gyro_bias[0],
+    )
+    np.testing.assert_allclose(
+        accel - noise.accel_noise[ks] - (noise.accel_bias[ks] - noise.accel_bias[0]),
+        ref.accel,
+        atol=1e-9,
+    )
+    np.testing.assert_allclose(
+        gyro - noise.gyro_noise[ks] - (noise.gyro_bias[ks] - noise.gyro_bias[0]),
+        ref.gyro,
+        atol=1e-9,
+    )
+
+
+def test_run_noise_depends_on_seed_and_run_but_not_on_anything_else(
+    small_config: SmallConfig,
+) -> None:
+    """Run i's truth is the same whenever drawn; another run or seed gets other numbers."""
+    cfg = small_config("gp-vs-minsnap")
+    a, b = draw_run_noise(cfg, 7, 2), draw_run_noise(cfg, 7, 2)
+    np.testing.assert_array_equal(a.accel_bias, b.accel_bias)
+    np.testing.assert_array_equal(a.range_noise, b.range_noise)
+    assert not np.allclose(draw_run_noise(cfg, 7, 3).accel_bias, a.accel_bias)
+    assert not np.allclose(draw_run_noise(cfg, 8, 2).accel_noise, a.accel_noise)
+
+
+def test_streams_are_independent_per_name() -> None:
+    """Two stream names of the same run give different numbers; the same name repeats."""
+    x = run_generator(1, 0, "truth").standard_normal(5)
+    np.testing.assert_array_equal(x, run_generator(1, 0, "truth").standard_normal(5))
+    assert not np.allclose(x, run_generator(1, 0, "imu_noise").standard_normal(5))
+    with pytest.raises(ExperimentError, match=r"unknown random stream 'noise'; valid streams"):
+        run_generator(1, 0, "noise")
+
+
+def test_bias_random_walk_has_the_configured_density(small_config: SmallConfig) -> None:
+    """Over many runs, the bias increment variance after T seconds is σ_rw² T (eqs. 8–9)."""
+    cfg = small_config("gp-vs-minsnap")
+    walks = np.array([draw_run_noise(cfg, 0, i).accel_bias for i in range(200)])
+    drift = walks[:, -1] - walks[:, 0]
+    expected = cfg.truth.accel_bias_rw_std**2 * cfg.study.duration_s
+    assert drift.var() == pytest.approx(expected, rel=0.2)
+
+
+@pytest.mark.parametrize(("first", "second"), [("gp", "minsnap"), ("adaptive", "position_trace")])
+def test_run_i_of_every_method_shares_truth_and_noise(
+    small_config: SmallConfig, first: str, second: str
+) -> None:
+    """During the common prior the error series of run i are identical across methods."""
+    study = "gp-vs-minsnap" if first == "gp" else "adaptive-vs-position"
+    cfg = small_config(study, duration_s=10.0)
+    a = simulate_run(cfg, first, 1, 5)
+    b = simulate_run(cfg, second, 1, 5)
+    other = simulate_run(cfg, first, 2, 5)
+    t = np.asarray(a["t"])
+    prior = t <= a["plan_start_s"]
+    for name in ("position_error_m", "accel_bias_error", "gyro_bias_error"):
+        np.testing.assert_array_equal(np.asarray(a[name])[prior], np.asarray(b[name])[prior])
+        assert not np.array_equal(np.asarray(a[name])[prior], np.asarray(other[name])[prior])
+    assert a["t"][-1] == pytest.approx(10.0)
+    assert a["planner_calls"] >= 1
+
+
+def test_filter_tracks_the_truth_with_landmarks_in_range(small_config: SmallConfig) -> None:
+    """With every landmark in reach the position error stays at the centimetre level."""
+    cfg = small_config("gp-vs-minsnap", duration_s=10.0)
+    rec = simulate_run(cfg, "gp", 0, 0)
+    assert max(rec["position_error_m"][2:]) < 0.2
+    assert rec["range_updates"] > 0
+
+
+def test_unknown_method_is_rejected(small_config: SmallConfig) -> None:
+    """simulate_run names an unknown method and lists the valid ones."""
+    cfg = small_config("gp-vs-minsnap")
+    with pytest.raises(ExperimentError, match=r"unknown method 'lissajous'; valid methods"):
+        simulate_run(cfg, "lissajous", 0, 0)
+
+
+def _small_rrt(small_config: SmallConfig, path: str) -> ExperimentConfig:
+    cfg = small_config("rrt-vs-greedy", runs=2, duration_s=14.0)
+    return dataclasses.replace(
+        cfg,
+        study=dataclasses.replace(cfg.study, rrt_star_path=path),
+        rrt_star=dataclasses.replace(
+            cfg.rrt_star, max_nodes=25, budget=4.0, min_duration=2.0, max_step=1.0
+        ),
+    )
+
+
+def test_shared_rrt_star_path_is_one_chain_of_trees_flown_by_every_run(
+    small_config: SmallConfig,
+) -> None:
+    """``shared``: the path starts where the prior ends, covers the run, and every run flies it
+    (one planner call, the same accelerations) with its own noise (different errors)."""
+    cfg = _small_rrt(small_config, "shared")
+    path = shared_rrt_star_path(cfg, METHOD_SPECS["rrt_star"], 3)
+    assert path.t_start == pytest.approx(cfg.prior.duration_s)
+    assert path.t_end >= cfg.study.duration_s
+    assert path.t_end - path.t_start > 2 * cfg.rrt_star.budget  # several trees, chained
+    a, b = simulate_run(cfg, "rrt_star", 0, 3), simulate_run(cfg, "rrt_star", 1, 3)
+    assert a["planner_calls"] == b["planner_calls"] == 1
+    assert a["accel_rms"] == b["accel_rms"]
+    assert a["position_error_m"] != b["position_error_m"]
+
+
+def test_per_run_rrt_star_replans_from_each_runs_filter(small_config: SmallConfig) -> None:
+    """``per_run``: each run grows its own trees (its planner stream), several per run."""
+    cfg = _small_rrt(small_config, "per_run")
+    a, b = simulate_run(cfg, "rrt_star", 0, 3), simulate_run(cfg, "rrt_star", 1, 3)
+    assert a["planner_calls"] >= 2
+    assert a["accel_rms"] != b["accel_rms"]
+
+
+def test_unknown_rrt_star_path_mode_is_rejected(small_config: SmallConfig) -> None:
+    cfg = small_config("rrt-vs-greedy")
+    with pytest.raises(ConfigError, match=r"study.rrt_star_path must be 'shared' or 'per_run'"):
+        dataclasses.replace(cfg.study, rrt_star_path="once")
