@@ -28,13 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .core import so3
+from .core.checks import Array
 from .core.errors import ConfigError
 from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
-
-Array = NDArray[np.float64]
 
 __all__ = ["DemoResult", "run_demo"]
 

@@ -12,11 +12,10 @@ edge and in I/O.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .checks import Array
 from .errors import InputError, RotationError
-
-Array = NDArray[np.float64]
 
 # Below this angle [rad] the closed forms are replaced by their Taylor series; the series error
 # there is O(theta^4) ~ 1e-16, far below float64 resolution of the closed forms' cancellation.

@@ -13,16 +13,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..core import so3
+from ..core.checks import Array
 from ..core.errors import ConfigError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise, simulate_imu
 from ..core.estimation.sensors import RangeSensor
 from ..core.trajectories.trajectory import Trajectory
-
-Array = NDArray[np.float64]
 
 __all__ = ["excited_trajectory", "run_estimator_demo"]
 

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import stats
 
+from ..core.checks import Array
 from ..core.errors import ExperimentError
 
 __all__ = [
@@ -29,7 +30,6 @@ __all__ = [
     "paired_wilcoxon",
 ]
 
-Array = NDArray[np.float64]
 
 SERIES = ("position_error_m", "accel_bias_error", "gyro_bias_error")
 """The error series every run record carries."""

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core import so3
+from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise
@@ -50,8 +51,6 @@ __all__ = [
     "prior_trajectory",
     "simulate_run",
 ]
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

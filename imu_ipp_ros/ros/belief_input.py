@@ -27,13 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.checks import Array
 from ..core.errors import ConfigError, CovarianceError, InputError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.sensors import STATE_DIM, Measurement
 from .conversions import OdometryEstimate, check_covariance
-
-Array = NDArray[np.float64]
 
 __all__ = [
     "BeliefPrior",

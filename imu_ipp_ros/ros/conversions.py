@@ -44,16 +44,15 @@ from geometry_msgs.msg import (
     Vector3,
 )
 from nav_msgs.msg import Odometry, Path
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from sensor_msgs.msg import CameraInfo, Imu, JointState, PointCloud2, PointField, Range
 from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core import so3
+from ..core.checks import Array
 from ..core.errors import CovarianceError, InputError, NonFiniteError, TimestampError
-
-Array = NDArray[np.float64]
 
 __all__ = [
     "CameraIntrinsics",

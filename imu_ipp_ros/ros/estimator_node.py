@@ -37,12 +37,12 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
-from numpy.typing import NDArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64MultiArray
 
 from ..core import so3
+from ..core.checks import Array
 from ..core.errors import ConfigError, EstimationError, ImuIppError, TimestampError
 from ..core.estimation.eskf import ESKF, EskfConfig, NominalState, static_initialization
 from ..core.estimation.imu import ImuNoise
@@ -52,8 +52,6 @@ from ..core.estimation.sensors import Measurement, RangeSensor
 from . import conversions as conv
 from .node_main import run_node
 from .params import ParamSpec, declare_config, param_field
-
-Array = NDArray[np.float64]
 
 __all__ = ["EstimatorNode", "EstimatorNodeConfig", "main"]
 

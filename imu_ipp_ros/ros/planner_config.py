@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from rclpy.node import Node
 
 from ..core import so3
@@ -34,6 +33,7 @@ from ..core.arm.joint_motion import JointMotion
 from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
+from ..core.checks import Array
 from ..core.errors import ConfigError
 from ..core.estimation.forecast import Forecaster
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
@@ -54,8 +54,6 @@ from ..core.trajectories.trajectory import Trajectory
 from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
 from .conversions import CameraIntrinsics
 from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
-
-Array = NDArray[np.float64]
 
 __all__ = [
     "PRIOR_SPECS",

@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 from nav_msgs.msg import Odometry, Path
-from numpy.typing import NDArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Imu, JointState, PointCloud2
@@ -35,13 +34,13 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..core.arm.config import JOINT_NAMES
+from ..core.checks import Array
 from ..core.errors import ImuIppError
 from ..core.planning.receding import RecedingPlanner, Stretch
 from . import conversions as cv
 from . import planner_config as pc
 from .node_main import run_node
 
-Array = NDArray[np.float64]
 TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
 _POLL_S = 0.005  # how often a finished plan is collected [s, steady clock]
 

@@ -14,13 +14,11 @@ from typing import Any
 
 import numpy as np
 import yaml
-from numpy.typing import NDArray
 
 from imu_ipp_ros.core.errors import ConfigError, RotationError
 
+from ..checks import Array
 from .obstacles import Box, Obstacle, _vector, obstacle_from_dict
-
-Array = NDArray[np.float64]
 
 JOINT_NAMES = (
     "shoulder_pan_joint",

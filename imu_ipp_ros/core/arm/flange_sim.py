@@ -18,14 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..checks import Array
 from ..errors import ConfigError, InputError
 from ..estimation.imu import ImuNoise, ImuSamples, simulate_imu
 from ..estimation.sensors import Measurement, RangeSensor
 from .joint_motion import JointMotion, KinematicArm, imu_motion
-
-Array = NDArray[np.float64]
 
 __all__ = ["FlangeSimulator", "SimStep"]
 

@@ -24,13 +24,12 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .. import so3
+from ..checks import Array
 from ..errors import InputError, NonFiniteError, TimestampError
 from ..trajectories.trajectory import Trajectory
-
-Array = NDArray[np.float64]
 
 __all__ = [
     "JointMotion",

@@ -28,12 +28,11 @@ from numpy.typing import NDArray
 from imu_ipp_ros.core.errors import InputError, KinematicsError
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
+from ..checks import Array
 from . import ur_ik
 from .config import JointTrajectoryConfig
 from .ur5 import UR5
 from .ur_ik import wrap_angle
-
-Array = NDArray[np.float64]
 
 REASONS = ("ik", "joint_limit", "jump", "singularity", "velocity", "acceleration", "collision")
 """Every rejection key, in the order the checks run."""

@@ -12,11 +12,10 @@ from typing import Any
 
 import coal
 import numpy as np
-from numpy.typing import NDArray
 
 from imu_ipp_ros.core.errors import ConfigError
 
-Array = NDArray[np.float64]
+from ..checks import Array
 
 
 def _vector(value: Any, name: str, size: int = 3) -> Array:

@@ -35,10 +35,9 @@ from scipy.spatial import cKDTree
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, InputError, PlanningError
 
+from ..checks import Array
 from .config import RoadmapConfig
 from .ur5 import UR5
-
-Array = NDArray[np.float64]
 
 _CACHE_VERSION = 1
 # Configurations drawn per batch while filling the vertex set, and the give-up factor.

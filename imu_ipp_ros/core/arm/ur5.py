@@ -38,11 +38,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from imu_ipp_ros.core.errors import ConfigError, InputError, KinematicsError, NonFiniteError
 
+from ..checks import Array
 from . import ur_ik
 from .config import JOINT_NAMES, ArmConfig, JointLimits, check_se3
 from .obstacles import Box, Obstacle
-
-Array = NDArray[np.float64]
 
 PACKAGE = "example-robot-data"
 """The distribution that ships the UR5 description."""

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from ..checks import Array
 
 D1 = 0.089159
 """Height of the shoulder axis above the base [m] (UR5 DH d1)."""

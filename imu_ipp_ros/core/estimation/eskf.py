@@ -23,9 +23,10 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .. import so3
+from ..checks import Array
 from ..errors import (
     ConfigError,
     CovarianceError,
@@ -36,8 +37,6 @@ from ..errors import (
 )
 from .imu import ImuNoise, strapdown_translation
 from .sensors import STATE_DIM, Measurement, Sensor
-
-Array = NDArray[np.float64]
 
 NOISE_DIM = 12
 

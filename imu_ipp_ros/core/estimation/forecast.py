@@ -37,13 +37,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
 from .eskf import check_covariance, noise_covariance, transition_blocks
 from .imu import ImuNoise
 from .sensors import STATE_DIM, LandmarkSensor, Sensor
 
-Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 _POSITION = slice(0, 3)

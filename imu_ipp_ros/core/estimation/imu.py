@@ -20,13 +20,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .. import so3
+from ..checks import Array
 from ..errors import ConfigError, NonFiniteError, TrajectoryError
 from ..trajectories.trajectory import GRAVITY_W, ContinuousTrajectory
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

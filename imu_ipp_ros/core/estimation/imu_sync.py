@@ -14,11 +14,9 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..checks import Array
 from ..errors import TimestampError
-
-Array = NDArray[np.float64]
 
 __all__ = ["GyroAccelSync"]
 

@@ -27,10 +27,10 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import CovarianceError, NonFiniteError, SensorError
 from .sensors import C_SLICE, R_SLICE, STATE_DIM, THETA_SLICE, Z_SLICE, Measurement
 
-Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 __all__ = ["PoseSensor"]

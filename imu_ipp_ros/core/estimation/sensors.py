@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import NonFiniteError, SensorError
 
-Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 STATE_DIM = 21

@@ -21,14 +21,13 @@ from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..checks import Array
 from ..errors import PlanningError, TrajectoryError
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .cost import CostConfig, bias_trace, edge_cost, position_trace
 from .validity import EdgeValidator, EdgeVerdict
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

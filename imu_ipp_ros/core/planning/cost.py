@@ -24,9 +24,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import Array
 from ..errors import ConfigError, CovarianceError, InputError, NonFiniteError
-
-Array = NDArray[np.float64]
 
 POSITION = slice(0, 3)
 """Indices of ``δr`` in the error state."""

@@ -32,15 +32,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from ..arm.joint_motion import JointMotion, KinematicArm, check_motion, imu_motion
+from ..checks import Array
 from ..errors import ConfigError, InputError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import NodeData, check_covariance
 from .rrt_star import PlanResult
-
-Array = NDArray[np.float64]
 
 __all__ = [
     "RecedingConfig",

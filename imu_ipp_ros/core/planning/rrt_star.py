@@ -31,13 +31,12 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import Array
 from ..errors import ConfigError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import Edge, EdgeModel, NodeData, check_covariance, initial_traces
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, pose_distance, steer
 from .validity import EdgeVerdict
-
-Array = NDArray[np.float64]
 
 K_RRT_6D = 1.1 * 2.0**7 * np.e * (1.0 + 1.0 / 6.0)
 """OMPL's ``k_rrt = 1.1·2^(d+1)·e·(1 + 1/d)`` for d = 6 (≈ 446): ``k = k_rrt·log n`` is the

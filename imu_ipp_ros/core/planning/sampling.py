@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import ConfigError, PlanningError
 
-Array = NDArray[np.float64]
 PoseSampler = Callable[[np.random.Generator, int], tuple[Array, Array]]
 
 

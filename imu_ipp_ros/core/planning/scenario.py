@@ -18,9 +18,9 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 import yaml
-from numpy.typing import NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import ConfigError, ImuIppError
 from ..estimation.forecast import Forecaster
 from ..estimation.imu import ImuNoise
@@ -35,7 +35,6 @@ from .rrt_star import RRTStarConfig
 from .sampling import PoseBounds
 from .validity import EdgeValidator
 
-Array = NDArray[np.float64]
 T = TypeVar("T")
 PACKAGE = "imu_ipp_ros"
 

@@ -28,14 +28,13 @@ from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .. import so3
+from ..checks import Array
 from ..errors import ConfigError, InputError, NonFiniteError, TrajectoryError
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
-
-Array = NDArray[np.float64]
 
 # A sample closer than this to the segment end [s] is merged with the end sample.
 _END_MERGE_TOL = 1e-9

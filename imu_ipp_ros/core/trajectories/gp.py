@@ -26,10 +26,9 @@ import yaml
 from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import Array
 from ..errors import ConfigError, InputError, NonFiniteError, TrajectoryError
 from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig, config_from_mapping
-
-Array = NDArray[np.float64]
 
 MAX_ORDER = 2
 """Highest derivative order of an observation or a prediction (acceleration)."""

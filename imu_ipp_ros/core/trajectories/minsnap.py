@@ -20,12 +20,11 @@ from math import factorial
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..checks import Array
 from ..errors import InputError, NonFiniteError, TimestampError, TrajectoryError
 from .connectors import BoundaryConnector, BoundaryWeights
-
-Array = NDArray[np.float64]
 
 DEGREE = 7
 """Polynomial degree of a minimum-snap segment."""

@@ -17,11 +17,10 @@ peaks actually reached.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..checks import Array
 from ..errors import ConfigError, InputError, NonFiniteError
-
-Array = NDArray[np.float64]
 
 
 def _positive(value: float, name: str) -> float:

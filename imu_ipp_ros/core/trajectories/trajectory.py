@@ -28,9 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..checks import Array
 from ..errors import NonFiniteError, TimestampError, TrajectoryError
-
-Array = NDArray[np.float64]
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame [m/s^2] (DESIGN.md: W is z-up)."""
