@@ -32,7 +32,7 @@ from ..core.errors import ConfigError, CovarianceError, InputError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.sensors import STATE_DIM, Measurement
-from .conversions import OdometryEstimate, check_covariance
+from .conversions import OdometryEstimate, message_covariance
 
 __all__ = [
     "BeliefPrior",
@@ -87,9 +87,9 @@ def full_covariance(P: ArrayLike) -> Array:
     """The ``imu_ipp`` profile: a checked (21, 21) covariance (finite, symmetric, PSD).
 
     Raises:
-        InputError, NonFiniteError, CovarianceError: as ``conversions.check_covariance``.
+        InputError, NonFiniteError, CovarianceError: as ``conversions.message_covariance``.
     """
-    return _positive_definite(check_covariance("estimator covariance", P, STATE_DIM))
+    return _positive_definite(message_covariance("estimator covariance", P, STATE_DIM))
 
 
 def _positive_definite(P: Array) -> Array:
@@ -138,8 +138,8 @@ def assemble_rovio(
         CovarianceError: the assembled matrix is not positive definite.
     """
     P = _odometry_blocks(odom, prior)
-    P[BF_, BF_] = check_covariance("accelerometer bias covariance", P_bf, 3)
-    P[BW_, BW_] = check_covariance("gyroscope bias covariance", P_bw, 3)
+    P[BF_, BF_] = message_covariance("accelerometer bias covariance", P_bf, 3)
+    P[BW_, BW_] = message_covariance("gyroscope bias covariance", P_bw, 3)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 
@@ -162,7 +162,7 @@ def assemble_openvins(
         P[BF_, BF_] = np.eye(3) * prior.accel_bias_std**2
         P[BW_, BW_] = np.eye(3) * prior.gyro_bias_std**2
     else:
-        P[9:15, 9:15] = check_covariance("shadow filter bias covariance", P_bias, 6)
+        P[9:15, 9:15] = message_covariance("shadow filter bias covariance", P_bias, 6)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 

@@ -51,7 +51,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core import so3
-from ..core.checks import Array
+from ..core.checks import Array, check_array, check_covariance
 from ..core.errors import CovarianceError, InputError, NonFiniteError, TimestampError
 
 __all__ = [
@@ -65,7 +65,6 @@ __all__ = [
     "biases_to_msg",
     "camera_info_from_msg",
     "camera_info_to_msg",
-    "check_covariance",
     "check_frame",
     "cloud_to_points",
     "covariance_from_msg",
@@ -76,6 +75,7 @@ __all__ = [
     "joint_state_to_msg",
     "joint_trajectory_from_msg",
     "joint_trajectory_to_msg",
+    "message_covariance",
     "odometry_from_msg",
     "odometry_to_msg",
     "path_from_msg",
@@ -92,7 +92,9 @@ __all__ = [
     "tree_to_markers",
 ]
 
-_COV_RTOL = 1e-9  # relative asymmetry / negative eigenvalue tolerated as rounding
+_COV_RTOL = (
+    1e-6  # relative asymmetry / negative eigenvalue of a published covariance tolerated as rounding
+)
 
 
 # --- time ---------------------------------------------------------------------------------------
@@ -130,37 +132,9 @@ def _header(t: float, frame_id: str) -> Header:
     return Header(stamp=time_from_sec(t), frame_id=frame_id)
 
 
-# --- validation helpers -------------------------------------------------------------------------
-def _finite(name: str, x: ArrayLike, shape: tuple[int, ...] | None = None) -> Array:
-    a = np.asarray(x, dtype=np.float64)
-    if shape is not None and a.shape != shape:
-        raise InputError(f"{name} must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise NonFiniteError(f"{name} contains NaN or inf: {a.ravel()[:9]}")
-    return a
-
-
-def check_covariance(name: str, P: ArrayLike, n: int) -> Array:
-    """Validate an n×n covariance: finite, symmetric, positive semi-definite (to rounding).
-
-    Returns:
-        The symmetrized float64 copy, shape (n, n).
-
-    Raises:
-        InputError, NonFiniteError, CovarianceError: naming ``name`` and the offending figure.
-    """
-    P = _finite(name, P, (n, n))
-    scale = max(float(np.max(np.abs(P))), 1e-300)
-    asym = float(np.max(np.abs(P - P.T)))
-    if asym > 1e-6 * scale:
-        raise CovarianceError(f"{name} is not symmetric: max |P - P^T| = {asym:.3g}")
-    P = 0.5 * (P + P.T)
-    lam = float(np.linalg.eigvalsh(P)[0])
-    if lam < -1e-6 * scale:
-        raise CovarianceError(
-            f"{name} is not positive semi-definite: smallest eigenvalue {lam:.3g}"
-        )
-    return P
+def message_covariance(name: str, P: ArrayLike, n: int) -> Array:
+    """A published covariance: semi-definite, with float32-grade rounding tolerated."""
+    return check_covariance(name, P, n, definite=False, rtol=_COV_RTOL)
 
 
 def check_frame(name: str, frame_id: str, expected: Collection[str] | None) -> str:
@@ -206,7 +180,7 @@ def _R_to_quat(R: ArrayLike) -> Quaternion:
 
 
 def _pose(p: ArrayLike, R: ArrayLike) -> Pose:
-    p = _finite("position", p, (3,))
+    p = check_array("position", p, (3,))
     return Pose(
         position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])), orientation=_R_to_quat(R)
     )
@@ -216,7 +190,7 @@ def _cov_field(name: str, P: ArrayLike | None, n: int) -> Array:
     """Covariance for a message field; ``None`` -> zeros (ROS: "unknown")."""
     if P is None:
         return np.zeros(n * n)
-    return check_covariance(name, P, n).ravel()
+    return message_covariance(name, P, n).ravel()
 
 
 # --- Imu ----------------------------------------------------------------------------------------
@@ -245,8 +219,8 @@ def imu_from_msg(msg: Imu, frames: Collection[str] | None = None) -> ImuSample:
         InputError: ``header.frame_id`` not in ``frames``.
     """
     frame = check_frame("imu header.frame_id", msg.header.frame_id, frames)
-    accel = _finite("imu linear_acceleration", _vec(msg.linear_acceleration))
-    gyro = _finite("imu angular_velocity", _vec(msg.angular_velocity))
+    accel = check_array("imu linear_acceleration", _vec(msg.linear_acceleration))
+    gyro = check_array("imu angular_velocity", _vec(msg.angular_velocity))
     return ImuSample(time_to_sec(msg.header.stamp), accel, gyro, frame)
 
 
@@ -270,8 +244,8 @@ def imu_to_msg(
         gyro_cov: Gyroscope noise covariance [(rad/s)^2], (3, 3); None = unknown (zeros).
     """
     msg = Imu(header=_header(t, frame_id))
-    msg.linear_acceleration = _vector3(_finite("accel", accel, (3,)))
-    msg.angular_velocity = _vector3(_finite("gyro", gyro, (3,)))
+    msg.linear_acceleration = _vector3(check_array("accel", accel, (3,)))
+    msg.angular_velocity = _vector3(check_array("gyro", gyro, (3,)))
     msg.linear_acceleration_covariance = _cov_field("accel_cov", accel_cov, 3)
     msg.angular_velocity_covariance = _cov_field("gyro_cov", gyro_cov, 3)
     cov = np.zeros(9)
@@ -298,12 +272,12 @@ def biases_from_msg(
         NonFiniteError, CovarianceError, InputError: bad values, covariances or frame.
     """
     sample = imu_from_msg(msg, frames)
-    P_bf = check_covariance(
+    P_bf = message_covariance(
         "bias linear_acceleration_covariance",
         np.reshape(msg.linear_acceleration_covariance, (3, 3)),
         3,
     )
-    P_bw = check_covariance(
+    P_bw = message_covariance(
         "bias angular_velocity_covariance", np.reshape(msg.angular_velocity_covariance, (3, 3)), 3
     )
     return sample.t, sample.accel, sample.gyro, P_bf, P_bw
@@ -364,8 +338,8 @@ def odometry_to_msg(
     msg = Odometry(header=_header(t, frame_id), child_frame_id=child_frame_id)
     msg.pose.pose = _pose(p, R)
     msg.pose.covariance = _cov_field("odometry pose covariance", P_pose, 6)
-    msg.twist.twist.linear = _vector3(_finite("velocity", v, (3,)))
-    msg.twist.twist.angular = _vector3(_finite("angular velocity", omega, (3,)))
+    msg.twist.twist.linear = _vector3(check_array("velocity", v, (3,)))
+    msg.twist.twist.angular = _vector3(check_array("angular velocity", omega, (3,)))
     msg.twist.covariance = _cov_field("odometry twist covariance", P_twist, 6)
     return msg
 
@@ -379,14 +353,14 @@ def odometry_from_msg(msg: Odometry, frames: Collection[str] | None = None) -> O
         CovarianceError: A covariance is not symmetric PSD.
     """
     frame = check_frame("odometry header.frame_id", msg.header.frame_id, frames)
-    p = _finite("odometry position", _vec(msg.pose.pose.position))
+    p = check_array("odometry position", _vec(msg.pose.pose.position))
     R = _quat_to_R("odometry orientation", msg.pose.pose.orientation)
-    v = _finite("odometry linear velocity", _vec(msg.twist.twist.linear))
-    w = _finite("odometry angular velocity", _vec(msg.twist.twist.angular))
-    P_pose = check_covariance(
+    v = check_array("odometry linear velocity", _vec(msg.twist.twist.linear))
+    w = check_array("odometry angular velocity", _vec(msg.twist.twist.angular))
+    P_pose = message_covariance(
         "odometry pose covariance", np.reshape(msg.pose.covariance, (6, 6)), 6
     )
-    P_twist = check_covariance(
+    P_twist = message_covariance(
         "odometry twist covariance", np.reshape(msg.twist.covariance, (6, 6)), 6
     )
     return OdometryEstimate(
@@ -441,9 +415,9 @@ def pose_from_msg(
             covariance must also be positive definite (a zero covariance cannot weight an update).
     """
     frame = check_frame("pose header.frame_id", msg.header.frame_id, frames)
-    p = _finite("pose position", _vec(msg.pose.pose.position))
+    p = check_array("pose position", _vec(msg.pose.pose.position))
     R = _quat_to_R("pose orientation", msg.pose.pose.orientation)
-    P = check_covariance("pose covariance", np.reshape(msg.pose.covariance, (6, 6)), 6)
+    P = message_covariance("pose covariance", np.reshape(msg.pose.covariance, (6, 6)), 6)
     if float(np.linalg.eigvalsh(P)[0]) <= 0.0:
         raise CovarianceError(
             "pose covariance is singular: a measurement needs a positive definite covariance"
@@ -532,10 +506,10 @@ def joint_state_to_msg(
     t: float, names: Sequence[str], q: ArrayLike, qd: ArrayLike | None = None
 ) -> JointState:
     """Joint positions [rad] (and velocities [rad/s]) -> sensor_msgs/JointState."""
-    q = _finite("joint positions", q, (len(names),))
+    q = check_array("joint positions", q, (len(names),))
     msg = JointState(header=_header(t, ""), name=list(names), position=q.tolist())
     if qd is not None:
-        msg.velocity = _finite("joint velocities", qd, (len(names),)).tolist()
+        msg.velocity = check_array("joint velocities", qd, (len(names),)).tolist()
     return msg
 
 
@@ -555,14 +529,14 @@ def joint_state_from_msg(msg: JointState, names: Sequence[str]) -> JointStateSam
             f"joint_states has {len(msg.name)} names but {len(msg.position)} positions"
         )
     order = [index[n] for n in names]
-    q = _finite("joint_states position", np.asarray(msg.position, dtype=np.float64)[order])
+    q = check_array("joint_states position", np.asarray(msg.position, dtype=np.float64)[order])
     qd = None
     if len(msg.velocity) > 0:
         if len(msg.velocity) != len(msg.name):
             raise InputError(
                 f"joint_states has {len(msg.name)} names but {len(msg.velocity)} velocities"
             )
-        qd = _finite("joint_states velocity", np.asarray(msg.velocity, dtype=np.float64)[order])
+        qd = check_array("joint_states velocity", np.asarray(msg.velocity, dtype=np.float64)[order])
     return JointStateSample(time_to_sec(msg.header.stamp), q, qd)
 
 
@@ -592,15 +566,15 @@ def joint_trajectory_to_msg(
     Raises:
         InputError, NonFiniteError, TimestampError: bad shapes, NaN, non-increasing times.
     """
-    t = _finite("time_from_start", t_from_start)
+    t = check_array("time_from_start", t_from_start)
     n, j = t.shape[0] if t.ndim == 1 else -1, len(names)
     if t.ndim != 1 or n == 0:
         raise InputError(f"time_from_start must be a non-empty 1-D array, got shape {t.shape}")
     if t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
         raise TimestampError("time_from_start must be >= 0 and strictly increasing")
-    Q = _finite("positions", q, (n, j))
-    Qd = _finite("velocities", qd, (n, j))
-    Qdd = _finite("accelerations", qdd, (n, j))
+    Q = check_array("positions", q, (n, j))
+    Qd = check_array("velocities", qd, (n, j))
+    Qdd = check_array("accelerations", qdd, (n, j))
     msg = JointTrajectory(header=_header(stamp, ""), joint_names=list(names))
     msg.points = [
         JointTrajectoryPoint(
@@ -637,7 +611,7 @@ def joint_trajectory_from_msg(msg: JointTrajectory) -> tuple[list[str], Array, A
             return np.zeros((len(rows), j))
         if any(len(r) != j for r in rows):
             raise InputError(f"joint trajectory {attr} must have {j} values in every point")
-        return _finite(f"joint trajectory {attr}", rows)
+        return check_array(f"joint trajectory {attr}", rows)
 
     return names, t, field("positions"), field("velocities"), field("accelerations")
 
@@ -645,9 +619,9 @@ def joint_trajectory_from_msg(msg: JointTrajectory) -> tuple[list[str], Array, A
 # --- Path ---------------------------------------------------------------------------------------
 def path_to_msg(t: ArrayLike, p: ArrayLike, R: ArrayLike, frame_id: str) -> Path:
     """Poses ``p (N,3)``, ``R (N,3,3)`` at times ``t (N,)`` [s] -> nav_msgs/Path."""
-    t = _finite("path times", t)
+    t = check_array("path times", t)
     n = t.shape[0]
-    P = _finite("path positions", p, (n, 3))
+    P = check_array("path positions", p, (n, 3))
     Rs = np.asarray(R, dtype=np.float64).reshape(n, 3, 3)
     q = so3.quaternion_from_matrix(so3.check_rotation(Rs, "path orientations"))
     msg = Path(header=_header(float(t[0]) if n else 0.0, frame_id))
@@ -669,7 +643,7 @@ def path_to_msg(t: ArrayLike, p: ArrayLike, R: ArrayLike, frame_id: str) -> Path
 def path_from_msg(msg: Path) -> tuple[Array, Array, Array]:
     """nav_msgs/Path -> ``(t (N,) [s], p (N,3) [m], R (N,3,3))``."""
     t = np.array([time_to_sec(ps.header.stamp) for ps in msg.poses], dtype=np.float64)
-    p = _finite(
+    p = check_array(
         "path positions", np.array([_vec(ps.pose.position) for ps in msg.poses]).reshape(-1, 3)
     )
     o = msg.poses
@@ -689,7 +663,7 @@ _DTYPES = {PointField.FLOAT32: "f4", PointField.FLOAT64: "f8"}
 
 def points_to_cloud(points: ArrayLike, frame_id: str, t: float = 0.0) -> PointCloud2:
     """Points ``(N, 3)`` [m] -> sensor_msgs/PointCloud2 with float32 fields x, y, z (dense)."""
-    pts = _finite("points", points)
+    pts = check_array("points", points)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise InputError(f"points must have shape (N, 3), got {pts.shape}")
     data = pts.astype("<f4").tobytes()
@@ -779,8 +753,8 @@ def camera_info_from_msg(
         NonFiniteError: NaN in K or D.
     """
     frame = check_frame("camera_info header.frame_id", msg.header.frame_id, frames)
-    K = _finite("camera_info K", np.reshape(msg.k, (3, 3)))
-    D = _finite("camera_info D", np.asarray(msg.d, dtype=np.float64))
+    K = check_array("camera_info K", np.reshape(msg.k, (3, 3)))
+    D = check_array("camera_info D", np.asarray(msg.d, dtype=np.float64))
     if msg.width == 0 or msg.height == 0:
         raise InputError(f"camera_info image size {msg.width}x{msg.height} must be positive")
     if K[0, 0] <= 0.0 or K[1, 1] <= 0.0 or K[2, 2] != 1.0:
@@ -792,7 +766,7 @@ def camera_info_from_msg(
 
 def camera_info_to_msg(cam: CameraIntrinsics, t: float = 0.0) -> CameraInfo:
     """:class:`CameraIntrinsics` -> sensor_msgs/CameraInfo (R = I, P = [K | 0])."""
-    K = _finite("K", cam.K, (3, 3))
+    K = check_array("K", cam.K, (3, 3))
     P = np.zeros((3, 4))
     P[:, :3] = K
     return CameraInfo(
@@ -800,7 +774,7 @@ def camera_info_to_msg(cam: CameraIntrinsics, t: float = 0.0) -> CameraInfo:
         width=cam.width,
         height=cam.height,
         distortion_model=cam.distortion_model,
-        d=_finite("D", cam.D).tolist(),
+        d=check_array("D", cam.D).tolist(),
         k=K.ravel(),
         r=np.eye(3).ravel(),
         p=P.ravel(),
@@ -810,7 +784,7 @@ def camera_info_to_msg(cam: CameraIntrinsics, t: float = 0.0) -> CameraInfo:
 # --- full covariance ----------------------------------------------------------------------------
 def covariance_to_msg(P: ArrayLike, n: int = 21) -> Float64MultiArray:
     """Covariance ``(n, n)`` -> std_msgs/Float64MultiArray, row-major, dims ``rows``, ``cols``."""
-    P = check_covariance("covariance", P, n)
+    P = message_covariance("covariance", P, n)
     msg = Float64MultiArray()
     msg.layout.dim = [
         MultiArrayDimension(label="rows", size=n, stride=n * n),
@@ -837,7 +811,7 @@ def covariance_from_msg(msg: Float64MultiArray, n: int = 21) -> Array:
     off = msg.layout.data_offset
     if data.size != off + n * n:
         raise InputError(f"covariance has {data.size} values after offset {off}, expected {n * n}")
-    return check_covariance("covariance", data[off:].reshape(n, n), n)
+    return message_covariance("covariance", data[off:].reshape(n, n), n)
 
 
 # --- Planner tree markers (added by the planner_node work, issue 6) -------------------------------
@@ -857,13 +831,13 @@ def tree_to_markers(
         Marker ``tree`` (id 0, LINE_LIST, one segment per edge, grey) and marker ``branch`` (id 1,
         LINE_STRIP, green), both with ``action = ADD``.
     """
-    P = _finite("tree positions", p)
+    P = check_array("tree positions", p)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"tree positions must have shape (n, 3), got {P.shape}")
     par = np.asarray(parent, dtype=np.int64).reshape(-1)
     if par.shape != (P.shape[0],) or np.any(par >= P.shape[0]):
         raise InputError(f"tree parents must be {P.shape[0]} indices < {P.shape[0]}")
-    B = _finite("branch positions", branch).reshape(-1, 3)
+    B = check_array("branch positions", branch).reshape(-1, 3)
     child = np.flatnonzero(par >= 0)
     ends = np.stack([P[par[child]], P[child]], axis=1).reshape(-1, 3)
 

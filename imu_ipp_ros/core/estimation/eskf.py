@@ -26,10 +26,9 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .. import so3
-from ..checks import Array
+from ..checks import Array, check_covariance
 from ..errors import (
     ConfigError,
-    CovarianceError,
     EstimationError,
     InputError,
     NonFiniteError,
@@ -230,35 +229,6 @@ def noise_jacobian(blocks: TransitionBlocks) -> Array:
     return G
 
 
-def check_covariance(P: ArrayLike, name: str = "P", tol: float = 1e-9) -> Array:
-    """Return ``P`` (21, 21) as float64 after checking it is finite, symmetric and positive definite.
-
-    Raises:
-        CovarianceError: naming the defect (shape, NaN, asymmetry, a non-positive eigenvalue).
-    """
-    M = np.array(P, dtype=np.float64)
-    if M.shape != (STATE_DIM, STATE_DIM):
-        raise CovarianceError(f"{name} must have shape (21, 21), got {M.shape}")
-    if not np.all(np.isfinite(M)):
-        i, j = np.argwhere(~np.isfinite(M))[0]
-        raise CovarianceError(f"{name}[{i}, {j}] = {M[i, j]} (expected finite)")
-    scale = max(float(np.abs(M).max()), np.finfo(float).tiny)
-    asym = float(np.abs(M - M.T).max()) / scale
-    if asym > tol:
-        raise CovarianceError(
-            f"{name} is not symmetric: max |P - Pᵀ| / max |P| = {asym:.3g} (expected <= {tol:g})"
-        )
-    M = 0.5 * (M + M.T)
-    try:
-        np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        eig = float(np.linalg.eigvalsh(M).min())
-        raise CovarianceError(
-            f"{name} is not positive definite: smallest eigenvalue {eig:.3g} (expected > 0)"
-        ) from None
-    return M
-
-
 def _finite_vector(x: ArrayLike, name: str) -> Array:
     arr = np.asarray(x, dtype=np.float64)
     if arr.shape != (3,):
@@ -294,7 +264,7 @@ class ESKF:
         self.config = EskfConfig() if config is None else config
         self.noise = noise
         self._state = state
-        self._P = check_covariance(P, "P", self.config.symmetry_tol)
+        self._P = check_covariance("P", P, STATE_DIM, rtol=self.config.symmetry_tol)
         self._last: tuple[Array, Array] | None = None
         if imu0 is not None:
             self._last = (_finite_vector(imu0[0], "accel"), _finite_vector(imu0[1], "gyro"))

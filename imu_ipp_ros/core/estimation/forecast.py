@@ -37,10 +37,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
-from ..checks import Array
+from ..checks import Array, check_covariance
 from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
-from .eskf import check_covariance, noise_covariance, transition_blocks
+from .eskf import noise_covariance, transition_blocks
 from .imu import ImuNoise
 from .sensors import STATE_DIM, LandmarkSensor, Sensor
 
@@ -291,11 +291,11 @@ class _Nominal:
 
 
 def _checked(P0: Array, index: IntArray) -> Array:
-    """:func:`eskf.check_covariance` of a batch ``P0`` (b, 21, 21) at once (finite, symmetric to
+    """:func:`~imu_ipp_ros.core.checks.check_covariance` of a batch ``P0`` (b, 21, 21) at once (finite, symmetric to
     1e-9 relative, one batched Cholesky), symmetrized; ``index[i]`` names ``P0[i]`` in errors.
 
     Raises:
-        CovarianceError: as :func:`eskf.check_covariance` for the first defective matrix.
+        CovarianceError: as :func:`~imu_ipp_ros.core.checks.check_covariance` for the first defective matrix.
     """
     Pt = np.swapaxes(P0, 1, 2)
     with np.errstate(invalid="ignore"):
@@ -309,7 +309,9 @@ def _checked(P0: Array, index: IntArray) -> Array:
         except np.linalg.LinAlgError:
             pass
     # Some matrix is defective: the per-matrix check names it (first in batch order).
-    return np.stack([check_covariance(M, f"P0[{i}]") for M, i in zip(P0, index, strict=True)])
+    return np.stack(
+        [check_covariance(f"P0[{i}]", M, STATE_DIM) for M, i in zip(P0, index, strict=True)]
+    )
 
 
 def _cholesky_left_solve(S: Array, V: Array) -> Array:

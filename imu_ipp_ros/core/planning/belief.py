@@ -23,8 +23,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..checks import Array
-from ..errors import PlanningError, TrajectoryError
+from ..checks import Array, check_covariance
+from ..errors import InputError, PlanningError, TrajectoryError
+from ..estimation.sensors import STATE_DIM
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .cost import CostConfig, bias_trace, edge_cost, position_trace
 from .validity import EdgeValidator, EdgeVerdict
@@ -102,29 +103,17 @@ class EdgeModel(Protocol):
         ...
 
 
-def check_covariance(P: ArrayLike, name: str = "start covariance") -> Array:
+def check_belief_covariance(P: ArrayLike, name: str = "start covariance") -> Array:
     """``P`` as a read-only symmetric positive definite (21, 21) float64 matrix.
 
     Raises:
         PlanningError: when ``P`` has the wrong shape, holds NaN/inf, is not symmetric or is not
-            positive definite (the message gives the smallest eigenvalue).
+            positive definite (the message is :func:`~imu_ipp_ros.core.checks.check_covariance`'s).
     """
-    arr = np.array(P, dtype=np.float64)
-    if arr.shape != (21, 21):
-        raise PlanningError(f"{name} must have shape (21, 21), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise PlanningError(f"{name} holds {int(np.sum(~np.isfinite(arr)))} NaN/inf entries")
-    asym = float(np.max(np.abs(arr - arr.T)))
-    if asym > 1e-9 * max(1.0, float(np.max(np.abs(arr)))):
-        raise PlanningError(f"{name} is not symmetric: max |P - Pᵀ| = {asym:.3g}")
-    arr = 0.5 * (arr + arr.T)
     try:
-        np.linalg.cholesky(arr)
-    except np.linalg.LinAlgError:
-        lam = float(np.linalg.eigvalsh(arr)[0])
-        raise PlanningError(
-            f"{name} is not positive definite: smallest eigenvalue {lam:.3g}"
-        ) from None
+        arr = check_covariance(name, P, STATE_DIM)
+    except InputError as err:
+        raise PlanningError(str(err)) from err
     arr.setflags(write=False)
     return arr
 

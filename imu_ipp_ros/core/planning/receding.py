@@ -38,7 +38,7 @@ from ..arm.joint_motion import JointMotion, KinematicArm, check_motion, imu_moti
 from ..checks import Array
 from ..errors import ConfigError, InputError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
-from .belief import NodeData, check_covariance
+from .belief import NodeData, check_belief_covariance
 from .rrt_star import PlanResult
 
 __all__ = [
@@ -206,14 +206,16 @@ class RecedingPlanner:
         Raises:
             PlanningError: a non-finite, asymmetric or indefinite covariance.
         """
-        P = np.array(check_covariance(P_est, "estimate covariance"))
+        P = np.array(check_belief_covariance(P_est, "estimate covariance"))
         if self.executing(now):
             assert self.committed is not None
             q0 = self.committed.q[-1].copy()
             t0 = self.committed.t_end
             rest = self._remainder(max(t_est, self.committed.t_start), t0)
             if rest is not None and self.propagate is not None:
-                P = np.array(check_covariance(self.propagate(P, rest), "forecast covariance"))
+                P = np.array(
+                    check_belief_covariance(self.propagate(P, rest), "forecast covariance")
+                )
             idle = False
         else:
             q0 = np.array(q_now, dtype=np.float64)

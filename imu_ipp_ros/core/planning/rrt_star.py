@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from ..checks import Array
 from ..errors import ConfigError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
-from .belief import Edge, EdgeModel, NodeData, check_covariance, initial_traces
+from .belief import Edge, EdgeModel, NodeData, check_belief_covariance, initial_traces
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, pose_distance, steer
 from .validity import EdgeVerdict
 
@@ -248,7 +248,7 @@ def check_start(start: NodeData, bounds: PoseBounds) -> NodeData:
         )
     if start.P is None:
         return start
-    return NodeData(start.state, check_covariance(start.P), start.q)
+    return NodeData(start.state, check_belief_covariance(start.P), start.q)
 
 
 class _Tree:

@@ -12,6 +12,7 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import (
     ConfigError,
     CovarianceError,
+    InputError,
     NonFiniteError,
     RotationError,
     TimestampError,
@@ -215,9 +216,9 @@ def test_bad_covariances_rotations_and_config_are_rejected_by_message() -> None:
         _filter(neg)
     nan = P.copy()
     nan[2, 2] = np.nan
-    with pytest.raises(CovarianceError, match=r"P\[2, 2\] = nan"):
+    with pytest.raises(NonFiniteError, match=r"P\[2, 2\] = nan"):
         _filter(nan)
-    with pytest.raises(CovarianceError, match=r"P must have shape \(21, 21\), got \(15, 15\)"):
+    with pytest.raises(InputError, match=r"P must have shape \(21, 21\), got \(15, 15\)"):
         _filter(np.eye(15))
     with pytest.raises(RotationError, match="R is not a rotation"):
         NominalState(np.zeros(3), np.zeros(3), np.diag([1.0, 1.0, 1.1]))

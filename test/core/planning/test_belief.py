@@ -132,7 +132,7 @@ def test_a_validator_that_rejects_everything_raises_with_counts_before_more_work
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({(3, 3): np.nan}, "start covariance holds 1 NaN/inf entries"),
+        ({(3, 3): np.nan}, r"start covariance contains NaN or inf \(1 entries\)"),
         ({(9, 9): -1.0}, "start covariance is not positive definite: smallest eigenvalue -1"),
         ({(0, 1): 1e-3}, "start covariance is not symmetric"),
     ],

@@ -111,7 +111,7 @@ def test_greedy_refuses_a_bad_start_and_bad_config() -> None:
     """A NaN start covariance and out-of-range parameters raise named errors."""
     P = SCENARIO.prior.covariance()
     P[0, 0] = np.nan
-    with pytest.raises(PlanningError, match="start covariance holds 1 NaN/inf"):
+    with pytest.raises(PlanningError, match=r"start covariance contains NaN or inf \(1 entries\)"):
         plan_greedy(
             NodeData(SCENARIO.start_node().state, P),
             model(),
