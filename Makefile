@@ -12,7 +12,10 @@ $(STAMP): requirements.txt setup.py package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements.txt
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	# compat mode: a plain .pth to the source tree (setuptools' meta-path finder warns about
+	# same-named folders at every install, and finds nothing more for this flat layout)
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation \
+		--config-settings editable_mode=compat -e .
 	@touch $(STAMP)
 
 demo: $(STAMP)
