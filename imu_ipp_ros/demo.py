@@ -32,6 +32,7 @@ import numpy as np
 from .core import so3
 from .core.checks import Array
 from .core.errors import ConfigError
+from .core.estimation.state import ACCEL_BIAS, BIAS, GYRO_BIAS, POSITION, STATE_DIM
 from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
 
 __all__ = ["DemoResult", "run_demo"]
@@ -311,7 +312,7 @@ def read_series(mcap: Path) -> dict[str, Array]:
             t = m.log_time_ns * 1e-9
             msg = decode(m)
             if m.topic == COVARIANCE_TOPIC:
-                cov.append((t, np.diag(np.asarray(msg.data).reshape(21, 21))))
+                cov.append((t, np.diag(np.asarray(msg.data).reshape(STATE_DIM, STATE_DIM))))
             elif m.topic == TRAJECTORY_TOPIC:
                 seg.append(t)
             else:
@@ -319,14 +320,14 @@ def read_series(mcap: Path) -> dict[str, Array]:
                 (truth if m.topic == TRUTH_TOPIC else est).append(
                     (t, np.array([pos.x, pos.y, pos.z]))
                 )
-    d = np.array([c for _, c in cov]).reshape(-1, 21)
+    d = np.array([c for _, c in cov]).reshape(-1, STATE_DIM)
     return {
         "t_cov": np.array([t for t, _ in cov]),
-        "accel_bias_std": np.sqrt(d[:, 9:12]),
-        "gyro_bias_std": np.sqrt(d[:, 12:15]),
-        "position_std": np.sqrt(d[:, 0:3]),
-        "bias_trace": d[:, 9:15].sum(axis=1),
-        "position_var": d[:, 0:3].sum(axis=1),
+        "accel_bias_std": np.sqrt(d[:, ACCEL_BIAS]),
+        "gyro_bias_std": np.sqrt(d[:, GYRO_BIAS]),
+        "position_std": np.sqrt(d[:, POSITION]),
+        "bias_trace": d[:, BIAS].sum(axis=1),
+        "position_var": d[:, POSITION].sum(axis=1),
         "t_truth": np.array([t for t, _ in truth]),
         "p_truth": np.array([p for _, p in truth]).reshape(-1, 3),
         "t_est": np.array([t for t, _ in est]),

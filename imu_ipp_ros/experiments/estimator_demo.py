@@ -20,6 +20,16 @@ from ..core.errors import ConfigError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise, simulate_imu
 from ..core.estimation.sensors import RangeSensor
+from ..core.estimation.state import (
+    ACCEL_BIAS,
+    ATTITUDE,
+    EXTRINSIC_POSITION,
+    EXTRINSIC_ROTATION,
+    GYRO_BIAS,
+    POSITION,
+    STATE_DIM,
+    VELOCITY,
+)
 from ..core.trajectories.trajectory import Trajectory
 
 __all__ = ["excited_trajectory", "run_estimator_demo"]
@@ -72,23 +82,23 @@ def run_estimator_demo(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     traj = excited_trajectory(float(args.duration))
     noise = ImuNoise()
-    e0 = P0_STD * rng.standard_normal(21)
-    imu = simulate_imu(traj, noise, rng, accel_bias0=e0[9:12], gyro_bias0=e0[12:15])
+    e0 = P0_STD * rng.standard_normal(STATE_DIM)
+    imu = simulate_imu(traj, noise, rng, accel_bias0=e0[ACCEL_BIAS], gyro_bias0=e0[GYRO_BIAS])
     sensor = RangeSensor(LANDMARKS, noise_std=0.02, max_range=10.0)
     R_IS = np.eye(3)
     state = NominalState(
-        r=traj.p[0] - e0[0:3],
-        v=traj.v[0] - e0[3:6],
-        R=traj.R[0] @ so3.exp(-e0[6:9]),
-        c=EXTRINSIC_C - e0[15:18],
-        R_IS=R_IS @ so3.exp(-e0[18:21]),
+        r=traj.p[0] - e0[POSITION],
+        v=traj.v[0] - e0[VELOCITY],
+        R=traj.R[0] @ so3.exp(-e0[ATTITUDE]),
+        c=EXTRINSIC_C - e0[EXTRINSIC_POSITION],
+        R_IS=R_IS @ so3.exp(-e0[EXTRINSIC_ROTATION]),
     )
     kf = ESKF(state, np.diag(P0_STD**2), noise, imu0=(imu.accel[0], imu.gyro[0]), t0=imu.t[0])
     n = len(imu)
-    std = np.empty((n, 21))
+    std = np.empty((n, STATE_DIM))
     err = np.empty((n, 4))  # |position|, |velocity|, |accel bias|, |gyro bias| errors
     std[0] = P0_STD
-    err[0] = [np.linalg.norm(e0[i : i + 3]) for i in (0, 3, 9, 12)]
+    err[0] = [np.linalg.norm(e0[b]) for b in (POSITION, VELOCITY, ACCEL_BIAS, GYRO_BIAS)]
     for k in range(1, n):
         kf.predict_to(imu.t[k], imu.accel[k], imu.gyro[k])
         if k % RANGE_EVERY == 0:
@@ -116,9 +126,9 @@ def _plot(t: Array, std: Array, err: Array, path: Path) -> None:
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     panels = [
-        (axes[0], slice(9, 12), 2, "accel bias [m/s²]"),
-        (axes[1], slice(12, 15), 3, "gyro bias [rad/s]"),
-        (axes[2], slice(0, 3), 0, "position [m]"),
+        (axes[0], ACCEL_BIAS, 2, "accel bias [m/s²]"),
+        (axes[1], GYRO_BIAS, 3, "gyro bias [rad/s]"),
+        (axes[2], POSITION, 0, "position [m]"),
     ]
     for ax, block, e, label in panels:
         for axis, name in enumerate("xyz"):
@@ -141,9 +151,9 @@ def _summary(std: Array, err: Array, n: int, elapsed: float, figure: Path) -> No
     print(f"estimator demo: {n} IMU samples at {IMU_RATE_HZ:g} Hz in {elapsed:.1f} s")
     print(f"{'':22}{'start':>12}{'end':>12}{'end |error|':>14}")
     for name, sl, e in [
-        ("position σ [m]", slice(0, 3), 0),
-        ("accel bias σ [m/s²]", slice(9, 12), 2),
-        ("gyro bias σ [rad/s]", slice(12, 15), 3),
+        ("position σ [m]", POSITION, 0),
+        ("accel bias σ [m/s²]", ACCEL_BIAS, 2),
+        ("gyro bias σ [rad/s]", GYRO_BIAS, 3),
     ]:
         print(f"{name:22}{block(0, sl):>12.3g}{block(n - 1, sl):>12.3g}{err[-1, e]:>14.3g}")
     print(f"figure: {figure}")

@@ -35,6 +35,7 @@ from ..core.errors import ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.sensors import Measurement, RangeSensor
+from ..core.estimation.state import ATTITUDE, POSITION, VELOCITY
 from ..core.trajectories.connectors import BoundaryConnector, ConnectorConfig
 from ..core.trajectories.gp import GPConfig, GPConnector
 from ..core.trajectories.trajectory import KinematicState, Trajectory
@@ -223,9 +224,9 @@ class RunSimulator:
         self.range_updates = 0
         e = noise.init_error
         state = NominalState(
-            r=start.p + e[0:3],
-            v=start.v + e[3:6],
-            R=start.R @ so3.exp(e[6:9]),
+            r=start.p + e[POSITION],
+            v=start.v + e[VELOCITY],
+            R=start.R @ so3.exp(e[ATTITUDE]),
             c=self.lever_arm,
         )
         accel0, gyro0 = self._imu(np.array([0]), start.R[None], start.a[None], start.omega[None])

@@ -31,7 +31,18 @@ from ..core.checks import Array
 from ..core.errors import ConfigError, CovarianceError, InputError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.imu import ImuNoise
-from ..core.estimation.sensors import STATE_DIM, Measurement
+from ..core.estimation.sensors import Measurement
+from ..core.estimation.state import (
+    ACCEL_BIAS,
+    ATTITUDE,
+    BIAS,
+    EXTRINSIC_POSITION,
+    EXTRINSIC_ROTATION,
+    GYRO_BIAS,
+    POSITION,
+    STATE_DIM,
+    VELOCITY,
+)
 from .conversions import OdometryEstimate, message_covariance
 
 __all__ = [
@@ -43,8 +54,6 @@ __all__ = [
     "assemble_rovio",
     "full_covariance",
 ]
-
-R_, V_, TH_, BF_, BW_, C_, Z_ = (slice(3 * i, 3 * i + 3) for i in range(7))
 
 
 @dataclass(frozen=True)
@@ -107,7 +116,7 @@ def _positive_definite(P: Array) -> Array:
 def _odometry_blocks(odom: OdometryEstimate, prior: BeliefPrior) -> Array:
     P = np.zeros((STATE_DIM, STATE_DIM))
     pose = odom.P_pose
-    P[R_, R_], P[R_, TH_], P[TH_, R_], P[TH_, TH_] = (
+    P[POSITION, POSITION], P[POSITION, ATTITUDE], P[ATTITUDE, POSITION], P[ATTITUDE, ATTITUDE] = (
         pose[:3, :3],
         pose[:3, 3:],
         pose[3:, :3],
@@ -115,11 +124,11 @@ def _odometry_blocks(odom: OdometryEstimate, prior: BeliefPrior) -> Array:
     )
     lin = odom.P_twist[:3, :3]
     if not np.any(lin):
-        P[V_, V_] = np.eye(3) * prior.velocity_std**2
+        P[VELOCITY, VELOCITY] = np.eye(3) * prior.velocity_std**2
     else:
-        P[V_, V_] = odom.R @ lin @ odom.R.T
-    P[C_, C_] = np.eye(3) * prior.extrinsic_position_std**2
-    P[Z_, Z_] = np.eye(3) * prior.extrinsic_rotation_std**2
+        P[VELOCITY, VELOCITY] = odom.R @ lin @ odom.R.T
+    P[EXTRINSIC_POSITION, EXTRINSIC_POSITION] = np.eye(3) * prior.extrinsic_position_std**2
+    P[EXTRINSIC_ROTATION, EXTRINSIC_ROTATION] = np.eye(3) * prior.extrinsic_rotation_std**2
     return P
 
 
@@ -138,8 +147,8 @@ def assemble_rovio(
         CovarianceError: the assembled matrix is not positive definite.
     """
     P = _odometry_blocks(odom, prior)
-    P[BF_, BF_] = message_covariance("accelerometer bias covariance", P_bf, 3)
-    P[BW_, BW_] = message_covariance("gyroscope bias covariance", P_bw, 3)
+    P[ACCEL_BIAS, ACCEL_BIAS] = message_covariance("accelerometer bias covariance", P_bf, 3)
+    P[GYRO_BIAS, GYRO_BIAS] = message_covariance("gyroscope bias covariance", P_bw, 3)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 
@@ -159,10 +168,10 @@ def assemble_openvins(
     """
     P = _odometry_blocks(odom, prior)
     if P_bias is None:
-        P[BF_, BF_] = np.eye(3) * prior.accel_bias_std**2
-        P[BW_, BW_] = np.eye(3) * prior.gyro_bias_std**2
+        P[ACCEL_BIAS, ACCEL_BIAS] = np.eye(3) * prior.accel_bias_std**2
+        P[GYRO_BIAS, GYRO_BIAS] = np.eye(3) * prior.gyro_bias_std**2
     else:
-        P[9:15, 9:15] = message_covariance("shadow filter bias covariance", P_bias, 6)
+        P[BIAS, BIAS] = message_covariance("shadow filter bias covariance", P_bias, 6)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 
@@ -241,7 +250,7 @@ class ShadowBiasFilter:
     @property
     def P_bias(self) -> Array | None:
         """The bias covariance ``(δb_f, δb_w)``, (6, 6), or ``None`` before initialisation."""
-        return None if self.filter is None else self.filter.P[9:15, 9:15]
+        return None if self.filter is None else self.filter.P[BIAS, BIAS]
 
     def add_imu(self, t: float, accel: ArrayLike, gyro: ArrayLike) -> None:
         """Predict to ``t`` [s] with one IMU reading (buffered until the filter starts)."""
@@ -256,8 +265,8 @@ class ShadowBiasFilter:
         """Start the filter at the first odometry, then update with each odometry position."""
         if self.filter is None:
             P = _odometry_blocks(odom, self.prior)
-            P[BF_, BF_] = np.eye(3) * self.prior.accel_bias_std**2
-            P[BW_, BW_] = np.eye(3) * self.prior.gyro_bias_std**2
+            P[ACCEL_BIAS, ACCEL_BIAS] = np.eye(3) * self.prior.accel_bias_std**2
+            P[GYRO_BIAS, GYRO_BIAS] = np.eye(3) * self.prior.gyro_bias_std**2
             P += np.eye(STATE_DIM) * max(self.prior.variance_floor, 1e-12)
             state = NominalState(odom.p, odom.R @ odom.v, odom.R)
             later = [s for s in self._pending if s[0] > odom.t]

@@ -49,6 +49,7 @@ from ..core.estimation.imu import ImuNoise
 from ..core.estimation.imu_sync import GyroAccelSync
 from ..core.estimation.pose_sensor import PoseSensor
 from ..core.estimation.sensors import Measurement, RangeSensor
+from ..core.estimation.state import ACCEL_BIAS, ATTITUDE, GYRO_BIAS, POSITION, VELOCITY
 from . import conversions as conv
 from .node_main import run_node
 from .params import ParamSpec, declare_config, param_field
@@ -317,10 +318,10 @@ class EstimatorNode(Node):
     def _publish(self, t: float) -> None:
         assert self.filter is not None
         s, P, cfg = self.filter.state, self.filter.P, self.config
-        idx = np.r_[0:3, 6:9]
+        idx = np.r_[POSITION, ATTITUDE]
         P_twist = np.zeros((6, 6))
-        P_twist[:3, :3] = s.R.T @ P[3:6, 3:6] @ s.R
-        P_twist[3:, 3:] = P[12:15, 12:15] + cfg.noise.gyro_noise_std**2 * np.eye(3)
+        P_twist[:3, :3] = s.R.T @ P[VELOCITY, VELOCITY] @ s.R
+        P_twist[3:, 3:] = P[GYRO_BIAS, GYRO_BIAS] + cfg.noise.gyro_noise_std**2 * np.eye(3)
         self._odom_pub.publish(
             conv.odometry_to_msg(
                 t,
@@ -335,7 +336,9 @@ class EstimatorNode(Node):
             )
         )
         self._bias_pub.publish(
-            conv.biases_to_msg(t, s.b_f, s.b_w, P[9:12, 9:12], P[12:15, 12:15], cfg.imu_frame)
+            conv.biases_to_msg(
+                t, s.b_f, s.b_w, P[ACCEL_BIAS, ACCEL_BIAS], P[GYRO_BIAS, GYRO_BIAS], cfg.imu_frame
+            )
         )
         self._cov_pub.publish(conv.covariance_to_msg(P))
 

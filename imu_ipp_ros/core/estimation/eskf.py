@@ -35,9 +35,24 @@ from ..errors import (
     TimestampError,
 )
 from .imu import ImuNoise, strapdown_translation
-from .sensors import STATE_DIM, Measurement, Sensor
-
-NOISE_DIM = 12
+from .sensors import Measurement, Sensor
+from .state import (
+    ACCEL_BIAS,
+    ACCEL_BIAS_WALK,
+    ACCEL_NOISE,
+    ATTITUDE,
+    EXTRINSIC_POSITION,
+    EXTRINSIC_ROTATION,
+    GYRO_BIAS,
+    GYRO_BIAS_WALK,
+    GYRO_NOISE,
+    IMU_STATE,
+    KINEMATICS,
+    NOISE_DIM,
+    POSITION,
+    STATE_DIM,
+    VELOCITY,
+)
 
 
 @dataclass(frozen=True)
@@ -189,16 +204,18 @@ def transition_blocks(
     top = np.empty((*dt.shape, 9, 15))
     top[...] = _TOP_CONSTANT  # identities and zeros; then the dt diagonal of F[r, v]
     for i in range(3):
-        top[..., i, 3 + i] = dt
+        top[..., POSITION.start + i, VELOCITY.start + i] = dt
     d2 = d1 * d1
-    np.matmul(R, so3.skew((2.0 * f0 + g) * (-d * d / 6.0)), out=top[..., 0:3, 6:9])
-    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., 0:3, 9:12])
-    np.multiply(C, d2 * d1 / 6.0, out=top[..., 0:3, 12:15])
-    np.matmul(R, so3.skew((f0 + g) * (-0.5 * d)), out=top[..., 3:6, 6:9])
-    np.multiply(R + R1, -0.5 * d1, out=top[..., 3:6, 9:12])
-    np.multiply(C, 0.5 * d2, out=top[..., 3:6, 12:15])
-    top[..., 6:9, 6:9] = np.swapaxes(Phi, -1, -2)
-    np.multiply(J, -d1, out=top[..., 6:9, 12:15])
+    # top's rows are KINEMATICS and its columns IMU_STATE, both starting at 0: state slices index it.
+    r, v, th, bf, bw = POSITION, VELOCITY, ATTITUDE, ACCEL_BIAS, GYRO_BIAS
+    np.matmul(R, so3.skew((2.0 * f0 + g) * (-d * d / 6.0)), out=top[..., r, th])
+    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., r, bf])
+    np.multiply(C, d2 * d1 / 6.0, out=top[..., r, bw])
+    np.matmul(R, so3.skew((f0 + g) * (-0.5 * d)), out=top[..., v, th])
+    np.multiply(R + R1, -0.5 * d1, out=top[..., v, bf])
+    np.multiply(C, 0.5 * d2, out=top[..., v, bw])
+    top[..., th, th] = np.swapaxes(Phi, -1, -2)
+    np.multiply(J, -d1, out=top[..., th, bw])
     return TransitionBlocks(top, R1)
 
 
@@ -214,7 +231,7 @@ def transition_matrix(blocks: TransitionBlocks) -> Array:
     """Dense ``F``, (..., 21, 21), from its blocks."""
     shape = blocks.top.shape[:-2]
     F = np.broadcast_to(np.eye(STATE_DIM), (*shape, STATE_DIM, STATE_DIM)).copy()
-    F[..., 0:9, 0:15] = blocks.top
+    F[..., KINEMATICS, IMU_STATE] = blocks.top
     return F
 
 
@@ -222,10 +239,10 @@ def noise_jacobian(blocks: TransitionBlocks) -> Array:
     """Dense ``G``, (..., 21, 12): columns η_f, η_ω, Δb_f, Δb_ω."""
     shape = blocks.top.shape[:-2]
     G = np.zeros((*shape, STATE_DIM, NOISE_DIM))
-    G[..., 0:9, 0:3] = blocks.top[..., :, 9:12]
-    G[..., 0:9, 3:6] = blocks.top[..., :, 12:15]
-    G[..., 9:12, 6:9] = np.eye(3)
-    G[..., 12:15, 9:12] = np.eye(3)
+    G[..., KINEMATICS, ACCEL_NOISE] = blocks.top[..., :, ACCEL_BIAS]
+    G[..., KINEMATICS, GYRO_NOISE] = blocks.top[..., :, GYRO_BIAS]
+    G[..., ACCEL_BIAS, ACCEL_BIAS_WALK] = np.eye(3)
+    G[..., GYRO_BIAS, GYRO_BIAS_WALK] = np.eye(3)
     return G
 
 
@@ -372,17 +389,17 @@ class ESKF:
         s = self._state
         state = _trusted(
             s,
-            r=s.r + dx[0:3],
-            v=s.v + dx[3:6],
-            R=_orthonormalize(s.R @ so3.exp(dx[6:9])),
-            b_f=s.b_f + dx[9:12],
-            b_w=s.b_w + dx[12:15],
-            c=s.c + dx[15:18],
-            R_IS=_orthonormalize(s.R_IS @ so3.exp(dx[18:21])),
+            r=s.r + dx[POSITION],
+            v=s.v + dx[VELOCITY],
+            R=_orthonormalize(s.R @ so3.exp(dx[ATTITUDE])),
+            b_f=s.b_f + dx[ACCEL_BIAS],
+            b_w=s.b_w + dx[GYRO_BIAS],
+            c=s.c + dx[EXTRINSIC_POSITION],
+            R_IS=_orthonormalize(s.R_IS @ so3.exp(dx[EXTRINSIC_ROTATION])),
         )
         G = np.eye(STATE_DIM)
-        G[6:9, 6:9] -= 0.5 * so3.skew(dx[6:9])
-        G[18:21, 18:21] -= 0.5 * so3.skew(dx[18:21])
+        G[ATTITUDE, ATTITUDE] -= 0.5 * so3.skew(dx[ATTITUDE])
+        G[EXTRINSIC_ROTATION, EXTRINSIC_ROTATION] -= 0.5 * so3.skew(dx[EXTRINSIC_ROTATION])
         self._commit(state, G @ P @ G.T)
 
     def _commit(self, state: NominalState, P: Array) -> None:

@@ -42,13 +42,13 @@ from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
 from .eskf import noise_covariance, transition_blocks
 from .imu import ImuNoise
-from .sensors import STATE_DIM, LandmarkSensor, Sensor
+from .sensors import LandmarkSensor, Sensor
+from .state import BIAS, BIAS_WALK, IMU_STATE, KINEMATICS, POSITION, STATE_DIM, WHITE_NOISE
 
 IntArray = NDArray[np.int64]
 
-_POSITION = slice(0, 3)
 _SYMMETRIZE_EVERY = 16  # steps between explicit symmetrizations of P
-_BIAS = slice(9, 15)
+_UNMOVED = slice(KINEMATICS.stop, STATE_DIM)  # rows the prediction leaves as they are
 
 
 @dataclass(frozen=True)
@@ -71,12 +71,12 @@ class ForecastResult:
     @property
     def bias_trace(self) -> Array:
         """``tr(P_b)`` over both biases at every sample, (B, N) [(m/s^2)^2 + (rad/s)^2]."""
-        return self.variances[:, :, _BIAS].sum(axis=-1)
+        return self.variances[:, :, BIAS].sum(axis=-1)
 
     @property
     def position_trace(self) -> Array:
         """``tr(P_r)`` at every sample, (B, N) [m^2]."""
-        return self.variances[:, :, _POSITION].sum(axis=-1)
+        return self.variances[:, :, POSITION].sum(axis=-1)
 
 
 class Forecaster:
@@ -151,7 +151,7 @@ class Forecaster:
         eye_m = np.eye(self._rows)
         Pflat = P.reshape(B, STATE_DIM * STATE_DIM)  # a view: diagonal = every 22nd entry
         stride = STATE_DIM + 1
-        bias_diag = slice(9 * stride, 15 * stride, stride)
+        bias_diag = slice(BIAS.start * stride, BIAS.stop * stride, stride)
         cols = self._cols
         chunk_steps = max(8, self.chunk_size // B)
         for k0 in range(0, n_max - 1, chunk_steps):
@@ -162,12 +162,12 @@ class Forecaster:
                 j = k - k0
                 Pb = P[:b]
                 # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
-                FP = pre.top[j, :b] @ Pb[:, :15, :]
-                TT = FP[:, :, :15] @ pre.top_t[j, :b]
+                FP = pre.top[j, :b] @ Pb[:, IMU_STATE, :]
+                TT = FP[:, :, IMU_STATE] @ pre.top_t[j, :b]
                 TT += pre.Q[j, :b]
-                Pb[:, :9, :9] = TT
-                Pb[:, :9, 9:] = FP[:, :, 9:]
-                Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
+                Pb[:, KINEMATICS, KINEMATICS] = TT
+                Pb[:, KINEMATICS, _UNMOVED] = FP[:, :, _UNMOVED]
+                Pb[:, _UNMOVED, KINEMATICS] = np.swapaxes(FP[:, :, _UNMOVED], 1, 2)
                 Pflat[:b, bias_diag] += pre.q_bias[j, :b]
                 if pre.W is not None and pre.WT is not None and (k + 1) % update_every == 0:
                     # Update (eq. 16) with whitened rows W: P -= Vᵀ S⁻¹ V, V = W P[c, :].
@@ -206,9 +206,9 @@ class Forecaster:
         )
         top_t = np.ascontiguousarray(np.swapaxes(blocks.top, -1, -2))
         # Rows δr, δv, δθ of G for η_f, η_ω equal the F columns δb_f, δb_ω (see TransitionBlocks).
-        GT = top_t[..., 9:15, :]
-        sigma = noise_covariance(self.noise, dt)[..., :6]
-        Q = (blocks.top[..., 9:15] * sigma[..., None, :]) @ GT
+        GT = top_t[..., BIAS, :]
+        sigma = noise_covariance(self.noise, dt)[..., WHITE_NOISE]
+        Q = (blocks.top[..., BIAS] * sigma[..., None, :]) @ GT
         W = None
         if self.sensors:
             n = b * (k1 - k0)
@@ -229,7 +229,7 @@ class Forecaster:
                 lam, vec = np.linalg.eigh(np.swapaxes(W, 1, 2) @ W)
                 W = np.sqrt(np.clip(lam, 0.0, None))[..., None] * np.swapaxes(vec, 1, 2)
             W = W.reshape(k1 - k0, b, self._rows, self._cols.size)
-        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[6:12]
+        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[BIAS_WALK]
         WT = None if W is None else np.ascontiguousarray(np.swapaxes(W, -1, -2))
         return _Chunk(blocks.top, top_t, Q, q_bias, W, WT)
 

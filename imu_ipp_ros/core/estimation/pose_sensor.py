@@ -29,7 +29,15 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3
 from ..checks import Array
 from ..errors import CovarianceError, NonFiniteError, SensorError
-from .sensors import C_SLICE, R_SLICE, STATE_DIM, THETA_SLICE, Z_SLICE, Measurement
+from .sensors import Measurement
+from .state import (
+    ATTITUDE,
+    EXTRINSIC_POSITION,
+    EXTRINSIC_ROTATION,
+    POSITION,
+    STATE_DIM,
+    indices,
+)
 
 IntArray = NDArray[np.int64]
 
@@ -51,7 +59,7 @@ class PoseSensor:
     cov: Array
     dim: int = field(default=6, init=False)
     state_columns: tuple[int, ...] = field(
-        default=(0, 1, 2, 6, 7, 8, 15, 16, 17, 18, 19, 20), init=False
+        default=indices(POSITION, ATTITUDE, EXTRINSIC_POSITION, EXTRINSIC_ROTATION), init=False
     )
     _L: Array = field(init=False, repr=False)  # lower Cholesky factor of cov
 
@@ -113,12 +121,12 @@ class PoseSensor:
         e_p = r + R @ c - self.p_m
         e_rot = so3.log(self.R_m.T @ R @ R_IS)
         Jinv = so3.right_jacobian_inv(e_rot)
-        J = np.zeros((*r.shape[:-1], 6, STATE_DIM))
-        J[..., 0:3, R_SLICE] = np.eye(3)
-        J[..., 0:3, THETA_SLICE] = -R @ so3.skew(c)
-        J[..., 0:3, C_SLICE] = R
-        J[..., 3:6, THETA_SLICE] = Jinv @ R_IS.T
-        J[..., 3:6, Z_SLICE] = Jinv
+        J = np.zeros((*r.shape[:-1], 6, STATE_DIM))  # rows: position residual, then rotation
+        J[..., 0:3, POSITION] = np.eye(3)
+        J[..., 0:3, ATTITUDE] = -R @ so3.skew(c)
+        J[..., 0:3, EXTRINSIC_POSITION] = R
+        J[..., 3:6, ATTITUDE] = Jinv @ R_IS.T
+        J[..., 3:6, EXTRINSIC_ROTATION] = Jinv
         e = np.concatenate([e_p, e_rot], axis=-1)
         h = scipy.linalg.solve_triangular(self._L, e.reshape(-1, 6).T, lower=True).T
         Lj = J.reshape(-1, 6, STATE_DIM)

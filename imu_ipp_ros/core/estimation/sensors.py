@@ -2,7 +2,7 @@
 
 Both sensors sit at the extrinsics ``(c, R_IS)``: the sensor origin is ``r + R c`` in W and its axes
 are ``R_WS = R R_IS`` (``R = R_WI``). Jacobians are taken w.r.t. the error state
-``δr, δv, δθ, δb_f, δb_w, δc, δz`` (columns ``0:3 ... 18:21``) with right perturbations
+``δr, δv, δθ, δb_f, δb_w, δc, δz`` (:mod:`.state`) with right perturbations
 ``R = R̂ Exp(δθ)``, ``R_IS = R̂_IS Exp(δz)`` and additive ``r = r̂ + δr``, ``c = ĉ + δc``.
 
 * :class:`RangeSensor`: distance ``‖l - r - R c‖`` to landmarks with ids (the paper's simulation,
@@ -27,12 +27,9 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3
 from ..checks import Array
 from ..errors import NonFiniteError, SensorError
+from .state import ATTITUDE, EXTRINSIC_POSITION, EXTRINSIC_ROTATION, POSITION, STATE_DIM, indices
 
 IntArray = NDArray[np.int64]
-
-STATE_DIM = 21
-R_SLICE, V_SLICE, THETA_SLICE = slice(0, 3), slice(3, 6), slice(6, 9)
-BF_SLICE, BW_SLICE, C_SLICE, Z_SLICE = slice(9, 12), slice(12, 15), slice(15, 18), slice(18, 21)
 
 
 @dataclass(frozen=True)
@@ -226,7 +223,7 @@ class RangeSensor(LandmarkSensor):
     noise_std: float = 0.02
     max_range: float = 10.0
     dim: ClassVar[int] = 1
-    state_columns: ClassVar[tuple[int, ...]] = (0, 1, 2, 6, 7, 8, 15, 16, 17)
+    state_columns: ClassVar[tuple[int, ...]] = indices(POSITION, ATTITUDE, EXTRINSIC_POSITION)
 
     def __post_init__(self) -> None:
         self._init_landmarks()
@@ -293,7 +290,9 @@ class PinholeCamera(LandmarkSensor):
     min_depth: float = 0.1
     max_depth: float = 20.0
     dim: ClassVar[int] = 2
-    state_columns: ClassVar[tuple[int, ...]] = (0, 1, 2, 6, 7, 8, 15, 16, 17, 18, 19, 20)
+    state_columns: ClassVar[tuple[int, ...]] = indices(
+        POSITION, ATTITUDE, EXTRINSIC_POSITION, EXTRINSIC_ROTATION
+    )
 
     def __post_init__(self) -> None:
         self._init_landmarks()

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ..checks import Array, check_covariance
 from ..errors import InputError, PlanningError, TrajectoryError
-from ..estimation.sensors import STATE_DIM
+from ..estimation.state import STATE_DIM
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .cost import CostConfig, bias_trace, edge_cost, position_trace
 from .validity import EdgeValidator, EdgeVerdict

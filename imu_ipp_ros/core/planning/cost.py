@@ -1,8 +1,8 @@
 """Information utilities of the planner: A- and D-optimality of covariance blocks, the adaptive trace.
 
 All functions are batched over ``B`` covariances of the 21-dim error state (order ``δr, δv, δθ,
-δb_f, δb_w, δc, δz``; CONTRACTS.md). The bias block ``P_b = [P_bf, P_bw]`` is the 6×6 block at indices
-``9:15`` and the position block ``P_r`` the 3×3 block at ``0:3``.
+δb_f, δb_w, δc, δz``; :mod:`~imu_ipp_ros.core.estimation.state`). The bias block ``P_b = [P_bf, P_bw]``
+is the 6×6 block ``BIAS`` and the position block ``P_r`` the 3×3 block ``POSITION``.
 
 The adaptive utility is the paper's eq. (utility_fxn), used as the edge cost of eq.
 (planning_cost)::
@@ -26,12 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..checks import Array
 from ..errors import ConfigError, CovarianceError, InputError, NonFiniteError
-
-POSITION = slice(0, 3)
-"""Indices of ``δr`` in the error state."""
-BIAS = slice(9, 15)
-"""Indices of ``[δb_f, δb_w]`` in the error state."""
-STATE_DIM = 21
+from ..estimation.state import ACCEL_BIAS, BIAS, POSITION, STATE_DIM
 
 Criterion = Literal["A", "D"]
 Mode = Literal["adaptive", "position", "bias"]
@@ -137,13 +132,13 @@ def bias_uncertainty(P: ArrayLike, definition: Delta = "sqrt_trace") -> Array:
         definition: See :attr:`CostConfig.delta`.
     """
     arr = _batch(P)
-    diag = np.clip(np.diagonal(arr[:, BIAS, BIAS], axis1=1, axis2=2), 0.0, None)
+    diag = np.clip(np.diagonal(arr, axis1=1, axis2=2), 0.0, None)
     if definition == "sqrt_trace":
-        return np.sqrt(diag.sum(axis=1))
+        return np.sqrt(diag[:, BIAS].sum(axis=1))
     if definition == "max_std":
-        return np.sqrt(diag.max(axis=1))
+        return np.sqrt(diag[:, BIAS].max(axis=1))
     if definition == "max_accel_bias_std":
-        return np.sqrt(diag[:, :3].max(axis=1))
+        return np.sqrt(diag[:, ACCEL_BIAS].max(axis=1))
     raise ConfigError(
         f"delta definition must be 'max_std', 'sqrt_trace' or 'max_accel_bias_std', got {definition!r}"
     )

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError, NonFiniteError
+from imu_ipp_ros.core.estimation.state import BIAS
 from imu_ipp_ros.core.planning import cost
 from imu_ipp_ros.core.planning.cost import CostConfig
 
@@ -34,7 +35,7 @@ def test_logdet_equals_slogdet_of_the_block() -> None:
     """The Cholesky log-determinant (D-optimality) equals numpy's slogdet on each block."""
     P = _random_spd(np.random.default_rng(1), 5)
     expected = [np.linalg.slogdet(p[9:15, 9:15])[1] for p in P]
-    np.testing.assert_allclose(cost.block_logdet(P, cost.BIAS), expected, rtol=1e-12)
+    np.testing.assert_allclose(cost.block_logdet(P, BIAS), expected, rtol=1e-12)
 
 
 def test_delta_definitions_match_their_formulas() -> None:
@@ -102,7 +103,7 @@ def test_bad_covariances_and_configs_raise_named_errors() -> None:
     notpd = P.copy()
     notpd[9, 9] = -1.0
     with pytest.raises(CovarianceError, match="not positive definite at batch indices"):
-        cost.block_logdet(notpd, cost.BIAS)
+        cost.block_logdet(notpd, BIAS)
     with pytest.raises(InputError, match="same number of matrices"):
         cost.edge_cost(np.stack([P, P]), np.stack([P, P, P]), CostConfig())
     with pytest.raises(ConfigError, match=r"threshold \(λ\) must be finite and > 0, got 0"):
