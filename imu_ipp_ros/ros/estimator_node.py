@@ -12,7 +12,7 @@ Inputs:
 
 Static initialisation: the first ``init_duration`` seconds in which the gyro is still (per-axis std
 below ``init_max_gyro_std``) and the mean specific force has gravity's magnitude give roll, pitch
-and the gyro bias (``core.estimation.eskf.static_initialization``); position and yaw are the known start pose
+and the gyro bias (``core.estimation.static_init.static_initialization``); position and yaw are the known start pose
 ``initial_position`` [m] and ``initial_yaw`` [rad] (default: the origin, yaw 0), i.e.
 ``r = initial_position`` and ``R = R_z(initial_yaw) R_y(pitch) R_x(roll)``; their uncertainty is
 ``sigma_r0`` and ``sigma_yaw0``. (A later pose fix goes to ``pose_topic`` as an ordinary update.)
@@ -44,12 +44,13 @@ from std_msgs.msg import Float64MultiArray
 from ..core import so3
 from ..core.checks import Array
 from ..core.errors import ConfigError, EstimationError, ImuIppError, TimestampError
-from ..core.estimation.eskf import ESKF, EskfConfig, NominalState, static_initialization
+from ..core.estimation.eskf import ESKF, EskfConfig, NominalState
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.imu_sync import GyroAccelSync
 from ..core.estimation.pose_sensor import PoseSensor
 from ..core.estimation.sensors import Measurement, RangeSensor
 from ..core.estimation.state import ACCEL_BIAS, ATTITUDE, GYRO_BIAS, POSITION, VELOCITY
+from ..core.estimation.static_init import static_initialization
 from . import conversions as conv
 from .node_main import run_node
 from .params import ParamSpec, declare_config, param_field

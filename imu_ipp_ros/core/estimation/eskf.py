@@ -1,20 +1,14 @@
 """Error-state Kalman filter over the 21-dim error state (Solà 2017, "Quaternion kinematics for the
-error-state Kalman filter", §5-7), with the paper's kinematics (eqs. 5-9) and static initialisation.
+error-state Kalman filter", §5-7), with the paper's kinematics (eqs. 5-9).
 
 Nominal state ``x = (r, v, R, b_f, b_w, c, R_IS)`` (``R = R_WI``); error state
-``δx = (δr, δv, δθ, δb_f, δb_w, δc, δz)`` with right perturbations ``R = R̂ Exp(δθ)``,
-``R_IS = R̂_IS Exp(δz)``.
+``δx = (δr, δv, δθ, δb_f, δb_w, δc, δz)`` (:mod:`.state`) with right perturbations
+``R = R̂ Exp(δθ)``, ``R_IS = R̂_IS Exp(δz)``.
 
-Prediction (eq. 15). The nominal state follows :func:`imu.strapdown_step` between two consecutive
-IMU readings (bias-corrected, linearly interpolated). ``F`` is the exact Jacobian of that discrete
-step w.r.t. the error state, and ``G`` its Jacobian w.r.t. the noise
-``ε = (η_f, η_ω, Δb_f, Δb_ω)``: the accelerometer and gyroscope white noise averaged over the step and
-the bias random-walk increments. Discretisation: the averaged white noise has covariance
-``σ² / (rate · dt)`` (per-sample std ``σ`` at ``rate``, i.e. density ``σ/√rate``), the bias increments
-``σ_rw² dt``; ``Q = G Σ_ε Gᵀ``. The extrinsics are constant (no process noise).
-
-Update (eq. 16, Joseph form) with any :class:`sensors.Sensor`, then error injection and the reset
-Jacobian ``G_reset = diag(I, I, I - ½[δθ]×, I, I, I, I - ½[δz]×)`` (Solà eq. 287).
+Prediction (eq. 15): the strapdown step of the nominal state and ``P = F P Fᵀ + G Σ_ε Gᵀ`` with the
+model of :mod:`.transition`. Update (eq. 16, Joseph form) with any :class:`sensors.Sensor`, then
+error injection and the reset Jacobian ``G_reset = diag(I, I, I - ½[δθ]×, I, I, I, I - ½[δz]×)``
+(Solà eq. 287). The filter starts from :func:`.static_init.static_initialization` or a known state.
 """
 
 from __future__ import annotations
@@ -38,21 +32,15 @@ from .imu import ImuNoise, strapdown_translation
 from .sensors import Measurement, Sensor
 from .state import (
     ACCEL_BIAS,
-    ACCEL_BIAS_WALK,
-    ACCEL_NOISE,
     ATTITUDE,
     EXTRINSIC_POSITION,
     EXTRINSIC_ROTATION,
     GYRO_BIAS,
-    GYRO_BIAS_WALK,
-    GYRO_NOISE,
-    IMU_STATE,
-    KINEMATICS,
-    NOISE_DIM,
     POSITION,
     STATE_DIM,
     VELOCITY,
 )
+from .transition import noise_covariance, noise_jacobian, transition_blocks, transition_matrix
 
 
 @dataclass(frozen=True)
@@ -142,108 +130,6 @@ class UpdateResult:
     innovation: Array
     S: Array
     nis: float
-
-
-@dataclass(frozen=True)
-class TransitionBlocks:
-    """Non-identity blocks of ``F`` and ``G`` of one prediction step, batched over leading dims.
-
-    With ``Φ = Exp(φ)``, ``φ = ω̄ dt``, ``J = J_r(φ)``, ``R1 = R Φ``, ``A0 = -R [f0]×``,
-    ``M1 = -R1 [f1]× Φᵀ``, ``N1 = -R1 [f1]× J dt`` (``f``, ``ω`` bias-corrected)::
-
-        F[r, v]  = dt I    F[r, θ] = dt² (A0/3 + M1/6)   F[r, b_f] = -dt² (R/3 + R1/6)   F[r, b_ω] = -dt² N1/6
-                           F[v, θ] = dt (A0 + M1)/2      F[v, b_f] = -dt (R + R1)/2      F[v, b_ω] = -dt N1/2
-                           F[θ, θ] = Φᵀ                                                  F[θ, b_ω] = -J dt
-
-    ``G`` repeats the ``b_f`` columns for ``η_f`` and the ``b_ω`` columns for ``η_ω`` and has
-    identities for the bias increments.
-
-    Attributes:
-        top: rows ``δr, δv, δθ`` of ``F`` over columns ``δr .. δb_ω``, (..., 9, 15).
-        R1: orientation after the step, (..., 3, 3).
-    """
-
-    top: Array
-    R1: Array
-
-
-# The constant part of TransitionBlocks.top: identities over δr, δv and zeros.
-_TOP_CONSTANT = np.hstack([np.eye(9, 6), np.zeros((9, 9))])
-
-
-def transition_blocks(
-    R: Array,
-    f0: Array,
-    w0: Array,
-    f1: Array,
-    w1: Array,
-    dt: Array,
-    *,
-    Phi: Array | None = None,
-) -> TransitionBlocks:
-    """The non-identity part of ``F`` (see :class:`TransitionBlocks`), batched.
-
-    Args:
-        R: orientation ``R_WI`` at the step start, (..., 3, 3).
-        f0, f1: bias-corrected specific force at both ends, (..., 3) [m/s^2].
-        w0, w1: bias-corrected body rate at both ends, (..., 3) [rad/s].
-        dt: step length, (...,) [s].
-        Phi: ``Exp(φ)`` with ``φ = (w0 + w1) dt / 2`` when the caller already has it, (..., 3, 3).
-    """
-    dt = np.asarray(dt, dtype=np.float64)
-    d = dt[..., None]
-    d1 = d[..., None]
-    phi = 0.5 * (w0 + w1) * d
-    if Phi is None:
-        Phi = so3.exp(phi)
-    J = so3.right_jacobian(phi)
-    R1 = R @ Phi
-    # M1 = -R1 [f1]× Φᵀ = -R [Φ f1]×, so A0 + M1 = -R [f0 + Φ f1]× and 2 A0 + M1 = -R [2 f0 + Φ f1]×.
-    g = (Phi @ f1[..., None])[..., 0]
-    C = R1 @ so3.skew(f1) @ J  # = -N1 / dt
-    top = np.empty((*dt.shape, 9, 15))
-    top[...] = _TOP_CONSTANT  # identities and zeros; then the dt diagonal of F[r, v]
-    for i in range(3):
-        top[..., POSITION.start + i, VELOCITY.start + i] = dt
-    d2 = d1 * d1
-    # top's rows are KINEMATICS and its columns IMU_STATE, both starting at 0: state slices index it.
-    r, v, th, bf, bw = POSITION, VELOCITY, ATTITUDE, ACCEL_BIAS, GYRO_BIAS
-    np.matmul(R, so3.skew((2.0 * f0 + g) * (-d * d / 6.0)), out=top[..., r, th])
-    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., r, bf])
-    np.multiply(C, d2 * d1 / 6.0, out=top[..., r, bw])
-    np.matmul(R, so3.skew((f0 + g) * (-0.5 * d)), out=top[..., v, th])
-    np.multiply(R + R1, -0.5 * d1, out=top[..., v, bf])
-    np.multiply(C, 0.5 * d2, out=top[..., v, bw])
-    top[..., th, th] = np.swapaxes(Phi, -1, -2)
-    np.multiply(J, -d1, out=top[..., th, bw])
-    return TransitionBlocks(top, R1)
-
-
-def noise_covariance(noise: ImuNoise, dt: float | Array) -> Array:
-    """Diagonal of ``Σ_ε`` for a step of ``dt`` [s], (..., 12): η_f, η_ω, Δb_f, Δb_ω (see module)."""
-    dt = np.asarray(dt, dtype=np.float64)[..., None]
-    white = np.repeat([noise.accel_density**2, noise.gyro_density**2], 3)
-    walk = np.repeat([noise.accel_bias_rw_std**2, noise.gyro_bias_rw_std**2], 3)
-    return np.concatenate(np.broadcast_arrays(white / dt, walk * dt), axis=-1)
-
-
-def transition_matrix(blocks: TransitionBlocks) -> Array:
-    """Dense ``F``, (..., 21, 21), from its blocks."""
-    shape = blocks.top.shape[:-2]
-    F = np.broadcast_to(np.eye(STATE_DIM), (*shape, STATE_DIM, STATE_DIM)).copy()
-    F[..., KINEMATICS, IMU_STATE] = blocks.top
-    return F
-
-
-def noise_jacobian(blocks: TransitionBlocks) -> Array:
-    """Dense ``G``, (..., 21, 12): columns η_f, η_ω, Δb_f, Δb_ω."""
-    shape = blocks.top.shape[:-2]
-    G = np.zeros((*shape, STATE_DIM, NOISE_DIM))
-    G[..., KINEMATICS, ACCEL_NOISE] = blocks.top[..., :, ACCEL_BIAS]
-    G[..., KINEMATICS, GYRO_NOISE] = blocks.top[..., :, GYRO_BIAS]
-    G[..., ACCEL_BIAS, ACCEL_BIAS_WALK] = np.eye(3)
-    G[..., GYRO_BIAS, GYRO_BIAS_WALK] = np.eye(3)
-    return G
 
 
 def _finite_vector(x: ArrayLike, name: str) -> Array:
@@ -408,67 +294,3 @@ class ESKF:
             raise EstimationError("covariance became non-finite; the filter state is kept")
         self._state = state
         self._P = P
-
-
-@dataclass(frozen=True)
-class StaticInit:
-    """Result of :func:`static_initialization`.
-
-    Attributes:
-        R: orientation ``R_WI`` with the measured roll and pitch and zero yaw, (3, 3).
-        gyro_bias: mean gyroscope reading over the still period, (3,) [rad/s].
-        roll: rotation about the IMU x axis [rad].
-        pitch: rotation about the IMU y axis [rad].
-        accel_mean: mean accelerometer reading, (3,) [m/s^2].
-    """
-
-    R: Array
-    gyro_bias: Array
-    roll: float
-    pitch: float
-    accel_mean: Array
-
-
-def static_initialization(
-    accel: ArrayLike, gyro: ArrayLike, *, gravity: float = 9.81, tol: float = 1.0
-) -> StaticInit:
-    """Gravity alignment and initial gyro bias from a still period.
-
-    At rest the accelerometer measures ``Rᵀ (0, 0, g)`` (eq. 3 with ``a = 0``), which fixes roll
-    ``atan2(f_y, f_z)`` and pitch ``atan2(-f_x, √(f_y² + f_z²))``; yaw is unobservable and set to
-    zero, ``R = R_y(pitch) R_x(roll)``. The gyro bias is the mean gyro reading (eq. 4 with ω = 0).
-    The accelerometer bias is confounded with tilt and left to the filter.
-
-    Args:
-        accel: accelerometer readings, (N, 3) [m/s^2].
-        gyro: gyroscope readings, (N, 3) [rad/s].
-        gravity: gravity magnitude [m/s^2].
-        tol: allowed difference between ``|mean accel|`` and ``gravity`` [m/s^2].
-
-    Raises:
-        NonFiniteError: for a NaN or inf sample.
-        InputError: for mismatched shapes or fewer than 2 samples.
-        EstimationError: when the mean specific force is not close to gravity (not still, or not
-            in m/s^2).
-    """
-    f = np.asarray(accel, dtype=np.float64)
-    w = np.asarray(gyro, dtype=np.float64)
-    if f.ndim != 2 or f.shape[1] != 3 or f.shape != w.shape or f.shape[0] < 2:
-        raise InputError(
-            f"accel and gyro must both have shape (N >= 2, 3), got {f.shape} and {w.shape}"
-        )
-    for name, arr in (("accel", f), ("gyro", w)):
-        if not np.all(np.isfinite(arr)):
-            k = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
-            raise NonFiniteError(f"{name} sample {k} is {arr[k].tolist()} (expected finite)")
-    mean = f.mean(axis=0)
-    norm = float(np.linalg.norm(mean))
-    if abs(norm - gravity) > tol:
-        raise EstimationError(
-            f"mean specific force |f| = {norm:.4g} m/s^2 differs from gravity {gravity:g} m/s^2 by "
-            f"more than {tol:g}: the IMU was not still (or accel is not in m/s^2)"
-        )
-    roll = float(np.arctan2(mean[1], mean[2]))
-    pitch = float(np.arctan2(-mean[0], np.hypot(mean[1], mean[2])))
-    R = so3.exp(np.array([0.0, pitch, 0.0])) @ so3.exp(np.array([roll, 0.0, 0.0]))
-    return StaticInit(R, w.mean(axis=0), roll, pitch, mean)

@@ -40,10 +40,10 @@ from .. import so3
 from ..checks import Array, check_covariance
 from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
-from .eskf import noise_covariance, transition_blocks
 from .imu import ImuNoise
 from .sensors import LandmarkSensor, Sensor
 from .state import BIAS, BIAS_WALK, IMU_STATE, KINEMATICS, POSITION, STATE_DIM, WHITE_NOISE
+from .transition import noise_covariance, transition_blocks
 
 IntArray = NDArray[np.int64]
 

@@ -17,16 +17,14 @@ from imu_ipp_ros.core.errors import (
     RotationError,
     TimestampError,
 )
-from imu_ipp_ros.core.estimation.eskf import (
-    ESKF,
-    EskfConfig,
-    NominalState,
+from imu_ipp_ros.core.estimation.eskf import ESKF, EskfConfig, NominalState
+from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu, strapdown_step
+from imu_ipp_ros.core.estimation.sensors import Measurement, RangeSensor
+from imu_ipp_ros.core.estimation.transition import (
     noise_jacobian,
     transition_blocks,
     transition_matrix,
 )
-from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu, strapdown_step
-from imu_ipp_ros.core.estimation.sensors import Measurement, RangeSensor
 
 RNG = np.random.default_rng(11)
 X0 = dict(

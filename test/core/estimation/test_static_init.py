@@ -12,8 +12,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import EstimationError, InputError, NonFiniteError
-from imu_ipp_ros.core.estimation.eskf import static_initialization
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
+from imu_ipp_ros.core.estimation.static_init import static_initialization
 
 
 def _first_seconds(bag: Path, topic: str, seconds: float) -> tuple[np.ndarray, np.ndarray]:
