@@ -23,7 +23,8 @@ import time
 import numpy as np
 
 from imu_ipp_ros.core.planning.greedy import plan_greedy
-from imu_ipp_ros.core.planning.rrt_star import PlanResult, plan_rrt_star
+from imu_ipp_ros.core.planning.result import PlanResult
+from imu_ipp_ros.core.planning.rrt_star import plan_rrt_star
 from imu_ipp_ros.core.planning.scenario import (
     build_edge_model,
     load_planner_settings,

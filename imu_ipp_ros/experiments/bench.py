@@ -17,7 +17,8 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.planning.greedy import plan_greedy
-from ..core.planning.rrt_star import PlanResult, plan_rrt_star
+from ..core.planning.result import PlanResult
+from ..core.planning.rrt_star import plan_rrt_star
 from ..core.planning.scenario import build_edge_model, load_planner_settings, load_scenario
 
 

@@ -40,7 +40,8 @@ from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
 from ..core.planning.belief import BeliefEdgeModel, NodeData
 from ..core.planning.greedy import plan_greedy
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
-from ..core.planning.rrt_star import PlanResult, plan_rrt_star
+from ..core.planning.result import PlanResult
+from ..core.planning.rrt_star import plan_rrt_star
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.scenario import (
     PlannerSettings,

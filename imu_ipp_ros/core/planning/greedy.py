@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError, PlanningError
 from .belief import Edge, EdgeModel, NodeData
-from .rrt_star import PlanResult, PlanStats, assemble_plan, check_start
+from .result import PlanResult, PlanStats, assemble_plan, check_start
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, steer
 
 
@@ -106,12 +106,9 @@ def plan_greedy(
         if best is None:
             failed += 1
             if failed >= config.max_failed_steps:
-                reasons = ", ".join(f"{k}: {v}" for k, v in stats.rejections.most_common())
                 raise PlanningError(
                     f"greedy planner stuck at t = {current.state.t:.3f} s: all {K} candidates "
-                    f"of {failed} consecutive steps were rejected; "
-                    f"{sum(stats.rejections.values())} of {stats.edges_evaluated} edges "
-                    f"rejected ({reasons})"
+                    f"of {failed} consecutive steps were rejected; " + stats.rejection_summary()
                 )
             continue
         failed = 0

@@ -39,7 +39,7 @@ from ..checks import Array
 from ..errors import ConfigError, InputError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import NodeData, check_belief_covariance
-from .rrt_star import PlanResult
+from .result import PlanResult
 
 __all__ = [
     "RecedingConfig",

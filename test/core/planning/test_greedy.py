@@ -99,7 +99,8 @@ def test_greedy_with_everything_rejected_raises_with_the_counts() -> None:
     config = dataclasses.replace(CONFIG, max_failed_steps=3)
     with pytest.raises(
         PlanningError,
-        match=r"all 5 candidates of 3 consecutive steps were rejected; 15 of 15 edges rejected "
+        match=r"all 5 candidates of 3 consecutive steps were rejected; "
+        r"15 of 15 edges evaluated were rejected "
         r"\(joint_limit: 15\)",
     ):
         plan_greedy(
