@@ -1,18 +1,21 @@
 """SO(3) tools, vectorized over any leading batch shape.
 
-Conventions (DESIGN.md): rotation matrices ``R`` act on column vectors; ``R_WI`` maps IMU-frame
+Conventions: rotation matrices ``R`` act on column vectors; ``R_WI`` maps IMU-frame
 vectors to the world frame. The rotation vector ``phi`` relates to ``R`` by ``R = Exp(phi)``;
 ``skew`` is the paper's ``^`` operator (eq. 10). The right Jacobian follows Solà, Deray & Atchuthan,
 "A micro Lie theory for state estimation in robotics" (2018), eqs. (143)-(146):
 ``Exp(phi + dphi) ≈ Exp(phi) Exp(J_r(phi) dphi)``.
 Quaternions are ``(x, y, z, w)`` (ROS ``geometry_msgs/Quaternion`` order) and appear only at the ROS
-edge and in I/O.
+edge and in I/O; roll-pitch-yaw only in configuration files. Their conversions, like the Haar measure
+the random rotations follow, are scipy's ``Rotation``; the batched ``exp``/``log``/Jacobians stay here
+(closed forms with series near zero and an accurate ``log`` near π, on plain arrays in the hot loops).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
 
 from .checks import Array
 from .errors import InputError, RotationError
@@ -191,33 +194,9 @@ def normalize_rotation(R: ArrayLike) -> Array:
 def quaternion_from_matrix(R: ArrayLike) -> Array:
     """Unit quaternions ``(x, y, z, w)`` with ``w >= 0`` from rotation matrices (..., 3, 3)."""
     R = np.asarray(R, dtype=np.float64)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    # Shepperd's method: pick the largest of (w, x, y, z) to divide by, for stability.
-    cands = np.stack(
-        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1
-    )
-    k = np.argmax(cands, axis=-1)
-    s = 0.5 / np.sqrt(np.take_along_axis(cands, k[..., None], -1)[..., 0])
-    r21_12 = R[..., 2, 1] - R[..., 1, 2]
-    r02_20 = R[..., 0, 2] - R[..., 2, 0]
-    r10_01 = R[..., 1, 0] - R[..., 0, 1]
-    r01p = R[..., 0, 1] + R[..., 1, 0]
-    r02p = R[..., 0, 2] + R[..., 2, 0]
-    r12p = R[..., 1, 2] + R[..., 2, 1]
-    quarter = 0.25 / s
-    # columns: x, y, z, w
-    opts = np.stack(
-        [
-            np.stack([r21_12 * s, r02_20 * s, r10_01 * s, quarter], -1),
-            np.stack([quarter, r01p * s, r02p * s, r21_12 * s], -1),
-            np.stack([r01p * s, quarter, r12p * s, r02_20 * s], -1),
-            np.stack([r02p * s, r12p * s, quarter, r10_01 * s], -1),
-        ],
-        -2,
-    )
-    q = np.take_along_axis(opts, k[..., None, None], -2)[..., 0, :]
-    q *= np.where(q[..., 3:4] < 0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    if R.shape[-2:] != (3, 3):
+        raise InputError(f"R must have trailing shape (3, 3), got {R.shape}")
+    return np.asarray(Rotation.from_matrix(R).as_quat(canonical=True), dtype=np.float64)
 
 
 def matrix_from_quaternion(q: ArrayLike) -> Array:
@@ -238,21 +217,45 @@ def matrix_from_quaternion(q: ArrayLike) -> Array:
             f"quaternion norm {norm.flat[np.argmax(np.abs(norm - 1.0))]:.6g} is not 1 "
             "(expected a unit quaternion in (x, y, z, w) order)"
         )
-    x, y, z, w = np.moveaxis(q / norm[..., None], -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
+    return np.asarray(Rotation.from_quat(q).as_matrix(), dtype=np.float64)
 
 
-def slerp(R0: ArrayLike, R1: ArrayLike, s: ArrayLike) -> Array:
-    """Geodesic interpolation ``R0 Exp(s Log(R0ᵀ R1))``, broadcasting over leading dims."""
-    R0 = np.asarray(R0, dtype=np.float64)
-    R1 = np.asarray(R1, dtype=np.float64)
-    s = np.asarray(s, dtype=np.float64)
-    phi = log(np.swapaxes(R0, -1, -2) @ R1)
-    return R0 @ exp(phi * s[..., None])
+def matrix_from_rpy(rpy: ArrayLike) -> Array:
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` (URDF/ROS fixed-axis roll-pitch-yaw) from
+    ``[roll, pitch, yaw]`` (..., 3) [rad], shape (..., 3, 3)."""
+    rpy = _vectors(rpy, "rpy")
+    # scipy's lowercase "xyz" is extrinsic (fixed axes): x first, so R = Rz Ry Rx.
+    return np.asarray(Rotation.from_euler("xyz", rpy).as_matrix(), dtype=np.float64)
+
+
+def random_rotations(rng: np.random.Generator, n: int, max_angle: float = np.pi) -> Array:
+    """``n`` rotations drawn from the Haar (uniform) measure restricted to angles ≤ ``max_angle``.
+
+    Under the Haar measure the axis is uniform and independent of the angle, whose density is
+    ``∝ 1 − cos θ`` on ``[0, π]``; the angle is drawn by inverting its CDF ``∝ θ − sin θ`` on
+    ``[0, max_angle]`` (scipy's ``Rotation.random`` covers only ``max_angle = π``), so every draw is
+    used, however small the ball.
+
+    Args:
+        rng: the generator to draw from.
+        n: number of rotations; ≥ 0.
+        max_angle: largest rotation angle, > 0 [rad]; a ball of radius ≥ π is all of SO(3).
+
+    Returns:
+        Rotation matrices, (n, 3, 3).
+    """
+    if not (np.isfinite(max_angle) and max_angle > 0.0):
+        raise InputError(f"max_angle must be a finite angle > 0 [rad], got {max_angle!r}")
+    max_angle = min(float(max_angle), np.pi)
+    axis = rng.standard_normal((n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    # Inverse CDF of θ on [0, max_angle]: F(θ) ∝ θ − sin θ; Newton from a cube-root start.
+    target = rng.uniform(0.0, 1.0, n) * (max_angle - np.sin(max_angle))
+    theta = np.minimum(np.cbrt(6.0 * target), max_angle)
+    for _ in range(30):
+        f = theta - np.sin(theta) - target
+        step = f / np.maximum(1.0 - np.cos(theta), 1e-300)
+        theta = np.clip(theta - step, 0.0, max_angle)
+        if np.all(np.abs(f) < 1e-13):
+            break
+    return exp(axis * theta[:, None])

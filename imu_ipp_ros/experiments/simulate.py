@@ -332,13 +332,6 @@ def _connector(
     return MinSnapConnector(connector)
 
 
-def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
-    """``n`` rotations with uniformly random axes and angles uniform in [0, max_angle], (n, 3, 3)."""
-    axis = rng.standard_normal((n, 3))
-    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    return so3.exp(axis * rng.uniform(0.0, max_angle, (n, 1)))
-
-
 def next_waypoint(
     rng: np.random.Generator, p: Array, R: Array, cfg: PlanningConfig
 ) -> tuple[Array, Array]:
@@ -347,7 +340,7 @@ def next_waypoint(
     direction /= np.linalg.norm(direction)
     step = direction * cfg.step_radius_m * rng.uniform(0.5, 1.0)
     goal_p = np.clip(p + step, cfg.bounds_min, cfg.bounds_max)
-    goal_R = R @ _random_rotations(rng, 1, cfg.rotation_step_rad)[0]
+    goal_R = R @ so3.random_rotations(rng, 1, cfg.rotation_step_rad)[0]
     return goal_p, goal_R
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -94,3 +96,70 @@ def test_bad_rotations_and_quaternions_are_rejected_by_message() -> None:
         so3.check_rotation(2 * np.eye(3), "R0")
     with pytest.raises(InputError, match="quaternion norm 2 is not 1"):
         so3.matrix_from_quaternion([0, 0, 0, 2.0])
+
+
+def test_quaternion_is_the_half_angle_closed_form_of_the_rotation_vector() -> None:
+    """q = (sin(θ/2) a, cos(θ/2)) for R = Exp(θ a), θ < π, and back to the same matrix."""
+    phi = _random_vectors(np.random.default_rng(7), 300, np.pi - 1e-6)
+    theta = np.linalg.norm(phi, axis=1, keepdims=True)
+    expected = np.hstack([np.sin(theta / 2) * phi / theta, np.cos(theta / 2)])
+    q = so3.quaternion_from_matrix(so3.exp(phi))
+    np.testing.assert_allclose(q, expected, atol=1e-12)
+    np.testing.assert_allclose(so3.matrix_from_quaternion(expected), so3.exp(phi), atol=1e-12)
+
+
+def test_roll_pitch_yaw_is_the_fixed_axis_product_rz_ry_rx() -> None:
+    """matrix_from_rpy([r, p, y]) = Exp(y e_z) Exp(p e_y) Exp(r e_x), batched, and 90° yaw maps x to y."""
+    rpy = np.random.default_rng(8).uniform(-np.pi, np.pi, (50, 3))
+    z = np.zeros(50)
+    expected = (
+        so3.exp(np.stack([z, z, rpy[:, 2]], 1))
+        @ so3.exp(np.stack([z, rpy[:, 1], z], 1))
+        @ so3.exp(np.stack([rpy[:, 0], z, z], 1))
+    )
+    np.testing.assert_allclose(so3.matrix_from_rpy(rpy), expected, atol=1e-12)
+    np.testing.assert_allclose(
+        so3.matrix_from_rpy([0, 0, np.pi / 2]) @ [1, 0, 0], [0, 1, 0], atol=1e-15
+    )
+    with pytest.raises(InputError, match="rpy must have a trailing dimension of 3"):
+        so3.matrix_from_rpy([0.1, 0.2])
+
+
+def _angles_and_axes(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    phi = so3.log(R)
+    theta = np.linalg.norm(phi, axis=1)
+    return theta, phi / theta[:, None]
+
+
+@functools.cache
+def _scipy_haar_angles_and_axes() -> tuple[np.ndarray, np.ndarray]:
+    """Angles and axes of 400 000 of scipy's uniformly random rotations (the reference)."""
+    from scipy.spatial.transform import Rotation
+
+    return _angles_and_axes(Rotation.random(400_000, rng=np.random.default_rng(10)).as_matrix())
+
+
+@pytest.mark.parametrize("max_angle", [0.5, 1.0, np.pi])
+def test_random_rotations_follow_scipys_haar_measure_restricted_to_the_ball(
+    max_angle: float,
+) -> None:
+    """Angles and axes match scipy's uniform rotations kept when their angle is ≤ max_angle
+    (two-sample Kolmogorov-Smirnov, fixed seeds); no angle exceeds max_angle."""
+    from scipy.stats import ks_2samp
+
+    R = so3.random_rotations(np.random.default_rng(9), 4000, max_angle)
+    theta, axis = _angles_and_axes(R)
+    assert R.shape == (4000, 3, 3) and theta.max() <= max_angle + 1e-12
+    ref_theta, ref_axis = _scipy_haar_angles_and_axes()
+    keep = ref_theta <= max_angle
+    assert keep.sum() > 2000  # 0.5 rad keeps 0.65 %
+    assert ks_2samp(theta, ref_theta[keep]).pvalue > 0.01
+    for i in range(3):
+        assert ks_2samp(axis[:, i], ref_axis[keep, i]).pvalue > 0.01
+
+
+def test_random_rotations_reject_a_non_positive_ball() -> None:
+    """max_angle ≤ 0 or NaN is refused by name."""
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InputError, match="max_angle must be a finite angle > 0"):
+            so3.random_rotations(np.random.default_rng(0), 3, bad)

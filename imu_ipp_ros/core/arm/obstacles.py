@@ -15,6 +15,7 @@ import numpy as np
 
 from imu_ipp_ros.core.errors import ConfigError
 
+from .. import so3
 from ..checks import Array
 
 
@@ -28,19 +29,6 @@ def _vector(value: Any, name: str, size: int = 3) -> Array:
         raise ConfigError(f"{name} must be {size} finite numbers, got {value!r}")
     arr.setflags(write=False)
     return arr
-
-
-def rotation_from_rpy(rpy: Array) -> Array:
-    """Rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (URDF convention), shape (3, 3)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 @dataclass(frozen=True)
@@ -75,7 +63,7 @@ class Box:
     def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
         """The coal shape and its pose in ``base_link`` (4, 4)."""
         T = np.eye(4)
-        T[:3, :3] = rotation_from_rpy(self.rpy)
+        T[:3, :3] = so3.matrix_from_rpy(self.rpy)
         T[:3, 3] = self.center
         return coal.Box(*self.size), T
 
@@ -113,7 +101,7 @@ class Cylinder:
     def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
         """The coal shape and its pose in ``base_link`` (4, 4)."""
         T = np.eye(4)
-        T[:3, :3] = rotation_from_rpy(self.rpy)
+        T[:3, :3] = so3.matrix_from_rpy(self.rpy)
         T[:3, 3] = self.center
         return coal.Cylinder(self.radius, self.length), T
 

@@ -72,5 +72,5 @@ def static_initialization(
         )
     roll = float(np.arctan2(mean[1], mean[2]))
     pitch = float(np.arctan2(-mean[0], np.hypot(mean[1], mean[2])))
-    R = so3.exp(np.array([0.0, pitch, 0.0])) @ so3.exp(np.array([roll, 0.0, 0.0]))
+    R = so3.matrix_from_rpy([roll, pitch, 0.0])
     return StaticInit(R, w.mean(axis=0), roll, pitch, mean)

@@ -75,23 +75,7 @@ class PoseBounds:
     def sample(self, rng: np.random.Generator, n: int) -> tuple[Array, Array]:
         """``n`` poses: uniform in the box, Haar-uniform in the orientation ball (a pose sampler)."""
         p = rng.uniform(self.lower, self.upper, size=(n, 3))
-        return p, self.R_ref @ _ball_rotations(rng, n, self.max_angle)
-
-
-def _ball_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
-    """Haar-uniform rotations with angle ≤ ``max_angle``: the angle density is ∝ 1 − cos θ."""
-    axis = rng.standard_normal((n, 3))
-    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    # Inverse CDF of θ on [0, max_angle]: F(θ) ∝ θ − sin θ; Newton from a cube-root start.
-    target = rng.uniform(0.0, 1.0, n) * (max_angle - np.sin(max_angle))
-    theta = np.minimum(np.cbrt(6.0 * target), max_angle)
-    for _ in range(30):
-        f = theta - np.sin(theta) - target
-        step = f / np.maximum(1.0 - np.cos(theta), 1e-300)
-        theta = np.clip(theta - step, 0.0, max_angle)
-        if np.all(np.abs(f) < 1e-13):
-            break
-    return so3.exp(axis * theta[:, None])
+        return p, self.R_ref @ so3.random_rotations(rng, n, self.max_angle)
 
 
 def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> Array:

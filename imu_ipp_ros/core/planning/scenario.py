@@ -134,8 +134,7 @@ def _vector(value: Any, n: int, name: str) -> Array:
 
 def _rotation(rpy: Any, name: str) -> Array:
     """``R = Rz(yaw) Ry(pitch) Rx(roll)`` from ``[roll, pitch, yaw]`` [rad]."""
-    r, p, y = _vector(rpy, 3, name)
-    return so3.exp([0.0, 0.0, y]) @ so3.exp([0.0, p, 0.0]) @ so3.exp([r, 0.0, 0.0])
+    return so3.matrix_from_rpy(_vector(rpy, 3, name))
 
 
 @dataclass(frozen=True)
