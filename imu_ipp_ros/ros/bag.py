@@ -5,7 +5,8 @@ A bag is either a rosbag2 folder (``metadata.yaml`` beside one or more ``.mcap``
 decompressed by `rosbags <https://gitlab.com/ternaris/rosbags>`_. Messages come out in log-time
 order as :class:`BagMessage` tuples holding the *serialized* CDR bytes, so a replay can publish them
 unchanged; :func:`decode` turns one into a message object of the ``ros2_jazzy`` typestore (for tests
-and offline analysis). Every low-level failure (missing file, bad magic, truncated file, corrupt
+and offline analysis), :func:`message_class` finds the installed Python class a player or a recorder
+needs for a recorded type name. Every low-level failure (missing file, bad magic, truncated file, corrupt
 chunk) surfaces as a :class:`~imu_ipp_ros.core.errors.BagError` naming the bag and what is wrong.
 
 Example:
@@ -16,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import importlib
 import struct
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
@@ -30,7 +32,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ..core.errors import BagError
 
-__all__ = ["BagMessage", "BagReader", "BagTopic", "decode"]
+__all__ = ["BagMessage", "BagReader", "BagTopic", "decode", "message_class"]
 
 # Exceptions the storage layer raises on damaged data (short reads, bad records, failed zstd/lz4
 # decompression -- lz4.frame raises RuntimeError); each becomes a BagError naming the bag.
@@ -203,3 +205,24 @@ def decode(msg: BagMessage) -> Any:
         return store.deserialize_cdr(msg.data, msg.msgtype)
     except (struct.error, ValueError, IndexError) as err:
         raise BagError(f"message on '{msg.topic}' does not decode as {msg.msgtype}: {err}") from err
+
+
+def message_class(type_name: str) -> Any:
+    """The installed rclpy message class of a recorded type name ``pkg/msg/Name``.
+
+    Imported on demand (``sensor_msgs.msg.Imu``), so this module loads no message package itself.
+
+    Raises:
+        BagError: The name is not of the form ``pkg/msg/Name``, or no such type is installed.
+    """
+    parts = type_name.split("/")
+    if len(parts) != 3 or not all(parts):
+        raise BagError(f"message type '{type_name}' is not of the form pkg/msg/Name")
+    pkg, kind, name = parts
+    try:
+        cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name, None)
+    except ImportError as err:
+        raise BagError(f"message type '{type_name}' is not installed ({err})") from err
+    if cls is None:
+        raise BagError(f"message type '{type_name}' is not installed (no {name} in {pkg}.{kind})")
+    return cls

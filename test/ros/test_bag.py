@@ -11,7 +11,7 @@ from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
 from imu_ipp_ros.core.errors import BagError
-from imu_ipp_ros.ros.bag import BagReader, decode
+from imu_ipp_ros.ros.bag import BagReader, decode, message_class
 
 
 def test_folder_matches_its_metadata_yaml(bags_dir: Path) -> None:
@@ -144,3 +144,24 @@ def test_corrupt_chunk_is_a_bag_error_while_reading(tmp_path: Path, bags_dir: Pa
     with pytest.raises(BagError, match="corrupt"), BagReader(bad) as reader:
         for _ in reader.messages():
             pass
+
+
+def test_message_class_finds_every_type_of_the_real_bags(bags_dir: Path) -> None:
+    """Each recorded type name resolves to the installed rclpy class of that name and package."""
+    for bag in sorted(p for p in bags_dir.iterdir() if p.is_dir()):
+        with BagReader(bag) as reader:
+            for topic in reader.topics.values():
+                cls = message_class(topic.msgtype)
+                pkg, _, name = topic.msgtype.split("/")
+                assert cls.__name__ == name and cls.__module__.startswith(f"{pkg}.msg")
+
+
+def test_message_class_of_an_unknown_or_malformed_type_is_a_bag_error() -> None:
+    """A package that is not installed, a type missing from an installed package and a name not of
+    the form pkg/msg/Name are each named."""
+    with pytest.raises(BagError, match=r"'made_up_msgs/msg/Thing' is not installed \(No module"):
+        message_class("made_up_msgs/msg/Thing")
+    with pytest.raises(BagError, match=r"'sensor_msgs/msg/Thing' is not installed \(no Thing in"):
+        message_class("sensor_msgs/msg/Thing")
+    with pytest.raises(BagError, match=r"'sensor_msgs/Imu' is not of the form pkg/msg/Name"):
+        message_class("sensor_msgs/Imu")

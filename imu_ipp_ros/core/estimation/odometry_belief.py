@@ -1,0 +1,111 @@
+"""The part of a 21×21 error-state covariance that an estimator's odometry gives, and the prior
+for the blocks it does not.
+
+An odometry estimate (ROS: nav_msgs/Odometry) carries the pose covariance of ``(δr, δθ)`` and the
+twist covariance of the body-frame velocity. Here the pose blocks are placed where the error state
+has them (including their cross term), the body-frame velocity covariance is rotated into W
+(``Σ_v,W = R Σ_v,I Rᵀ``; the prior's velocity std when it is all zero, ROS for "unknown"), and the
+extrinsic blocks get the prior. The attitude block is the right (body-frame) perturbation
+``R = R̂ Exp(δθ)``, the same as the error state's ``δθ``. The bias blocks are left to the caller:
+they come from a bias message, a prior, or :class:`~.shadow_bias.ShadowBiasFilter`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..checks import Array
+from ..errors import ConfigError
+from .sensors import STATE_DIM
+
+__all__ = ["BeliefPrior", "OdometryLike", "odometry_blocks"]
+
+R_, V_, TH_, BF_, BW_, C_, Z_ = (slice(3 * i, 3 * i + 3) for i in range(7))
+
+
+class OdometryLike(Protocol):
+    """An odometry estimate as arrays (``ros.msgs.OdometryEstimate`` is one).
+
+    Attributes:
+        t: Stamp [s].
+        p: Position in W [m], (3,).
+        R: Orientation ``R_WI``, (3, 3).
+        v: Linear velocity in the IMU frame [m/s], (3,).
+        P_pose: Covariance of (δr, δθ), (6, 6).
+        P_twist: Covariance of (v, ω) in the IMU frame, (6, 6).
+    """
+
+    @property
+    def t(self) -> float: ...
+    @property
+    def p(self) -> Array: ...
+    @property
+    def R(self) -> Array: ...
+    @property
+    def v(self) -> Array: ...
+    @property
+    def P_pose(self) -> Array: ...
+    @property
+    def P_twist(self) -> Array: ...
+
+
+@dataclass(frozen=True)
+class BeliefPrior:
+    """Standard deviations for the blocks an estimator does not publish.
+
+    Attributes:
+        velocity_std: Used when the odometry's twist covariance is all zero ("unknown") [m/s].
+        accel_bias_std: Accelerometer bias prior (openvins without the shadow filter) [m/s^2].
+        gyro_bias_std: Gyroscope bias prior (openvins without the shadow filter) [rad/s].
+        extrinsic_position_std: Extrinsic lever arm ``δc`` [m].
+        extrinsic_rotation_std: Extrinsic rotation ``δz`` [rad].
+        variance_floor: Added to every diagonal entry, so that blocks published as exactly zero
+            keep the matrix positive definite [unit^2].
+    """
+
+    velocity_std: float = 0.01
+    accel_bias_std: float = 0.1
+    gyro_bias_std: float = 0.01
+    extrinsic_position_std: float = 1e-3
+    extrinsic_rotation_std: float = 1e-3
+    variance_floor: float = 1e-12
+
+    def __post_init__(self) -> None:
+        for name in (
+            "velocity_std",
+            "accel_bias_std",
+            "gyro_bias_std",
+            "extrinsic_position_std",
+            "extrinsic_rotation_std",
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"prior.{name} must be a finite std > 0, got {value!r}")
+        if not (np.isfinite(self.variance_floor) and self.variance_floor >= 0):
+            raise ConfigError(f"prior.variance_floor must be >= 0, got {self.variance_floor!r}")
+
+
+def odometry_blocks(odom: OdometryLike, prior: BeliefPrior) -> Array:
+    """The (21, 21) covariance of the odometry's blocks and the extrinsic prior (module doc).
+
+    The bias blocks and the floor are zero: the caller fills them.
+    """
+    P = np.zeros((STATE_DIM, STATE_DIM))
+    pose = odom.P_pose
+    P[R_, R_], P[R_, TH_], P[TH_, R_], P[TH_, TH_] = (
+        pose[:3, :3],
+        pose[:3, 3:],
+        pose[3:, :3],
+        pose[3:, 3:],
+    )
+    lin = odom.P_twist[:3, :3]
+    if not np.any(lin):
+        P[V_, V_] = np.eye(3) * prior.velocity_std**2
+    else:
+        P[V_, V_] = odom.R @ lin @ odom.R.T
+    P[C_, C_] = np.eye(3) * prior.extrinsic_position_std**2
+    P[Z_, Z_] = np.eye(3) * prior.extrinsic_rotation_std**2
+    return P
