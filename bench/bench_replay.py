@@ -20,6 +20,7 @@ a real reader; its received count is printed.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import textwrap
@@ -33,7 +34,11 @@ from rclpy.parameter import Parameter
 
 from imu_ipp_ros.ros.replay_node import ReplayNode
 
-BAG = Path(__file__).resolve().parents[2] / "shared" / "data" / "bags" / "phidgets_imu_upside_down"
+# ../shared/data/bags next to the checkout, or $IMU_IPP_BAGS (as the tests look for them).
+BAGS = Path(
+    os.environ.get("IMU_IPP_BAGS", Path(__file__).resolve().parents[2] / "shared" / "data" / "bags")
+)
+BAG = BAGS / "phidgets_imu_upside_down"
 TOPIC = "/imu/data_raw"
 
 LISTENER = textwrap.dedent(

@@ -33,13 +33,9 @@ from .core import so3
 from .core.checks import Array
 from .core.errors import ConfigError
 from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .ros import topics
 
 __all__ = ["DemoResult", "run_demo"]
-
-COVARIANCE_TOPIC = "/estimator/covariance"
-TRUTH_TOPIC = "/arm_sim/ground_truth"
-ODOMETRY_TOPIC = "/estimator/odometry"
-TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -307,16 +303,17 @@ def read_series(mcap: Path) -> dict[str, Array]:
     est: list[tuple[float, Array]] = []
     seg: list[float] = []
     with BagReader(mcap) as bag:
-        for m in bag.messages([COVARIANCE_TOPIC, TRUTH_TOPIC, ODOMETRY_TOPIC, TRAJECTORY_TOPIC]):
+        read = [topics.COVARIANCE, topics.GROUND_TRUTH, topics.ODOMETRY, topics.JOINT_TRAJECTORY]
+        for m in bag.messages(read):
             t = m.log_time_ns * 1e-9
             msg = decode(m)
-            if m.topic == COVARIANCE_TOPIC:
+            if m.topic == topics.COVARIANCE:
                 cov.append((t, np.diag(np.asarray(msg.data).reshape(21, 21))))
-            elif m.topic == TRAJECTORY_TOPIC:
+            elif m.topic == topics.JOINT_TRAJECTORY:
                 seg.append(t)
             else:
                 pos = msg.pose.pose.position
-                (truth if m.topic == TRUTH_TOPIC else est).append(
+                (truth if m.topic == topics.GROUND_TRUTH else est).append(
                     (t, np.array([pos.x, pos.y, pos.z]))
                 )
     d = np.array([c for _, c in cov]).reshape(-1, 21)

@@ -1,7 +1,8 @@
 """arm_sim_node: a simulated UR5 with an IMU and a range sensor on the flange.
 
 Executes trajectory_msgs/JointTrajectory messages from
-``/scaled_joint_trajectory_controller/joint_trajectory`` as the UR driver does (a new trajectory
+``/scaled_joint_trajectory_controller/joint_trajectory`` (:data:`.topics.JOINT_TRAJECTORY`) as the UR
+driver does (a new trajectory
 replaces the current one from its ``header.stamp``, 0 = now; quintic interpolation through
 positions, velocities and accelerations), at the driver's ``rate_hz`` (125 Hz), and publishes:
 
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -37,13 +39,14 @@ from ..core.arm.config import JOINT_NAMES, load_arm_settings
 from ..core.arm.flange_sim import FlangeSimulator, SimStep
 from ..core.arm.joint_motion import JointMotion
 from ..core.arm.ur5 import UR5
-from ..core.errors import ConfigError, ImuIppError, InputError
+from ..core.errors import ConfigError, InputError
 from ..core.planning.scenario import config_path, load_scenario
-from . import conversions as cv
+from . import msgs, topics
+from .callback_guard import CallbackGuard
 from .node_main import run_node
 from .params import declare_config, param_field
 
-TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
+__all__ = ["ArmSimConfig", "ArmSimNode", "main"]
 
 
 @dataclass(frozen=True)
@@ -118,19 +121,25 @@ class ArmSimNode(Node):
         )
         self.trajectories = 0
         self.last_counts: dict[str, int] = {}  # messages per topic of the last step
-        self.warnings: list[str] = []
+        self.guard = CallbackGuard(self.get_logger())
+        self.warnings = self.guard.warnings
         noise = scenario.imu
         self._accel_cov = np.eye(3) * noise.accel_noise_std**2
         self._gyro_cov = np.eye(3) * noise.gyro_noise_std**2
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
-        self.pub_imu = self.create_publisher(Imu, "/imu", 400)
-        self.pub_range = self.create_publisher(Range, "/ranges", 400)
-        self.pub_truth = self.create_publisher(Odometry, "/arm_sim/ground_truth", 10)
-        self.pub_bias = self.create_publisher(Imu, "/arm_sim/true_biases", 10)
+        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, 10)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, 400)
+        self.pub_range = self.create_publisher(Range, topics.RANGES, 400)
+        self.pub_truth = self.create_publisher(Odometry, topics.GROUND_TRUTH, 10)
+        self.pub_bias = self.create_publisher(Imu, topics.TRUE_BIASES, 10)
         self.pub_clock = (
-            self.create_publisher(ClockMsg, "/clock", 10) if cfg.publish_clock else None
+            self.create_publisher(ClockMsg, topics.CLOCK, 10) if cfg.publish_clock else None
         )
-        self.create_subscription(JointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory, 10)
+        self.create_subscription(
+            JointTrajectory,
+            topics.JOINT_TRAJECTORY,
+            partial(self.guard.call, "trajectory", self._execute),
+            10,
+        )
         if cfg.stepping == "timer":
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             period = 1.0 / (cfg.rate_hz * (cfg.real_time_factor if cfg.publish_clock else 1.0))
@@ -141,24 +150,22 @@ class ArmSimNode(Node):
         """Simulated time [s]."""
         return self.sim.t
 
-    def _on_trajectory(self, msg: JointTrajectory) -> None:
-        try:
-            names, t, q, qd, qdd = cv.joint_trajectory_from_msg(msg)
-            if sorted(names) != sorted(JOINT_NAMES):
-                raise InputError(
-                    f"joint_names {names} are not the six UR joints {list(JOINT_NAMES)}"
-                )
-            order = [names.index(n) for n in JOINT_NAMES]
-            stamp = cv.time_to_sec(msg.header.stamp) or self.sim.t
-            motion = JointMotion(t + stamp, q[:, order], qd[:, order], qdd[:, order])
-            now_q = self.sim.joints([max(stamp, self.sim.t)])[0][0]
-            offset = float(np.max(np.abs(motion.evaluate([max(stamp, self.sim.t)])[0][0] - now_q)))
-            if offset > self.config.max_start_offset:
-                raise InputError(f"trajectory starts {offset:.3g} rad from the current joints")
-        except ImuIppError as err:
-            self.warnings.append(str(err))
-            self.get_logger().warning(f"rejected trajectory: {err}")
-            return
+    def _execute(self, msg: JointTrajectory) -> None:
+        """Replace the executing motion from the trajectory's stamp (0 = now), as the driver does;
+        a trajectory that is not for the six UR joints or starts away from the arm is refused."""
+        traj = msgs.joint_trajectory_from_msg(msg)
+        names = list(traj.names)
+        if sorted(names) != sorted(JOINT_NAMES):
+            raise InputError(f"joint_names {names} are not the six UR joints {list(JOINT_NAMES)}")
+        order = [names.index(n) for n in JOINT_NAMES]
+        stamp = traj.stamp or self.sim.t
+        motion = JointMotion(
+            traj.t + stamp, traj.q[:, order], traj.qd[:, order], traj.qdd[:, order]
+        )
+        now_q = self.sim.joints([max(stamp, self.sim.t)])[0][0]
+        offset = float(np.max(np.abs(motion.evaluate([max(stamp, self.sim.t)])[0][0] - now_q)))
+        if offset > self.config.max_start_offset:
+            raise InputError(f"trajectory starts {offset:.3g} rad from the current joints")
         self.sim.execute(motion)
         self.trajectories += 1
 
@@ -179,26 +186,30 @@ class ArmSimNode(Node):
     def _publish(self, step: SimStep) -> None:
         n_imu = 0 if step.imu is None else len(step.imu)
         n_range = sum(len(m.ids) for _, m in step.ranges)
-        self.last_counts = {"/imu": n_imu, "/ranges": n_range, "/joint_states": step.t_joints.size}
+        self.last_counts = {
+            topics.IMU: n_imu,
+            topics.RANGES: n_range,
+            topics.JOINT_STATES: step.t_joints.size,
+        }
         if self.pub_clock is not None:
-            self.pub_clock.publish(ClockMsg(clock=cv.time_from_sec(step.t)))
+            self.pub_clock.publish(ClockMsg(clock=msgs.time_from_sec(step.t)))
         if step.imu is not None:
             s = step.imu
             for k in range(len(s)):
                 self.pub_imu.publish(
-                    cv.imu_to_msg(
+                    msgs.imu_to_msg(
                         float(s.t[k]), s.accel[k], s.gyro[k], self.config.imu_frame,
                         accel_cov=self._accel_cov, gyro_cov=self._gyro_cov,
                     )
                 )  # fmt: skip
         for tk, m in step.ranges:
             for lid, z in zip(m.ids, m.z[:, 0], strict=True):
-                self.pub_range.publish(cv.range_to_msg(tk, int(lid), float(z)))
+                self.pub_range.publish(msgs.range_to_msg(tk, int(lid), float(z)))
         for k in range(step.t_joints.size):
             self.pub_joints.publish(
-                cv.joint_state_to_msg(float(step.t_joints[k]), JOINT_NAMES, step.q[k], step.qd[k])
+                msgs.joint_state_to_msg(float(step.t_joints[k]), JOINT_NAMES, step.q[k], step.qd[k])
             )
-        truth = cv.odometry_to_msg(
+        truth = msgs.odometry_to_msg(
             step.t,
             step.p,
             step.R,
@@ -211,7 +222,7 @@ class ArmSimNode(Node):
         self.pub_truth.publish(truth)
         zero = np.zeros((3, 3))
         self.pub_bias.publish(
-            cv.biases_to_msg(
+            msgs.biases_to_msg(
                 step.t, self.sim.accel_bias, self.sim.gyro_bias, zero, zero, self.config.imu_frame
             )
         )

@@ -10,7 +10,7 @@ needs for a recorded type name. Every low-level failure (missing file, bad magic
 chunk) surfaces as a :class:`~imu_ipp_ros.core.errors.BagError` naming the bag and what is wrong.
 
 Example:
-    >>> with BagReader("../shared/data/bags/sparkfun_razor") as bag:  # doctest: +SKIP
+    >>> with BagReader("/data/bags/sparkfun_razor") as bag:  # doctest: +SKIP
     ...     for msg in bag.messages(topics=["/imu/data_raw"]):
     ...         print(msg.topic, msg.msgtype, msg.log_time_ns, len(msg.data))
 """

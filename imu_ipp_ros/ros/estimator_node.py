@@ -24,7 +24,8 @@ Outputs (stamped with the filter time, at most ``publish_rate``): ``/estimator/o
 (std_msgs/Float64MultiArray 21×21, row-major, dims ``rows``, ``cols``).
 
 A bad message (NaN, time going backwards, unknown landmark, singular covariance, a gap longer than
-``max_dt``) is logged (throttled), counted in ``rejected`` and ignored; the last good state is kept.
+``max_dt``) is logged (throttled per cause, :class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`),
+counted in ``rejected`` and ignored; the last good state is kept.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -43,13 +45,14 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import ConfigError, EstimationError, ImuIppError, TimestampError
+from ..core.errors import ConfigError, EstimationError, TimestampError
 from ..core.estimation.eskf import ESKF, EskfConfig, NominalState, static_initialization
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.imu_sync import GyroAccelSync
 from ..core.estimation.pose_sensor import PoseSensor
 from ..core.estimation.sensors import Measurement, RangeSensor
-from . import conversions as conv
+from . import msgs, topics
+from .callback_guard import CallbackGuard
 from .node_main import run_node
 from .params import ParamSpec, declare_config, param_field
 
@@ -70,17 +73,17 @@ NOISE_SPECS = {
 class EstimatorNodeConfig:
     """Settings of the estimator node (one ROS parameter per field; ``noise.*`` nested)."""
 
-    imu_topic: str = param_field("/imu", "United IMU stream (sensor_msgs/Imu)")
+    imu_topic: str = param_field(topics.IMU, "United IMU stream (sensor_msgs/Imu)")
     separate_imu_streams: bool = param_field(
         False, "Use gyro_topic + accel_topic instead of imu_topic"
     )
-    gyro_topic: str = param_field("gyro/sample", "Gyroscope stream when separate (sensor_msgs/Imu)")
+    gyro_topic: str = param_field(topics.GYRO, "Gyroscope stream when separate (sensor_msgs/Imu)")
     accel_topic: str = param_field(
-        "accel/sample", "Accelerometer stream when separate (sensor_msgs/Imu)"
+        topics.ACCEL, "Accelerometer stream when separate (sensor_msgs/Imu)"
     )
-    pose_topic: str = param_field("/pose", "Sensor pose updates (PoseWithCovarianceStamped)")
+    pose_topic: str = param_field(topics.POSE, "Sensor pose updates (PoseWithCovarianceStamped)")
     range_topic: str = param_field(
-        "/ranges", "Landmark ranges (sensor_msgs/Range, frame landmark_<id>)"
+        topics.RANGES, "Landmark ranges (sensor_msgs/Range, frame landmark_<id>)"
     )
     world_frame: str = param_field("world", "Frame of the odometry (z up)")
     imu_frame: str = param_field("imu", "child_frame_id of the odometry and frame of the biases")
@@ -146,7 +149,7 @@ class EstimatorNodeConfig:
             )
 
     def initial_covariance(self) -> Array:
-        """Diagonal initial error-state covariance, (21, 21), in the order of CONTRACTS.md."""
+        """Diagonal initial error-state covariance, (21, 21), order δr, δv, δθ, δb_f, δb_w, δc, δz."""
         s = [self.sigma_r0] * 3 + [self.sigma_v0] * 3 + [self.sigma_tilt0] * 2 + [self.sigma_yaw0]
         s += [self.sigma_bf0] * 3 + [self.sigma_bw0] * 3 + [self.sigma_c0] * 3 + [self.sigma_z0] * 3
         return np.diag(np.maximum(np.square(s), 1e-12))
@@ -160,7 +163,8 @@ class EstimatorNode(Node):
         self.config = declare_config(self, EstimatorNodeConfig, specs=NOISE_SPECS)
         cfg = self.config
         self.filter: ESKF | None = None
-        self.rejected: dict[str, int] = {}
+        self.guard = CallbackGuard(self.get_logger())
+        self.rejected = self.guard.rejected
         self._still: list[tuple[float, Array, Array]] = []
         self._last_pub = -np.inf
         self._omega = np.zeros(3)
@@ -173,80 +177,60 @@ class EstimatorNode(Node):
                 max_range=cfg.max_range,
                 **ids,
             )
-        self._odom_pub = self.create_publisher(Odometry, "/estimator/odometry", 10)
-        self._bias_pub = self.create_publisher(Imu, "/estimator/imu_biases", 10)
-        self._cov_pub = self.create_publisher(Float64MultiArray, "/estimator/covariance", 10)
+        self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, 10)
+        self._bias_pub = self.create_publisher(Imu, topics.IMU_BIASES, 10)
+        self._cov_pub = self.create_publisher(Float64MultiArray, topics.COVARIANCE, 10)
         qos = 1000
         if cfg.separate_imu_streams:
             self._sync = GyroAccelSync()
-            self.create_subscription(Imu, cfg.gyro_topic, self._on_gyro, qos)
-            self.create_subscription(Imu, cfg.accel_topic, self._on_accel, qos)
+            self._subscribe(Imu, cfg.gyro_topic, "gyro", self._on_gyro, qos)
+            self._subscribe(Imu, cfg.accel_topic, "accel", self._on_accel, qos)
         else:
-            self.create_subscription(Imu, cfg.imu_topic, self._on_imu, qos)
-        self.create_subscription(PoseWithCovarianceStamped, cfg.pose_topic, self._on_pose, 10)
-        self.create_subscription(Range, cfg.range_topic, self._on_range, 100)
+            self._subscribe(Imu, cfg.imu_topic, "imu", self._on_imu, qos)
+        self._subscribe(PoseWithCovarianceStamped, cfg.pose_topic, "pose", self._on_pose, 10)
+        self._subscribe(Range, cfg.range_topic, "range", self._on_range, 100)
 
     # --- input callbacks ------------------------------------------------------------------------
-    def _reject(self, kind: str, err: Exception) -> None:
-        self.rejected[kind] = self.rejected.get(kind, 0) + 1
-        what = "" if isinstance(err, ImuIppError) else f"an unexpected {type(err).__name__}: "
-        self.get_logger().warning(
-            f"ignoring {kind} message: {what}{err}", throttle_duration_sec=1.0
-        )
+    def _subscribe(
+        self, msg_type: Any, topic: str, kind: str, handle: Callable[[Any], None], depth: int
+    ) -> None:
+        """Each message is handled in the guard: a bad one (or a bug) is counted under ``kind``,
+        logged and dropped, and the filter keeps its last good state."""
+        self.create_subscription(msg_type, topic, partial(self.guard.call, kind, handle), depth)
 
-    def _safely(self, kind: str, handle: Callable[[], None]) -> None:
-        """Run one message's handling; a bad message (or a bug) is counted, logged and dropped,
-        and the filter keeps its last good state: the node never dies on a message."""
-        try:
-            handle()
-        except Exception as err:
-            self._reject(kind, err)
+    def _imu_sample(self, msg: Imu) -> msgs.ImuSample:
+        return msgs.imu_from_msg(msg, self.config.imu_frames or None)
 
     def _on_imu(self, msg: Imu) -> None:
-        def handle() -> None:
-            s = conv.imu_from_msg(msg, self.config.imu_frames or None)
-            self._process(s.t, s.accel, s.gyro)
-
-        self._safely("imu", handle)
+        s = self._imu_sample(msg)
+        self._process(s.t, s.accel, s.gyro)
 
     def _on_gyro(self, msg: Imu) -> None:
-        def handle() -> None:
-            s = conv.imu_from_msg(msg, self.config.imu_frames or None)
-            for t, a, w in self._sync.add_gyro(s.t, s.gyro):
-                self._process(t, a, w)
-
-        self._safely("gyro", handle)
+        s = self._imu_sample(msg)
+        for t, a, w in self._sync.add_gyro(s.t, s.gyro):
+            self._process(t, a, w)
 
     def _on_accel(self, msg: Imu) -> None:
-        def handle() -> None:
-            s = conv.imu_from_msg(msg, self.config.imu_frames or None)
-            for t, a, w in self._sync.add_accel(s.t, s.accel):
-                self._process(t, a, w)
-
-        self._safely("accel", handle)
+        s = self._imu_sample(msg)
+        for t, a, w in self._sync.add_accel(s.t, s.accel):
+            self._process(t, a, w)
 
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        def handle() -> None:
-            assert self.filter is not None
-            m = conv.pose_from_msg(msg, [self.config.world_frame])
-            sensor = PoseSensor(m.p, m.R, m.P)
-            self.filter.update(sensor, sensor.measurement)
-
-        if self.filter is not None:
-            self._safely("pose", handle)
+        if self.filter is None:
+            return
+        m = msgs.pose_from_msg(msg, [self.config.world_frame])
+        sensor = PoseSensor(m.p, m.R, m.P)
+        self.filter.update(sensor, sensor.measurement)
 
     def _on_range(self, msg: Range) -> None:
-        def handle() -> None:
-            assert self.filter is not None
-            if self._range_sensor is None:
-                raise ConfigError("range received but no 'landmarks' parameter is set")
-            m = conv.range_from_msg(msg)
-            self.filter.update(
-                self._range_sensor, Measurement(np.array([m.landmark_id]), np.array([[m.distance]]))
-            )
-
-        if self.filter is not None:
-            self._safely("range", handle)
+        if self.filter is None:
+            return
+        if self._range_sensor is None:
+            raise ConfigError("range received but no 'landmarks' parameter is set")
+        m = msgs.range_from_msg(msg)
+        self.filter.update(
+            self._range_sensor, Measurement(np.array([m.landmark_id]), np.array([[m.distance]]))
+        )
 
     # --- filter ---------------------------------------------------------------------------------
     def _process(self, t: float, accel: Array, gyro: Array) -> None:
@@ -256,8 +240,9 @@ class EstimatorNode(Node):
             return
         dt = t - self.filter.t
         if dt > self.config.max_dt:
-            self.get_logger().warning(
-                f"IMU gap of {dt:.3f} s > max_dt: restarting integration at {t:.3f} s"
+            self.guard.warn(
+                f"IMU gap of {dt:.3f} s > max_dt: restarting integration at {t:.3f} s",
+                cause="imu gap",
             )
             self.filter = ESKF(
                 self.filter.state,
@@ -322,7 +307,7 @@ class EstimatorNode(Node):
         P_twist[:3, :3] = s.R.T @ P[3:6, 3:6] @ s.R
         P_twist[3:, 3:] = P[12:15, 12:15] + cfg.noise.gyro_noise_std**2 * np.eye(3)
         self._odom_pub.publish(
-            conv.odometry_to_msg(
+            msgs.odometry_to_msg(
                 t,
                 s.r,
                 s.R,
@@ -335,9 +320,9 @@ class EstimatorNode(Node):
             )
         )
         self._bias_pub.publish(
-            conv.biases_to_msg(t, s.b_f, s.b_w, P[9:12, 9:12], P[12:15, 12:15], cfg.imu_frame)
+            msgs.biases_to_msg(t, s.b_f, s.b_w, P[9:12, 9:12], P[12:15, 12:15], cfg.imu_frame)
         )
-        self._cov_pub.publish(conv.covariance_to_msg(P))
+        self._cov_pub.publish(msgs.covariance_to_msg(P))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

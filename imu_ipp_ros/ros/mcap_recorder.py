@@ -10,7 +10,6 @@ Call :meth:`McapRecorder.discover` whenever new topics may have appeared, :meth:
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import IO, Any
@@ -20,22 +19,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
-from ..core.errors import BagError
+from .bag import message_class
 
-__all__ = ["McapRecorder", "message_class"]
-
-
-def message_class(type_name: str) -> Any:
-    """The rclpy message class of ``pkg/msg/Type``.
-
-    Raises:
-        BagError: the type is unknown here.
-    """
-    pkg, kind, name = type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-    except (ImportError, AttributeError) as err:
-        raise BagError(f"cannot record {type_name}: no such message type here ({err})") from err
+__all__ = ["McapRecorder"]
 
 
 class McapRecorder(Node):

@@ -36,7 +36,9 @@ from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
 from ..core.errors import ConfigError
 from ..core.estimation.forecast import Forecaster
+from ..core.estimation.odometry_belief import BeliefPrior
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
+from ..core.estimation.shadow_bias import ShadowBiasFilter
 from ..core.planning.belief import BeliefEdgeModel, NodeData
 from ..core.planning.greedy import plan_greedy
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
@@ -51,8 +53,8 @@ from ..core.planning.scenario import (
 )
 from ..core.trajectories.gp import GPConnector
 from ..core.trajectories.trajectory import Trajectory
-from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
-from .conversions import CameraIntrinsics
+from .belief_input import BeliefTracker
+from .msgs import CameraIntrinsics
 from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
 
 __all__ = [

@@ -17,7 +17,6 @@ passes the stitcher's independent safety check right before it is published.
 from __future__ import annotations
 
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from functools import partial
@@ -35,13 +34,14 @@ from visualization_msgs.msg import MarkerArray
 
 from ..core.arm.config import JOINT_NAMES
 from ..core.checks import Array
-from ..core.errors import ImuIppError
 from ..core.planning.receding import RecedingPlanner, Stretch
-from . import conversions as cv
+from . import msgs, topics
 from . import planner_config as pc
+from .callback_guard import CallbackGuard
 from .node_main import run_node
 
-TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
+__all__ = ["PlannerNode", "main"]
+
 _POLL_S = 0.005  # how often a finished plan is collected [s, steady clock]
 
 
@@ -57,35 +57,36 @@ class PlannerNode(Node):
         self.tracker = tr = pc.make_belief_tracker(cfg, self.setup.scenario)
         self.receding: RecedingPlanner | None = None
         self.rng = np.random.default_rng(cfg.seed)
-        self.warnings: deque[str] = deque(maxlen=100)
+        self.guard = CallbackGuard(self.get_logger())
+        self.warnings = self.guard.warnings
         self.stretches: list[Stretch] = []
         self.latencies: list[float] = []
         self.paused = self._force = False
-        self._joints: cv.JointStateSample | None = None
+        self._joints: msgs.JointStateSample | None = None
         self._belief: tuple[float, Array, float] | None = None  # (stamp, P, wall time received)
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self._job: Future[tuple[Stretch, float]] | None = None
-        self.pub_traj = self.create_publisher(JointTrajectory, TRAJECTORY_TOPIC, 10)
-        self.pub_path = self.create_publisher(Path, "/planner/path", 1)
-        self.pub_tree = self.create_publisher(MarkerArray, "/planner/tree", 1)
-        joints = partial(cv.joint_state_from_msg, names=JOINT_NAMES)
-        odometry = partial(cv.odometry_from_msg, frames=[cfg.world_frame])
+        self.pub_traj = self.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
+        self.pub_path = self.create_publisher(Path, topics.PLANNER_PATH, 1)
+        self.pub_tree = self.create_publisher(MarkerArray, topics.PLANNER_TREE, 1)
+        joints = partial(msgs.joint_state_from_msg, names=JOINT_NAMES)
+        odometry = partial(msgs.odometry_from_msg, frames=[cfg.world_frame])
         inputs: list[tuple[Any, str, Callable[[Any], Any], Callable[[Any], None]]] = [
-            (JointState, "/joint_states", joints, lambda j: setattr(self, "_joints", j)),
-            (Odometry, "/estimator/odometry", odometry, tr.on_odometry),
-            (Imu, "/estimator/imu_biases", cv.biases_from_msg, lambda b: tr.on_biases(*b[3:])),
-            (Float64MultiArray, "/estimator/covariance", cv.covariance_from_msg, tr.on_covariance),
+            (JointState, topics.JOINT_STATES, joints, lambda j: setattr(self, "_joints", j)),
+            (Odometry, topics.ODOMETRY, odometry, tr.on_odometry),
+            (Imu, topics.IMU_BIASES, msgs.biases_from_msg, lambda b: tr.on_biases(b.P_bf, b.P_bw)),
+            (Float64MultiArray, topics.COVARIANCE, msgs.covariance_from_msg, tr.on_covariance),
         ]
         if pc.uses_shadow_filter(cfg):
-            inputs.append((Imu, "/imu", cv.imu_from_msg, lambda s: tr.on_imu(s.t, s.accel, s.gyro)))
+            shadow = (Imu, topics.IMU, msgs.imu_from_msg, lambda s: tr.on_imu(s.t, s.accel, s.gyro))
+            inputs.append(shadow)
         for msg_type, topic, parse, feed in inputs:
-            depth = 500 if topic == "/imu" else 50
+            depth = 500 if topic == topics.IMU else 50
             self.create_subscription(msg_type, topic, self._input(topic, parse, feed), depth)
         if cfg.map_source == "topic":
-            self.create_subscription(PointCloud2, "/estimator/landmarks", self._on_landmarks, 1)
+            self.create_subscription(PointCloud2, topics.LANDMARKS, self._on_landmarks, 1)
         if cfg.sensor_model == "camera" and cfg.camera_info_source == "topic":
-            topic = "/camera/camera/color/camera_info"
-            self.create_subscription(CameraInfo, topic, self._on_camera_info, 1)
+            self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_camera_info, 1)
         self.create_service(Trigger, "~/plan_now", self._srv_plan_now)
         self.create_service(Trigger, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/resume", self._srv_resume)
@@ -97,20 +98,6 @@ class PlannerNode(Node):
     def now(self) -> float:
         """The node clock [s] (simulated with use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
-
-    def warn(self, text: str) -> None:
-        """Log a warning about bad input and keep it in ``warnings``."""
-        self.warnings.append(text)
-        self.get_logger().warning(text)
-
-    def _guard(self, what: str, fn: Any, *args: Any) -> Any:
-        try:
-            return fn(*args)
-        except ImuIppError as err:
-            self.warn(f"ignoring {what}: {err}")
-        except Exception as err:  # a bug must not take the node down: drop the input, say so
-            self.warn(f"ignoring {what} after an unexpected {type(err).__name__}: {err}")
-        return None
 
     @property
     def busy(self) -> bool:
@@ -125,11 +112,11 @@ class PlannerNode(Node):
         tracker), and note when the tracker assembled a new belief."""
 
         def callback(msg: Any) -> None:
-            value = self._guard(topic, parse, msg)
+            value = self.guard.call(topic, parse, msg)
             if value is None:
                 return
             before = self.tracker.belief
-            self._guard(topic, feed, value)
+            self.guard.call(topic, feed, value)
             if self.tracker.belief is not before and self.tracker.belief is not None:
                 self._belief = (*self.tracker.belief, time.perf_counter())
 
@@ -137,7 +124,7 @@ class PlannerNode(Node):
 
     def _on_landmarks(self, msg: PointCloud2) -> None:
         frames = [self.config.world_frame]
-        pts = self._guard("/estimator/landmarks", cv.cloud_to_points, msg, frames)
+        pts = self.guard.call(topics.LANDMARKS, msgs.cloud_to_points, msg, frames)
         if pts is None:
             return
         changed = self.landmarks is None or len(pts) != len(self.landmarks)
@@ -145,7 +132,7 @@ class PlannerNode(Node):
             self.landmarks, self.receding = pts, None  # rebuilt with the new map at the next tick
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
-        cam = self._guard("camera_info", cv.camera_info_from_msg, msg)
+        cam = self.guard.call(topics.CAMERA_INFO, msgs.camera_info_from_msg, msg)
         if cam is not None and self.intrinsics is None:
             self.intrinsics = pc.camera_params(cam, self.config.camera.noise_std)
 
@@ -158,14 +145,15 @@ class PlannerNode(Node):
     def _tick(self) -> None:
         if self.paused or self.busy or self._joints is None or self._belief is None:
             return
-        receding = self._guard("the planning pipeline", self._pipeline)
+        receding = self.guard.call("the planning pipeline", self._pipeline)
         if receding is None or not (self._force or receding.due(self.now())):
             return
         t_est, P, received = self._belief
         age, max_age = self.now() - t_est, self.config.max_estimate_age
         if age > max_age:
-            self.warn(
-                f"estimate is stale: age {age:.3f} s > max_estimate_age {max_age:g} s; not planning"
+            self.guard.warn(
+                f"estimate is stale: age {age:.3f} s > max_estimate_age {max_age:g} s; not planning",
+                cause="stale estimate",
             )
             return
         self._force = False
@@ -188,10 +176,8 @@ class PlannerNode(Node):
             stretch, received = job.result()
             if self.receding is not None:
                 self.publish(self.receding, stretch, received)
-        except ImuIppError as err:
-            self.warn(f"no trajectory published: {err}")
-        except Exception as err:  # as in _guard: nothing is published, the node keeps running
-            self.warn(f"no trajectory published after an unexpected {type(err).__name__}: {err}")
+        except Exception as err:  # as in CallbackGuard.call: nothing is published, the node runs on
+            self.guard.reject("plan", err, action="no trajectory published")
 
     def publish(self, receding: RecedingPlanner, stretch: Stretch, received: float) -> None:
         """Gate once more (:meth:`RecedingPlanner.release`: re-timed to start now, at the joint
@@ -199,17 +185,19 @@ class PlannerNode(Node):
         assert self._joints is not None
         m = receding.release(stretch, self.now(), self._joints.q, self._joints.t)
         self.pub_traj.publish(
-            cv.joint_trajectory_to_msg(JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0])
+            msgs.joint_trajectory_to_msg(JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0])
         )
         receding.commit(m)
         self.latencies.append(time.perf_counter() - received)
         self.stretches.append(stretch)
         plan, frame = stretch.plan, self.config.world_frame
         traj = plan.trajectory
-        self.pub_path.publish(cv.path_to_msg(traj.t, traj.p, traj.R, frame))
+        self.pub_path.publish(msgs.path_to_msg(traj.t, traj.p, traj.R, frame))
         if plan.tree is not None:
             tree, waypoints = plan.tree, plan.waypoint_positions
-            self.pub_tree.publish(cv.tree_to_markers(tree.p, tree.parent, waypoints, frame, m.t[0]))
+            self.pub_tree.publish(
+                msgs.tree_to_markers(tree.p, tree.parent, waypoints, frame, m.t[0])
+            )
 
     # -- services -----------------------------------------------------------------------------
     def _srv_plan_now(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:

@@ -20,7 +20,6 @@ Run: ``ros2 run imu_ipp_ros replay_node --ros-args -p bag_path:=<bag> -p rate:=2
 
 from __future__ import annotations
 
-import importlib
 import queue
 import sys
 import threading
@@ -36,12 +35,13 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from ..core.errors import BagError, ConfigError
-from .bag import BagMessage, BagReader
-from .conversions import time_from_ns
+from . import topics
+from .bag import BagMessage, BagReader, message_class
+from .msgs import time_from_ns
 from .node_main import run_node
 from .params import declare_config, param_field
 
-__all__ = ["ReplayConfig", "ReplayNode", "main", "message_class"]
+__all__ = ["ReplayConfig", "ReplayNode", "main"]
 
 _BATCH = 256  # messages per read-ahead queue item
 _LAP = "lap"  # queue marker: the bag starts again (loop)
@@ -94,17 +94,6 @@ class ReplayConfig:
             raise ConfigError(f"parameter 'rate' = {self.rate} must be > 0")
 
 
-def message_class(type_name: str) -> Any:
-    """The installed Python class of ``pkg/msg/Name`` (``None`` if not installed)."""
-    parts = type_name.split("/")
-    if len(parts) != 3 or not all(parts):
-        return None
-    try:
-        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2], None)
-    except ImportError:
-        return None
-
-
 class ReplayNode(Node):
     """Plays a bag; see the module docstring. ``exit_code`` is set when playback ends."""
 
@@ -120,16 +109,19 @@ class ReplayNode(Node):
         for name, topic in sorted(self.bag.topics.items()):
             if (cfg.topics and name not in cfg.topics) or name in cfg.exclude_topics:
                 continue
-            cls = message_class(topic.msgtype)
-            if cls is None:
-                self.skipped[name] = f"message type '{topic.msgtype}' is not installed"
-                self.get_logger().warning(f"skipping topic '{name}': {self.skipped[name]}")
+            try:
+                cls = message_class(topic.msgtype)
+            except BagError as err:
+                self.skipped[name] = str(err)
+                self.get_logger().warning(f"skipping topic '{name}': {err}")
                 continue
             self._topic_pubs[name] = self.create_publisher(cls, name, qos)
         missing = [t for t in cfg.topics if t not in self.bag.topics]
         if missing:
             self.get_logger().warning(f"topics not in the bag: {', '.join(missing)}")
-        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if cfg.publish_clock else None
+        self._clock_pub = (
+            self.create_publisher(Clock, topics.CLOCK, 10) if cfg.publish_clock else None
+        )
         self._clock_period_ns = round(1e9 / cfg.clock_frequency)
         self._last_clock_ns = 0
         # (topic, due, publish call start, publish call end) perf_counter_ns of every message when a

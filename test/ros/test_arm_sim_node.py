@@ -7,6 +7,7 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from sensor_msgs.msg import Imu, JointState, Range
+from trajectory_msgs.msg import JointTrajectory
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
@@ -17,8 +18,8 @@ from imu_ipp_ros.core.errors import ConfigError, InputError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.imu import ImuNoise, integrate_imu
 from imu_ipp_ros.core.planning.scenario import config_path, load_scenario
-from imu_ipp_ros.ros import conversions as cv
-from imu_ipp_ros.ros.arm_sim_node import TRAJECTORY_TOPIC, ArmSimNode
+from imu_ipp_ros.ros import msgs, topics
+from imu_ipp_ros.ros.arm_sim_node import ArmSimNode
 
 BIAS_F, BIAS_W = np.array([0.05, -0.08, 0.06]), np.array([0.004, -0.003, 0.005])
 
@@ -172,11 +173,11 @@ def test_the_node_executes_a_joint_trajectory_and_publishes_its_sensors(
     listener.create_subscription(JointState, "/joint_states", got["joints"].append, 1000)
     listener.create_subscription(Imu, "/imu", got["imu"].append, 1000)
     listener.create_subscription(Range, "/ranges", got["ranges"].append, 1000)
-    pub = listener.create_publisher(cv.JointTrajectory, TRAJECTORY_TOPIC, 10)
+    pub = listener.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
     assert ros.wait_for(lambda: pub.get_subscription_count() > 0, 5.0)
     motion = wander(arm, 5, n=3, t0=0.0)
     pub.publish(
-        cv.joint_trajectory_to_msg(
+        msgs.joint_trajectory_to_msg(
             JOINT_NAMES, motion.t, motion.q, motion.qd, motion.qdd, stamp=0.0
         )
     )
@@ -186,12 +187,12 @@ def test_the_node_executes_a_joint_trajectory_and_publishes_its_sensors(
     assert ros.wait_for(lambda: len(got["joints"]) >= 125 and len(got["imu"]) >= 200, 10.0)
     names = [list(m.name) for m in got["joints"]]
     assert names[0] == list(JOINT_NAMES)
-    stamps = np.array([cv.time_to_sec(m.header.stamp) for m in got["joints"]])
+    stamps = np.array([msgs.time_to_sec(m.header.stamp) for m in got["joints"]])
     np.testing.assert_allclose(np.diff(stamps), 1 / 125, atol=1e-6)
     q = np.array([m.position for m in got["joints"]])
     np.testing.assert_allclose(q, node.sim.joints(stamps)[0], atol=1e-12)
     assert float(np.max(np.abs(q[-1] - arm.home))) > 1e-3  # it moved
-    imu_t = np.array([cv.time_to_sec(m.header.stamp) for m in got["imu"]])
+    imu_t = np.array([msgs.time_to_sec(m.header.stamp) for m in got["imu"]])
     np.testing.assert_allclose(np.diff(imu_t), 0.005, atol=1e-6)
     assert {m.header.frame_id for m in got["ranges"]} <= {f"landmark_{i}" for i in range(8)}
 
@@ -199,14 +200,16 @@ def test_the_node_executes_a_joint_trajectory_and_publishes_its_sensors(
 def test_the_node_rejects_foreign_joints_and_far_away_starts(ros: RosHarness, arm: UR5) -> None:
     """A trajectory for other joints, or starting 1 rad away, is refused with a warning."""
     node = ros.add(ArmSimNode, parameter_overrides=_sim_params())
-    pub = ros.node("pub").create_publisher(cv.JointTrajectory, TRAJECTORY_TOPIC, 10)
+    pub = ros.node("pub").create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
     assert ros.wait_for(lambda: pub.get_subscription_count() > 0, 5.0)
     z = np.zeros((2, 6))
     t = np.array([0.0, 1.0])
     pub.publish(
-        cv.joint_trajectory_to_msg([f"j{i}" for i in range(6)], t, np.vstack([arm.home] * 2), z, z)
+        msgs.joint_trajectory_to_msg(
+            [f"j{i}" for i in range(6)], t, np.vstack([arm.home] * 2), z, z
+        )
     )
-    pub.publish(cv.joint_trajectory_to_msg(JOINT_NAMES, t, np.vstack([arm.home + 1.0] * 2), z, z))
+    pub.publish(msgs.joint_trajectory_to_msg(JOINT_NAMES, t, np.vstack([arm.home + 1.0] * 2), z, z))
     assert ros.wait_for(lambda: len(node.warnings) == 2, 5.0), node.warnings
     assert "are not the six UR joints" in node.warnings[0]
     assert "starts 1 rad from the current joints" in node.warnings[1]

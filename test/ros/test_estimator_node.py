@@ -16,7 +16,7 @@ from ros_harness import RosHarness
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64MultiArray
 
-from imu_ipp_ros.ros import conversions as conv
+from imu_ipp_ros.ros import msgs
 from imu_ipp_ros.ros.bag import BagReader, decode
 from imu_ipp_ros.ros.estimator_node import EstimatorNode
 from imu_ipp_ros.ros.replay_node import ReplayNode
@@ -74,21 +74,21 @@ def test_estimator_on_replayed_phidgets_bag_publishes_odometry_and_biases(
     assert est.filter is not None and not est.rejected
     R = est.filter.state.R
     assert R[2, 2] < -0.99  # upside down: the IMU z axis points down
-    odom = conv.odometry_from_msg(out["odom"][-1], ["world"])
+    odom = msgs.odometry_from_msg(out["odom"][-1], ["world"])
     assert odom.child_frame_id == "imu" and np.all(np.isfinite(odom.p))
     assert np.linalg.norm(odom.p) < 1.0  # a still sensor: no runaway dead-reckoning in 4 s
-    _, b_f, b_w, P_bf, P_bw = conv.biases_from_msg(out["bias"][-1])
-    np.testing.assert_allclose(b_w, gyro_mean, atol=3e-3)
-    assert np.all(np.isfinite(b_f)) and np.linalg.norm(b_f) < 0.5
-    P = conv.covariance_from_msg(out["cov"][-1])
-    np.testing.assert_allclose(P[12:15, 12:15], P_bw, rtol=1e-12)
-    np.testing.assert_allclose(P[9:12, 9:12], P_bf, rtol=1e-12)
+    biases = msgs.biases_from_msg(out["bias"][-1])
+    np.testing.assert_allclose(biases.b_w, gyro_mean, atol=3e-3)
+    assert np.all(np.isfinite(biases.b_f)) and np.linalg.norm(biases.b_f) < 0.5
+    P = msgs.covariance_from_msg(out["cov"][-1])
+    np.testing.assert_allclose(P[12:15, 12:15], biases.P_bw, rtol=1e-12)
+    np.testing.assert_allclose(P[9:12, 9:12], biases.P_bf, rtol=1e-12)
     assert np.all(np.linalg.eigvalsh(P) > 0)
 
 
 def _imu(t: float, accel: tuple[float, float, float], gyro: tuple[float, float, float]) -> Imu:
     msg = Imu()
-    msg.header.stamp = conv.time_from_sec(t)
+    msg.header.stamp = msgs.time_from_sec(t)
     msg.header.frame_id = "imu"
     msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = accel
     msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = gyro
@@ -112,14 +112,14 @@ def test_bad_messages_are_warned_about_ignored_and_the_node_keeps_running(ros: R
     assert ros.wait_for(lambda: est.filter is not None and len(out["odom"]) > 10, 10)
     imu_pub.publish(_imu(11.0, (math.nan, 0.0, 9.81), still[1]))
     imu_pub.publish(_imu(10.5, *still))  # backwards
-    range_pub.publish(conv.range_to_msg(11.0, 3, 1.5))
+    range_pub.publish(msgs.range_to_msg(11.0, 3, 1.5))
     assert ros.wait_for(lambda: sum(est.rejected.values()) >= 3, 5)
     n = len(out["odom"])
     for k in range(1, 21):
         imu_pub.publish(_imu(10.99 + 0.01 * k, *still))
     assert ros.wait_for(lambda: len(out["odom"]) >= n + 20, 5)
     assert est.rejected == {"imu": 2, "range": 1}
-    odom = conv.odometry_from_msg(out["odom"][-1])
+    odom = msgs.odometry_from_msg(out["odom"][-1])
     assert np.all(np.isfinite(odom.p)) and np.linalg.norm(odom.p) < 0.01
     np.testing.assert_allclose(est.filter.state.b_w, still[1], atol=1e-9)  # type: ignore[union-attr]
 
@@ -191,7 +191,7 @@ def test_an_unexpected_error_in_an_update_is_counted_and_the_filter_keeps_its_st
         raise ZeroDivisionError("injected")
 
     monkeypatch.setattr(est.filter, "update", broken)
-    pose_pub.publish(conv.pose_to_msg(1.395, np.zeros(3), np.eye(3), np.eye(6) * 1e-6, "world"))
+    pose_pub.publish(msgs.pose_to_msg(1.395, np.zeros(3), np.eye(3), np.eye(6) * 1e-6, "world"))
     assert ros.wait_for(lambda: est.rejected.get("pose") == 1, 5)
     np.testing.assert_array_equal(est.filter.P, P_before)
     n = len(out["odom"])
@@ -207,7 +207,7 @@ def test_pose_update_shrinks_the_position_covariance(ros: RosHarness) -> None:
     assert est.filter is not None
     before = np.sqrt(np.diag(est.filter.P)[:3])
     cov = np.diag([1e-6] * 3 + [1e-4] * 3)
-    pose_pub.publish(conv.pose_to_msg(1.4, np.zeros(3), np.eye(3), cov, "world"))
+    pose_pub.publish(msgs.pose_to_msg(1.4, np.zeros(3), np.eye(3), cov, "world"))
     assert ros.wait_for(lambda: np.sqrt(np.diag(est.filter.P)[:3]).max() < 2e-3, 5)  # type: ignore[union-attr]
     assert before.min() > 0.4 and not est.rejected
     imu_pub.publish(_imu(1.401, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
@@ -260,7 +260,7 @@ def test_odometry_starts_at_the_configured_initial_position_and_yaw(ros: RosHarn
     for k in range(40):
         imu_pub.publish(_imu(2.0 + 0.01 * k, f, (1e-3, 0.0, 0.0)))
     assert ros.wait_for(lambda: len(out["odom"]) > 0, 10)
-    odom = conv.odometry_from_msg(out["odom"][0])
+    odom = msgs.odometry_from_msg(out["odom"][0])
     np.testing.assert_allclose(odom.p, p0, atol=1e-6)
     R = odom.R
     assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(yaw0, abs=1e-6)

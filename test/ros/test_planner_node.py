@@ -4,34 +4,30 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import typing
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import pytest
+from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
-from imu_ipp_ros.core.arm.joint_motion import JointMotion
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.errors import ConfigError, PlanningError
-from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
-from imu_ipp_ros.core.planning.rrt_star import PlanResult
+from imu_ipp_ros.core.errors import ConfigError
+from imu_ipp_ros.core.estimation.imu import ImuNoise
+from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
+from imu_ipp_ros.core.estimation.shadow_bias import ShadowBiasFilter
+from imu_ipp_ros.core.planning.receding import RecedingPlanner, Stretch
 from imu_ipp_ros.core.planning.scenario import config_path, read_yaml
-from imu_ipp_ros.core.trajectories.trajectory import KinematicState
-from imu_ipp_ros.ros import conversions as cv
-from imu_ipp_ros.ros.belief_input import (
-    BeliefPrior,
-    BeliefTracker,
-    ShadowBiasFilter,
-    assemble_openvins,
-    assemble_rovio,
-)
-from imu_ipp_ros.ros.planner_node import TRAJECTORY_TOPIC, PlannerNode
+from imu_ipp_ros.ros import msgs, topics
+from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
+from imu_ipp_ros.ros.planner_node import PlannerNode
 
 # A small tree so that one plan takes about a second.
 FAST = {
@@ -68,12 +64,12 @@ class Feeder:
         self.arm, self.bad = arm, bad
         self.q = np.array(arm.home)
         pub = self.node.create_publisher
-        self.pub_odom = pub(cv.Odometry, "/estimator/odometry", 10)
-        self.pub_bias = pub(cv.Imu, "/estimator/imu_biases", 10)
-        self.pub_joints = pub(cv.JointState, "/joint_states", 10)
+        self.pub_odom = pub(Odometry, topics.ODOMETRY, 10)
+        self.pub_bias = pub(Imu, topics.IMU_BIASES, 10)
+        self.pub_joints = pub(JointState, topics.JOINT_STATES, 10)
         self.trajectories: list[JointTrajectory] = []
         self.node.create_subscription(
-            JointTrajectory, TRAJECTORY_TOPIC, self.trajectories.append, 10
+            JointTrajectory, topics.JOINT_TRAJECTORY, self.trajectories.append, 10
         )
         self.node.create_timer(0.05, self.tick)
 
@@ -81,7 +77,7 @@ class Feeder:
         now = time.time() - self.bad.get("age", 0.0)
         T = self.arm.fk(self.q)
         P_pose = np.diag([1e-4] * 3 + [4e-4] * 3)
-        msg = cv.odometry_to_msg(
+        msg = msgs.odometry_to_msg(
             now, T[:3, 3], T[:3, :3], np.zeros(3), np.zeros(3), P_pose,
             self.bad.get("frame", "base_link"), "imu", np.eye(6) * 1e-4,
         )  # fmt: skip
@@ -89,13 +85,13 @@ class Feeder:
             msg.pose.covariance[0] = float("nan")
         self.pub_odom.publish(msg)
         self.pub_bias.publish(
-            cv.biases_to_msg(
+            msgs.biases_to_msg(
                 now, np.zeros(3), np.zeros(3), np.eye(3) * 1e-2, np.eye(3) * 1e-4, "imu"
             )
         )
         names = JOINT_NAMES[:-1] if "missing_joint" in self.bad else JOINT_NAMES
         q = self.q[: len(names)]
-        self.pub_joints.publish(cv.joint_state_to_msg(now, names, q, np.zeros(len(names))))
+        self.pub_joints.publish(msgs.joint_state_to_msg(now, names, q, np.zeros(len(names))))
 
 
 def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
@@ -107,8 +103,9 @@ def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
     feeder = Feeder(ros, arm)
     assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 60.0), list(planner.warnings)
     msg = feeder.trajectories[0]
-    names, t, q, qd, qdd = cv.joint_trajectory_from_msg(msg)
-    assert names == list(JOINT_NAMES)
+    traj = msgs.joint_trajectory_from_msg(msg)
+    t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
+    assert traj.names == tuple(JOINT_NAMES)
     assert t[0] == 0.0 and np.all(np.diff(t) > 0)
     limits = load_arm_settings(config_path("arm.yaml")).arm.limits
     assert np.all((q >= limits.lower) & (q <= limits.upper))
@@ -116,7 +113,7 @@ def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
     assert np.all(np.abs(qdd) <= limits.acceleration + 1e-9)
     np.testing.assert_allclose(q[0], arm.home, atol=1e-6)
     np.testing.assert_allclose(qd[0], 0.0, atol=1e-9)
-    assert abs(cv.time_to_sec(msg.header.stamp) - time.time()) < 30.0
+    assert abs(msgs.time_to_sec(msg.header.stamp) - time.time()) < 30.0
     assert t[-1] >= 1.0  # at least the planner's min_duration
     assert planner.stretches and planner.stretches[0].plan.tree is not None
 
@@ -173,10 +170,10 @@ def test_non_positive_definite_full_covariance_is_rejected(ros: RosHarness, arm:
     """Profile imu_ipp: an indefinite 21x21 covariance is warned about and not planned from."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="imu_ipp"))
     feeder = Feeder(ros, arm)
-    pub = feeder.node.create_publisher(cv.Float64MultiArray, "/estimator/covariance", 10)
+    pub = feeder.node.create_publisher(Float64MultiArray, topics.COVARIANCE, 10)
     P = np.eye(21)
     P[0, 0] = -1.0
-    msg = cv.covariance_to_msg(np.eye(21))
+    msg = msgs.covariance_to_msg(np.eye(21))
     msg.data = P.ravel().tolist()
     feeder.node.create_timer(0.05, lambda: pub.publish(msg))
     assert ros.wait_for(
@@ -239,11 +236,11 @@ def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHa
         assert d.description, d.name
 
 
-def _odometry(rng: np.random.Generator) -> cv.OdometryEstimate:
+def _odometry(rng: np.random.Generator) -> msgs.OdometryEstimate:
     A = rng.normal(size=(6, 6))
     B = rng.normal(size=(6, 6))
     R = so3.exp(rng.normal(size=3))
-    return cv.OdometryEstimate(
+    return msgs.OdometryEstimate(
         1.0, rng.normal(size=3), R, rng.normal(size=3), np.zeros(3), A @ A.T + np.eye(6) * 1e-3,
         B @ B.T + np.eye(6) * 1e-3, "base_link", "imu",
     )  # fmt: skip
@@ -283,35 +280,23 @@ def test_openvins_without_biases_uses_the_prior_and_a_singular_block_is_refused(
         assemble_openvins(zero, BeliefPrior(variance_floor=0.0))
 
 
-def test_the_shadow_filter_learns_the_biases_from_imu_and_odometry_positions(arm: UR5) -> None:
-    """OpenVINS publishes no bias covariance: the shadow ESKF, fed the simulated IMU and the true
-    positions as odometry, shrinks the accelerometer-bias std from the prior and its estimate lies
-    within 3σ of the simulator's bias."""
-    from imu_ipp_ros.core.arm.flange_sim import FlangeSimulator
-    from imu_ipp_ros.core.arm.joint_motion import JointMotion
-    from imu_ipp_ros.core.planning.scenario import load_scenario
-
-    sc = load_scenario()
-    b_f = np.array([0.05, -0.08, 0.06])
-    sim = FlangeSimulator(arm, sc.imu, sc.sensors()[0], sc.extrinsics, np.random.default_rng(1), arm.home, accel_bias0=b_f)  # fmt: skip
-    rng = np.random.default_rng(6)
-    q = arm.home + np.vstack([np.zeros(6), rng.normal(0.0, 0.15, (7, 6))])
-    sim.execute(JointMotion(1.0 + np.arange(8.0), q, np.zeros((8, 6)), np.zeros((8, 6))))
-    shadow = ShadowBiasFilter(sc.imu, BeliefPrior(), position_std=0.002)
-    tracker = BeliefTracker("openvins", BeliefPrior(), shadow)
-    noise = np.random.default_rng(7)
-    while sim.t < 8.0:
-        s = sim.step(sim.t + 0.04)
-        assert s.imu is not None
-        for k in range(len(s.imu)):
-            tracker.on_imu(s.imu.t[k], s.imu.accel[k], s.imu.gyro[k])
-        p = s.p + noise.normal(0.0, 0.002, 3)
-        odom = cv.OdometryEstimate(s.t, p, s.R, np.zeros(3), np.zeros(3), np.eye(6) * 4e-6, np.zeros((6, 6)), "base_link", "imu")  # fmt: skip
-        tracker.on_odometry(odom)
-    assert tracker.belief is not None and shadow.filter is not None
-    std = np.sqrt(np.diag(tracker.belief[1])[9:12])
-    assert np.all(std < 0.3 * BeliefPrior().accel_bias_std)
-    assert np.all(np.abs(shadow.filter.state.b_f - sim.accel_bias) < 3 * std)
+def test_the_openvins_tracker_takes_the_bias_block_from_the_shadow_filter() -> None:
+    """Profile openvins with the shadow filter: IMU samples reach the filter, and after every
+    odometry the belief's (δb_f, δb_w) block is the filter's bias covariance plus the floor."""
+    rng = np.random.default_rng(9)
+    prior = BeliefPrior()
+    shadow = ShadowBiasFilter(ImuNoise(), prior)
+    tracker = BeliefTracker("openvins", prior, shadow)
+    for k in range(1, 6):
+        tracker.on_imu(1.0 + 0.01 * k, [0.0, 0.0, 9.81], [0.0, 0.0, 0.0])
+    tracker.on_odometry(_odometry(rng))
+    assert shadow.filter is not None and shadow.filter.t == pytest.approx(1.05)
+    for odom in (None, dataclasses.replace(_odometry(rng), t=1.05)):
+        if odom is not None:
+            tracker.on_odometry(odom)
+        assert tracker.belief is not None and shadow.P_bias is not None
+        expected = shadow.P_bias + np.eye(6) * prior.variance_floor
+        np.testing.assert_allclose(tracker.belief[1][9:15, 9:15], expected, rtol=1e-12)
 
 
 def test_the_tracker_needs_every_input_of_its_profile() -> None:
@@ -330,66 +315,3 @@ def test_the_tracker_needs_every_input_of_its_profile() -> None:
     full.on_odometry(_odometry(rng))
     full.on_covariance(np.eye(21))
     assert full.belief is not None
-
-
-def _release_setup() -> tuple[RecedingPlanner, Stretch]:
-    """A RecedingPlanner over a fake 6-joint arm (identity FK) with wide limits, and a stretch
-    planned at t0 = 10 s that moves joint 0 from 0 to 0.3 rad in 2 s."""
-
-    class Arm:
-        def fk(self, q: Any) -> np.ndarray:
-            return np.eye(4)
-
-    def unused(*_: Any) -> Any:
-        raise AssertionError("not used")
-
-    big = np.full(6, 10.0)
-    receding = RecedingPlanner(Arm(), unused, unused, None, SafetyLimits(-big, big, big, big))
-    q = np.zeros((2, 6))
-    q[1, 0] = 0.3
-    motion = JointMotion(np.array([10.0, 12.0]), q, np.zeros((2, 6)), np.zeros((2, 6)))
-    state = KinematicState.at_rest(np.zeros(3), np.eye(3), 10.0)
-    start = StretchStart(10.0, q[0], state, np.eye(21), generation=0, idle=True)
-    return receding, Stretch(motion, typing.cast(PlanResult, None), start, 0.0)
-
-
-def test_a_late_stretch_is_released_shifted_to_start_now_at_the_waiting_pose() -> None:
-    """Published 1.5 s after its planned start with the arm idle, the stretch starts now at its
-    start configuration and keeps its 2 s duration and end configuration."""
-    receding, stretch = _release_setup()
-    m = receding.release(stretch, 11.5, np.zeros(6))
-    assert m.t_start == pytest.approx(11.5) and m.t_end == pytest.approx(13.5)
-    np.testing.assert_allclose(m.q[0], 0.0, atol=1e-12)
-    np.testing.assert_allclose(m.q[-1], stretch.motion.q[-1], atol=1e-12)
-
-
-def test_a_stretch_released_while_the_arm_moves_continues_from_the_current_state() -> None:
-    """With the committed motion still running, the released motion starts now at the motion's
-    interpolated state there; a joint state elsewhere fails the final gate."""
-    receding, stretch = _release_setup()
-    receding.commit(stretch.motion)  # the same motion is now executing
-    q_mid = stretch.motion.evaluate([11.0])[0][0]
-    m = receding.release(stretch, 11.0, q_mid)
-    assert m.t_start == pytest.approx(11.0) and m.t_end == pytest.approx(12.0)
-    np.testing.assert_allclose(m.q[0], q_mid, atol=1e-12)
-    assert 0.0 < q_mid[0] < 0.3
-    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away from the current joint state"):
-        receding.release(stretch, 11.0, np.zeros(6))
-
-
-def test_the_gate_compares_a_late_joint_state_with_the_committed_motion_at_its_stamp() -> None:
-    """A joint state 0.2 s old lags the moving arm by more than the tolerance: with its stamp it
-    is checked against where the committed motion was then and passes; off the motion, or older
-    than 0.25 s (a stalled joint-state stream), it fails."""
-    receding, stretch = _release_setup()
-    receding.commit(stretch.motion)
-    q_then = stretch.motion.evaluate([10.8])[0][0]
-    with pytest.raises(PlanningError, match=r"starts 0\.0[5-9]\d* rad away"):
-        receding.release(stretch, 11.0, q_then)  # no stamp: compared with the motion now
-    m = receding.release(stretch, 11.0, q_then, 10.8)
-    assert m.t_start == pytest.approx(11.0)
-    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
-        receding.release(stretch, 11.0, q_then + 0.06, 10.8)
-    q_stalled = stretch.motion.evaluate([10.5])[0][0]  # 0.5 s old: the stream has stalled
-    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
-        receding.release(stretch, 11.0, q_stalled, 10.5)

@@ -1,7 +1,9 @@
-"""The final safety gate: nothing that violates a limit, collides, or jumps is ever published."""
+"""The receding-horizon stitcher's final safety gate (nothing that violates a limit, collides, or
+jumps is ever published) and its release of a stretch at the current joint state."""
 
 from __future__ import annotations
 
+import typing
 from typing import Any
 
 import numpy as np
@@ -11,7 +13,9 @@ from hypothesis import strategies as st
 
 from imu_ipp_ros.core.arm.joint_motion import JointMotion, check_motion
 from imu_ipp_ros.core.errors import PlanningError
-from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits
+from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
+from imu_ipp_ros.core.planning.rrt_star import PlanResult
+from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 
 J = 6
 LOWER, UPPER = -np.full(J, 2.0), np.full(J, 2.0)
@@ -124,3 +128,66 @@ def test_a_violation_message_names_the_quantity_joint_time_and_limit() -> None:
         _planner().check(m, np.zeros(J))
     with pytest.raises(PlanningError, match=r"starts 0\.1 rad away from the current joint state"):
         _planner().check(JointMotion.at_rest(0.0, np.zeros(J)), np.full(J, 0.1))
+
+
+def _release_setup() -> tuple[RecedingPlanner, Stretch]:
+    """A RecedingPlanner over a fake 6-joint arm (identity FK) with wide limits, and a stretch
+    planned at t0 = 10 s that moves joint 0 from 0 to 0.3 rad in 2 s."""
+
+    class Arm:
+        def fk(self, q: Any) -> np.ndarray:
+            return np.eye(4)
+
+    def unused(*_: Any) -> Any:
+        raise AssertionError("not used")
+
+    big = np.full(6, 10.0)
+    receding = RecedingPlanner(Arm(), unused, unused, None, SafetyLimits(-big, big, big, big))
+    q = np.zeros((2, 6))
+    q[1, 0] = 0.3
+    motion = JointMotion(np.array([10.0, 12.0]), q, np.zeros((2, 6)), np.zeros((2, 6)))
+    state = KinematicState.at_rest(np.zeros(3), np.eye(3), 10.0)
+    start = StretchStart(10.0, q[0], state, np.eye(21), generation=0, idle=True)
+    return receding, Stretch(motion, typing.cast(PlanResult, None), start, 0.0)
+
+
+def test_a_late_stretch_is_released_shifted_to_start_now_at_the_waiting_pose() -> None:
+    """Published 1.5 s after its planned start with the arm idle, the stretch starts now at its
+    start configuration and keeps its 2 s duration and end configuration."""
+    receding, stretch = _release_setup()
+    m = receding.release(stretch, 11.5, np.zeros(6))
+    assert m.t_start == pytest.approx(11.5) and m.t_end == pytest.approx(13.5)
+    np.testing.assert_allclose(m.q[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(m.q[-1], stretch.motion.q[-1], atol=1e-12)
+
+
+def test_a_stretch_released_while_the_arm_moves_continues_from_the_current_state() -> None:
+    """With the committed motion still running, the released motion starts now at the motion's
+    interpolated state there; a joint state elsewhere fails the final gate."""
+    receding, stretch = _release_setup()
+    receding.commit(stretch.motion)  # the same motion is now executing
+    q_mid = stretch.motion.evaluate([11.0])[0][0]
+    m = receding.release(stretch, 11.0, q_mid)
+    assert m.t_start == pytest.approx(11.0) and m.t_end == pytest.approx(12.0)
+    np.testing.assert_allclose(m.q[0], q_mid, atol=1e-12)
+    assert 0.0 < q_mid[0] < 0.3
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away from the current joint state"):
+        receding.release(stretch, 11.0, np.zeros(6))
+
+
+def test_the_gate_compares_a_late_joint_state_with_the_committed_motion_at_its_stamp() -> None:
+    """A joint state 0.2 s old lags the moving arm by more than the tolerance: with its stamp it
+    is checked against where the committed motion was then and passes; off the motion, or older
+    than 0.25 s (a stalled joint-state stream), it fails."""
+    receding, stretch = _release_setup()
+    receding.commit(stretch.motion)
+    q_then = stretch.motion.evaluate([10.8])[0][0]
+    with pytest.raises(PlanningError, match=r"starts 0\.0[5-9]\d* rad away"):
+        receding.release(stretch, 11.0, q_then)  # no stamp: compared with the motion now
+    m = receding.release(stretch, 11.0, q_then, 10.8)
+    assert m.t_start == pytest.approx(11.0)
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
+        receding.release(stretch, 11.0, q_then + 0.06, 10.8)
+    q_stalled = stretch.motion.evaluate([10.5])[0][0]  # 0.5 s old: the stream has stalled
+    with pytest.raises(PlanningError, match=r"starts 0\.\d+ rad away"):
+        receding.release(stretch, 11.0, q_stalled, 10.5)
