@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike
 from ..core.checks import Array, check_covariance
 from ..core.errors import ConfigError, CovarianceError
 from ..core.estimation.odometry_belief import BeliefPrior, odometry_blocks
-from ..core.estimation.sensors import STATE_DIM
 from ..core.estimation.shadow_bias import ShadowBiasFilter
+from ..core.estimation.state import ACCEL_BIAS, BIAS, GYRO_BIAS, STATE_DIM
 from .msgs import OdometryEstimate, message_covariance
 
 __all__ = [
@@ -38,8 +38,6 @@ __all__ = [
     "assemble_rovio",
     "full_covariance",
 ]
-
-R_, V_, TH_, BF_, BW_, C_, Z_ = (slice(3 * i, 3 * i + 3) for i in range(7))
 
 
 def full_covariance(P: ArrayLike) -> Array:
@@ -75,8 +73,8 @@ def assemble_rovio(
         CovarianceError: the assembled matrix is not positive definite.
     """
     P = odometry_blocks(odom, prior)
-    P[BF_, BF_] = message_covariance("accelerometer bias covariance", P_bf, 3)
-    P[BW_, BW_] = message_covariance("gyroscope bias covariance", P_bw, 3)
+    P[ACCEL_BIAS, ACCEL_BIAS] = message_covariance("accelerometer bias covariance", P_bf, 3)
+    P[GYRO_BIAS, GYRO_BIAS] = message_covariance("gyroscope bias covariance", P_bw, 3)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 
@@ -96,10 +94,10 @@ def assemble_openvins(
     """
     P = odometry_blocks(odom, prior)
     if P_bias is None:
-        P[BF_, BF_] = np.eye(3) * prior.accel_bias_std**2
-        P[BW_, BW_] = np.eye(3) * prior.gyro_bias_std**2
+        P[ACCEL_BIAS, ACCEL_BIAS] = np.eye(3) * prior.accel_bias_std**2
+        P[GYRO_BIAS, GYRO_BIAS] = np.eye(3) * prior.gyro_bias_std**2
     else:
-        P[9:15, 9:15] = message_covariance("shadow filter bias covariance", P_bias, 6)
+        P[BIAS, BIAS] = message_covariance("shadow filter bias covariance", P_bias, 6)
     P += np.eye(STATE_DIM) * prior.variance_floor
     return _positive_definite(P)
 

@@ -12,7 +12,7 @@ Inputs:
 
 Static initialisation: the first ``init_duration`` seconds in which the gyro is still (per-axis std
 below ``init_max_gyro_std``) and the mean specific force has gravity's magnitude give roll, pitch
-and the gyro bias (``core.estimation.eskf.static_initialization``); position and yaw are the known start pose
+and the gyro bias (``core.estimation.static_init.static_initialization``); position and yaw are the known start pose
 ``initial_position`` [m] and ``initial_yaw`` [rad] (default: the origin, yaw 0), i.e.
 ``r = initial_position`` and ``R = R_z(initial_yaw) R_y(pitch) R_x(roll)``; their uncertainty is
 ``sigma_r0`` and ``sigma_yaw0``. (A later pose fix goes to ``pose_topic`` as an ordinary update.)
@@ -46,11 +46,13 @@ from std_msgs.msg import Float64MultiArray
 from ..core import so3
 from ..core.checks import Array
 from ..core.errors import ConfigError, EstimationError, TimestampError
-from ..core.estimation.eskf import ESKF, EskfConfig, NominalState, static_initialization
+from ..core.estimation.eskf import ESKF, EskfConfig, NominalState
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.imu_sync import GyroAccelSync
 from ..core.estimation.pose_sensor import PoseSensor
 from ..core.estimation.sensors import Measurement, RangeSensor
+from ..core.estimation.state import ACCEL_BIAS, ATTITUDE, GYRO_BIAS, POSITION, VELOCITY
+from ..core.estimation.static_init import static_initialization
 from . import msgs, topics
 from .callback_guard import CallbackGuard
 from .node_main import run_node
@@ -302,10 +304,10 @@ class EstimatorNode(Node):
     def _publish(self, t: float) -> None:
         assert self.filter is not None
         s, P, cfg = self.filter.state, self.filter.P, self.config
-        idx = np.r_[0:3, 6:9]
+        idx = np.r_[POSITION, ATTITUDE]
         P_twist = np.zeros((6, 6))
-        P_twist[:3, :3] = s.R.T @ P[3:6, 3:6] @ s.R
-        P_twist[3:, 3:] = P[12:15, 12:15] + cfg.noise.gyro_noise_std**2 * np.eye(3)
+        P_twist[:3, :3] = s.R.T @ P[VELOCITY, VELOCITY] @ s.R
+        P_twist[3:, 3:] = P[GYRO_BIAS, GYRO_BIAS] + cfg.noise.gyro_noise_std**2 * np.eye(3)
         self._odom_pub.publish(
             msgs.odometry_to_msg(
                 t,
@@ -320,7 +322,9 @@ class EstimatorNode(Node):
             )
         )
         self._bias_pub.publish(
-            msgs.biases_to_msg(t, s.b_f, s.b_w, P[9:12, 9:12], P[12:15, 12:15], cfg.imu_frame)
+            msgs.biases_to_msg(
+                t, s.b_f, s.b_w, P[ACCEL_BIAS, ACCEL_BIAS], P[GYRO_BIAS, GYRO_BIAS], cfg.imu_frame
+            )
         )
         self._cov_pub.publish(msgs.covariance_to_msg(P))
 

@@ -19,11 +19,16 @@ import numpy as np
 
 from ..checks import Array
 from ..errors import ConfigError
-from .sensors import STATE_DIM
+from .state import (
+    ATTITUDE,
+    EXTRINSIC_POSITION,
+    EXTRINSIC_ROTATION,
+    POSITION,
+    STATE_DIM,
+    VELOCITY,
+)
 
 __all__ = ["BeliefPrior", "OdometryLike", "odometry_blocks"]
-
-R_, V_, TH_, BF_, BW_, C_, Z_ = (slice(3 * i, 3 * i + 3) for i in range(7))
 
 
 class OdometryLike(Protocol):
@@ -95,7 +100,7 @@ def odometry_blocks(odom: OdometryLike, prior: BeliefPrior) -> Array:
     """
     P = np.zeros((STATE_DIM, STATE_DIM))
     pose = odom.P_pose
-    P[R_, R_], P[R_, TH_], P[TH_, R_], P[TH_, TH_] = (
+    P[POSITION, POSITION], P[POSITION, ATTITUDE], P[ATTITUDE, POSITION], P[ATTITUDE, ATTITUDE] = (
         pose[:3, :3],
         pose[:3, 3:],
         pose[3:, :3],
@@ -103,9 +108,9 @@ def odometry_blocks(odom: OdometryLike, prior: BeliefPrior) -> Array:
     )
     lin = odom.P_twist[:3, :3]
     if not np.any(lin):
-        P[V_, V_] = np.eye(3) * prior.velocity_std**2
+        P[VELOCITY, VELOCITY] = np.eye(3) * prior.velocity_std**2
     else:
-        P[V_, V_] = odom.R @ lin @ odom.R.T
-    P[C_, C_] = np.eye(3) * prior.extrinsic_position_std**2
-    P[Z_, Z_] = np.eye(3) * prior.extrinsic_rotation_std**2
+        P[VELOCITY, VELOCITY] = odom.R @ lin @ odom.R.T
+    P[EXTRINSIC_POSITION, EXTRINSIC_POSITION] = np.eye(3) * prior.extrinsic_position_std**2
+    P[EXTRINSIC_ROTATION, EXTRINSIC_ROTATION] = np.eye(3) * prior.extrinsic_rotation_std**2
     return P

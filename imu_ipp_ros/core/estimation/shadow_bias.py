@@ -18,12 +18,10 @@ from ..errors import ConfigError, InputError
 from .eskf import ESKF, NominalState
 from .imu import ImuNoise
 from .odometry_belief import BeliefPrior, OdometryLike, odometry_blocks
-from .sensors import STATE_DIM, Measurement
+from .sensors import Measurement
+from .state import ACCEL_BIAS, BIAS, GYRO_BIAS, STATE_DIM
 
 __all__ = ["PositionFix", "ShadowBiasFilter"]
-
-BF_, BW_ = slice(9, 12), slice(12, 15)
-BIAS = slice(9, 15)
 
 
 @dataclass(frozen=True)
@@ -113,8 +111,8 @@ class ShadowBiasFilter:
         """Start the filter at the first odometry, then update with each odometry position."""
         if self.filter is None:
             P = odometry_blocks(odom, self.prior)
-            P[BF_, BF_] = np.eye(3) * self.prior.accel_bias_std**2
-            P[BW_, BW_] = np.eye(3) * self.prior.gyro_bias_std**2
+            P[ACCEL_BIAS, ACCEL_BIAS] = np.eye(3) * self.prior.accel_bias_std**2
+            P[GYRO_BIAS, GYRO_BIAS] = np.eye(3) * self.prior.gyro_bias_std**2
             P += np.eye(STATE_DIM) * max(self.prior.variance_floor, 1e-12)
             state = NominalState(odom.p, odom.R @ odom.v, odom.R)
             later = [s for s in self._pending if s[0] > odom.t]
