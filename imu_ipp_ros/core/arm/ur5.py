@@ -1,18 +1,13 @@
 """The UR5 carrying the IMU: Pinocchio kinematics, closed-form IK, and coal collision checking.
 
-The robot model is the UR5 of ``example-robot-data`` (URDF, SRDF and collision meshes under the
-installed package's cmeel prefix ``share/example-robot-data/robots/ur_description/``). The arm's
+The robot model is the UR5 of ``example-robot-data`` (:mod:`.description`). The arm's
 world frame ``W`` is ``base_link``. The sensor (IMU) frame is ``tool0`` composed with the mount
 transform, ``T_W_imu(q) = T_W_tool0(q) T_tool0_imu``; it is added to the Pinocchio model as the
 operational frame ``imu`` (and the camera as ``camera``), so Pinocchio gives its placement and
 Jacobian directly.
 
-Collision geometry: the URDF's collision meshes replaced by their convex hulls (coal, qhull), which
-contain the meshes (conservative) and make a full check of all pairs a few tens of microseconds;
-the sensor payload box on the flange; the environment obstacles (``obstacles``). The SRDF's
-disabled pairs (adjacent links) are dropped with ``pin.removeCollisionPairs``, as are pairs that
-cannot change (two bodies on the same joint, a fixed link against a fixed obstacle). Every pair gets
-the configured security margin.
+Collision geometry: :mod:`.collision_model` (convex link hulls, payload, obstacles), every pair
+with the configured security margin.
 
 IK is the closed-form UR solution (``ur_ik``: all eight branches), mapped to the joint
 representation nearest the seed inside the limits, filtered for collisions and checked with
@@ -23,15 +18,10 @@ unreachable and says by how much; and it vectorizes over all poses of a trajecto
 
 from __future__ import annotations
 
-import hashlib
-import importlib.metadata
-import json
 from collections.abc import Sequence
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
@@ -40,44 +30,13 @@ from imu_ipp_ros.core.errors import ConfigError, InputError, KinematicsError, No
 
 from ..checks import Array
 from . import ur_ik
+from .collision_model import build_collision_model
 from .config import JOINT_NAMES, ArmConfig, JointLimits, check_se3
+from .description import URDF_NAME, check_description, find_ur_description, fingerprint
 from .obstacles import Box, Obstacle
-
-PACKAGE = "example-robot-data"
-"""The distribution that ships the UR5 description."""
-_DESCRIPTION = Path("cmeel.prefix/share/example-robot-data/robots/ur_description")
-URDF_NAME = "urdf/ur5_robot.urdf"
-SRDF_NAME = "srdf/ur5.srdf"
 
 # FK check of every returned IK solution [m] and [rad]; the closed form is exact to ~1e-11.
 _IK_CHECK_TOL = 1e-8
-
-
-def find_ur_description(package: str = PACKAGE) -> Path:
-    """The ``ur_description`` folder of the installed ``package`` (via its cmeel prefix).
-
-    Raises:
-        ConfigError: the package is not installed, or its UR5 URDF is missing.
-    """
-    try:
-        dist = importlib.metadata.distribution(package)
-    except importlib.metadata.PackageNotFoundError as err:
-        raise ConfigError(
-            f"package {package!r} is not installed; it provides the UR5 URDF under "
-            f"{_DESCRIPTION} (pip install {package})"
-        ) from err
-    root = Path(str(dist.locate_file(_DESCRIPTION)))
-    check_description(root, package)
-    return root
-
-
-def check_description(root: Path, package: str = PACKAGE) -> None:
-    """Check that ``root`` holds the UR5 URDF and SRDF; else a ConfigError naming both paths."""
-    for name in (URDF_NAME, SRDF_NAME):
-        if not (root / name).is_file():
-            raise ConfigError(
-                f"UR5 description of package {package!r} not found: searched {root / name}"
-            )
 
 
 def _joint_vector(q: ArrayLike, name: str = "q") -> Array:
@@ -105,33 +64,6 @@ def _poses(T: ArrayLike, name: str) -> Array:
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} has a NaN or inf")
     return arr.reshape(-1, 4, 4)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    return x
-
-
-def _add_payload(
-    geom: pin.GeometryModel, payload: Box, wrist3: int, tool0: int, T_joint_tool0: pin.SE3,
-    links: list[int],
-) -> int:  # fmt: skip
-    """Add the sensor box on the flange, paired with every link not on the wrist-3 joint."""
-    shape, T = payload.geometry()
-    pid = int(
-        geom.addGeometryObject(
-            pin.GeometryObject("payload", wrist3, tool0, T_joint_tool0 * pin.SE3(T), shape)
-        )
-    )
-    for i in links:
-        if geom.geometryObjects[i].parentJoint < wrist3:
-            geom.addCollisionPair(pin.CollisionPair(i, pid))
-    return pid
 
 
 class UR5:
@@ -197,7 +129,7 @@ class UR5:
         )
 
     def _build(self, root: Path) -> None:
-        urdf, srdf = root / URDF_NAME, root / SRDF_NAME
+        urdf = root / URDF_NAME
         model = pin.buildModelFromUrdf(str(urdf))
         names = tuple(model.names[1:])
         if names != JOINT_NAMES:
@@ -219,21 +151,7 @@ class UR5:
         self._T_base_W = np.linalg.inv(self._T_W_base)
         self._T_imu_tool0 = np.linalg.inv(self.config.T_tool0_imu)
 
-        # share/ is the package:// root the URDF's mesh paths start from.
-        geom = pin.buildGeomFromUrdf(
-            model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(root.parents[2])]
-        )
-        for obj in geom.geometryObjects:
-            if isinstance(obj.geometry, coal.BVHModelBase):
-                obj.geometry.buildConvexHull(True, "Qt")
-                obj.geometry = obj.geometry.convex
-        geom.addAllCollisionPairs()
-        pin.removeCollisionPairs(model, geom, str(srdf))
-        links = list(range(geom.ngeoms))
-        if self.config.payload is not None:
-            payload = self.config.payload
-            links.append(_add_payload(geom, payload, wrist3, tool0, T_joint_tool0, links))
-        self._add_obstacles(model, geom, links)
+        geom = build_collision_model(model, root, self.config)
         self.model = model
         self.data = model.createData()
         self.geom = geom
@@ -245,39 +163,7 @@ class UR5:
                 f"home {self.config.home.tolist()} is in collision: "
                 f"{self.colliding_pairs(self.config.home)}"
             )
-        self._fingerprint = self._hash(urdf, srdf)
-
-    def _add_obstacles(self, model: pin.Model, geom: pin.GeometryModel, links: list[int]) -> None:
-        """Add the obstacles, each paired with every moving body not in its ``ignore_links``."""
-        # Moving bodies by the names ignore_links uses: the URDF link, or "payload".
-        bodies = {
-            i: "payload" if geom.geometryObjects[i].name == "payload"
-            else model.frames[geom.geometryObjects[i].parentFrame].name
-            for i in links
-            if geom.geometryObjects[i].parentJoint > 0
-        }  # fmt: skip
-        known = {model.frames[geom.geometryObjects[i].parentFrame].name for i in links}
-        known |= set(bodies.values())
-        for obstacle in self.config.obstacles:
-            unknown = sorted(set(obstacle.ignore_links) - known)
-            if unknown:
-                raise ConfigError(
-                    f"obstacles.{obstacle.name}.ignore_links has unknown links {unknown}; "
-                    f"links with collision geometry: {sorted(known)}"
-                )
-            shape, T = obstacle.geometry()
-            oid = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, pin.SE3(T), shape))
-            for i, body in bodies.items():
-                if body not in obstacle.ignore_links:
-                    geom.addCollisionPair(pin.CollisionPair(i, oid))
-
-    def _hash(self, urdf: Path, srdf: Path) -> str:
-        h = hashlib.sha256()
-        h.update(urdf.read_bytes())
-        h.update(srdf.read_bytes())
-        cfg = asdict(self.config)
-        h.update(json.dumps(_jsonable(cfg), sort_keys=True).encode())
-        return h.hexdigest()
+        self._fingerprint = fingerprint(root, self.config)
 
     # Properties ------------------------------------------------------------------------------
 
@@ -545,4 +431,4 @@ class UR5:
         return out
 
 
-__all__ = ["PACKAGE", "UR5", "check_description", "find_ur_description"]
+__all__ = ["UR5"]

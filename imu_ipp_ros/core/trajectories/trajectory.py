@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3
 from ..checks import Array
 from ..errors import NonFiniteError, TimestampError, TrajectoryError
+from .hermite import quintic_hermite
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame [m/s^2] (DESIGN.md: W is z-up)."""
@@ -245,9 +246,10 @@ class Trajectory:
         k = np.clip(np.searchsorted(self.t, tq, side="right") - 1, 0, len(self) - 2)
         h = self.t[k + 1] - self.t[k]
         s = (tq - self.t[k]) / h
-        p, v, a = _quintic_hermite(
-            self.p[k], self.v[k], self.a[k], self.p[k + 1], self.v[k + 1], self.a[k + 1], h, s
-        )
+        p, v, a = quintic_hermite(
+            self.p[k], self.v[k], self.a[k], self.p[k + 1], self.v[k + 1], self.a[k + 1],
+            h[:, None], (tq - self.t[k])[:, None],
+        )  # fmt: skip
         phi1 = so3.log(np.swapaxes(self.R[k], -1, -2) @ self.R[k + 1])
         d0 = self.omega[k] * h[:, None]
         d1 = np.einsum("nij,nj->ni", so3.right_jacobian_inv(phi1), self.omega[k + 1]) * h[:, None]
@@ -389,39 +391,6 @@ def _take(traj: Trajectory, idx: NDArray[np.int_], t: Array) -> Trajectory:
             if getattr(traj, name) is not None
         },
     )
-
-
-def _quintic_hermite(
-    p0: Array, v0: Array, a0: Array, p1: Array, v1: Array, a1: Array, h: Array, s: Array
-) -> tuple[Array, Array, Array]:
-    """Quintic Hermite position, velocity and acceleration at normalized times ``s`` in [0, 1]."""
-    H = h[:, None]
-    V0, V1, A0, A1 = v0 * H, v1 * H, a0 * H * H, a1 * H * H
-    S = s[:, None]
-    s2, s3, s4, s5 = S**2, S**3, S**4, S**5
-    # Basis functions (and their s-derivatives) of the quintic Hermite interpolant.
-    h0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
-    h1 = S - 6 * s3 + 8 * s4 - 3 * s5
-    h2 = 0.5 * (s2 - 3 * s3 + 3 * s4 - s5)
-    h3 = 0.5 * (s3 - 2 * s4 + s5)
-    h4 = -4 * s3 + 7 * s4 - 3 * s5
-    h5 = 10 * s3 - 15 * s4 + 6 * s5
-    d0 = -30 * s2 + 60 * s3 - 30 * s4
-    d1 = 1 - 18 * s2 + 32 * s3 - 15 * s4
-    d2 = 0.5 * (2 * S - 9 * s2 + 12 * s3 - 5 * s4)
-    d3 = 0.5 * (3 * s2 - 8 * s3 + 5 * s4)
-    d4 = -12 * s2 + 28 * s3 - 15 * s4
-    d5 = 30 * s2 - 60 * s3 + 30 * s4
-    e0 = -60 * S + 180 * s2 - 120 * s3
-    e1 = -36 * S + 96 * s2 - 60 * s3
-    e2 = 0.5 * (2 - 18 * S + 36 * s2 - 20 * s3)
-    e3 = 0.5 * (6 * S - 24 * s2 + 20 * s3)
-    e4 = -24 * S + 84 * s2 - 60 * s3
-    e5 = 60 * S - 180 * s2 + 120 * s3
-    p = h0 * p0 + h1 * V0 + h2 * A0 + h3 * A1 + h4 * V1 + h5 * p1
-    v = (d0 * p0 + d1 * V0 + d2 * A0 + d3 * A1 + d4 * V1 + d5 * p1) / H
-    a = (e0 * p0 + e1 * V0 + e2 * A0 + e3 * A1 + e4 * V1 + e5 * p1) / (H * H)
-    return p, v, a
 
 
 def _cubic_hermite(x0: Array, d0: Array, x1: Array, d1: Array, s: Array) -> tuple[Array, Array]:

@@ -10,8 +10,9 @@ import pinocchio as pin
 import pytest
 
 from imu_ipp_ros.core.arm.config import ArmSettings, load_arm_settings, settings_from_dict
+from imu_ipp_ros.core.arm.description import find_ur_description
 from imu_ipp_ros.core.arm.obstacles import Box, Cylinder, HalfSpace, obstacle_from_dict
-from imu_ipp_ros.core.arm.ur5 import UR5, find_ur_description
+from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.errors import ConfigError, KinematicsError, RotationError
 
 # The UR5's published DH parameters (Universal Robots).
