@@ -382,8 +382,7 @@ def build_receding_planner(
         return plan_rrt_star(start, model, bounds, settings.rrt_star, rng)
 
     def convert(traj: Trajectory, q_start: Array) -> JointMotion:
-        jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
-        return JointMotion(jt.times + traj.t_start, jt.positions, jt.velocities, jt.accelerations)
+        return to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
 
     def propagate(P: Array, traj: Trajectory) -> Array:
         fc = forecaster.forecast(

@@ -1,11 +1,13 @@
 """Timed joint trajectories as the UR driver executes them: interpolation, stitching, safety check.
 
-A :class:`JointMotion` is the content of a ``trajectory_msgs/JointTrajectory`` with absolute times:
-waypoints ``t (N,)`` [s], ``q, qd, qdd (N, J)`` [rad, rad/s, rad/s^2]. Between two waypoints the
-ros2_control joint trajectory controller (which the UR driver's
-``scaled_joint_trajectory_controller`` is) follows the quintic polynomial that matches position,
-velocity and acceleration at both ends; :meth:`JointMotion.evaluate` does the same, batched, and
-holds the last waypoint (at rest) after the end, as the controller does.
+A :class:`JointMotion` is the package's one joint-trajectory type: the content of a
+``trajectory_msgs/JointTrajectory`` with absolute times, waypoints ``t (N,)`` [s],
+``q, qd, qdd (N, J)`` [rad, rad/s, rad/s^2] (what :func:`~.joint_trajectory.to_joint_trajectory`
+returns, on the SE(3) trajectory's clock). Between two waypoints the ros2_control joint trajectory
+controller (which the UR driver's ``scaled_joint_trajectory_controller`` is) follows the quintic
+that matches position, velocity and acceleration at both ends
+(:mod:`~imu_ipp_ros.core.trajectories.hermite`); :meth:`JointMotion.evaluate` does the same,
+batched, and holds the last waypoint (at rest) after the end, as the controller does.
 
 :func:`check_motion` is the planner's last gate before publishing: an independent check of the
 waypoints *and* of the interpolated motion between them (the quintic can overshoot a limit that every
@@ -29,6 +31,7 @@ from numpy.typing import ArrayLike
 from .. import so3
 from ..checks import Array
 from ..errors import InputError, NonFiniteError, TimestampError
+from ..trajectories.hermite import quintic_coefficients, quintic_hermite
 from ..trajectories.trajectory import Trajectory
 
 __all__ = [
@@ -37,7 +40,6 @@ __all__ = [
     "check_motion",
     "critical_times",
     "imu_motion",
-    "quintic_coefficients",
 ]
 
 
@@ -59,23 +61,6 @@ def _array(name: str, x: ArrayLike, shape: tuple[int, ...]) -> Array:
         raise NonFiniteError(f"{name} holds NaN or inf")
     arr.setflags(write=False)
     return arr
-
-
-def quintic_coefficients(
-    x0: Array, v0: Array, a0: Array, x1: Array, v1: Array, a1: Array, T: Array
-) -> Array:
-    """Coefficients ``c (6, ...)`` of ``x(τ) = Σ c_k τ^k``, ``τ ∈ [0, T]``, matching x, ẋ, ẍ at both ends.
-
-    Args:
-        x0, v0, a0: Start position, velocity, acceleration, (..., J).
-        x1, v1, a1: End position, velocity, acceleration, (..., J).
-        T: Segment durations [s], broadcastable to (..., J).
-    """
-    d = x1 - x0
-    c3 = (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
-    c4 = (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
-    c5 = (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)
-    return np.stack([x0, v0, 0.5 * a0, c3, c4, c5])
 
 
 @dataclass(frozen=True)
@@ -153,23 +138,16 @@ class JointMotion:
         if np.any(inside):
             k = np.clip(np.searchsorted(self.t, ts[inside], side="right") - 1, 0, self.t.size - 2)
             T = (self.t[k + 1] - self.t[k])[:, None]
-            c = quintic_coefficients(
+            tau = (ts[inside] - self.t[k])[:, None]
+            ends = (
                 self.q[k],
                 self.qd[k],
                 self.qdd[k],
                 self.q[k + 1],
                 self.qd[k + 1],
                 self.qdd[k + 1],
-                T,
             )
-            tau = (ts[inside] - self.t[k])[:, None]
-            q[inside] = c[0] + tau * (
-                c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5])))
-            )
-            qd[inside] = c[1] + tau * (
-                2 * c[2] + tau * (3 * c[3] + tau * (4 * c[4] + tau * 5 * c[5]))
-            )
-            qdd[inside] = 2 * c[2] + tau * (6 * c[3] + tau * (12 * c[4] + tau * 20 * c[5]))
+            q[inside], qd[inside], qdd[inside] = quintic_hermite(*ends, T, tau)
         return q, qd, qdd
 
     def after(self, t: float) -> JointMotion:

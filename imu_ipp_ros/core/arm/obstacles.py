@@ -43,6 +43,22 @@ def rotation_from_rpy(rpy: Array) -> Array:
     )
 
 
+def placement(center: Array, rpy: Array) -> Array:
+    """The pose (4, 4) in ``base_link`` of a body at ``center`` [m] turned by URDF ``rpy`` [rad]."""
+    T = np.eye(4)
+    T[:3, :3] = rotation_from_rpy(rpy)
+    T[:3, 3] = center
+    return T
+
+
+def _freeze_placement(obstacle: Box | Cylinder) -> None:
+    """Check and freeze the centre, orientation and ignored links of a placed obstacle."""
+    name = obstacle.name
+    object.__setattr__(obstacle, "center", _vector(obstacle.center, f"obstacles.{name}.center"))
+    object.__setattr__(obstacle, "rpy", _vector(obstacle.rpy, f"obstacles.{name}.rpy"))
+    object.__setattr__(obstacle, "ignore_links", tuple(obstacle.ignore_links))
+
+
 @dataclass(frozen=True)
 class Box:
     """A box obstacle.
@@ -68,16 +84,11 @@ class Box:
                 f"obstacles.{self.name}.size must be positive edge lengths [m], got {size.tolist()}"
             )
         object.__setattr__(self, "size", size)
-        object.__setattr__(self, "center", _vector(self.center, f"obstacles.{self.name}.center"))
-        object.__setattr__(self, "rpy", _vector(self.rpy, f"obstacles.{self.name}.rpy"))
-        object.__setattr__(self, "ignore_links", tuple(self.ignore_links))
+        _freeze_placement(self)
 
     def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
         """The coal shape and its pose in ``base_link`` (4, 4)."""
-        T = np.eye(4)
-        T[:3, :3] = rotation_from_rpy(self.rpy)
-        T[:3, 3] = self.center
-        return coal.Box(*self.size), T
+        return coal.Box(*self.size), placement(self.center, self.rpy)
 
 
 @dataclass(frozen=True)
@@ -106,16 +117,11 @@ class Cylinder:
             if not np.isfinite(value) or value <= 0.0:
                 raise ConfigError(f"obstacles.{self.name}.{key} must be > 0 [m], got {value}")
             object.__setattr__(self, key, value)
-        object.__setattr__(self, "center", _vector(self.center, f"obstacles.{self.name}.center"))
-        object.__setattr__(self, "rpy", _vector(self.rpy, f"obstacles.{self.name}.rpy"))
-        object.__setattr__(self, "ignore_links", tuple(self.ignore_links))
+        _freeze_placement(self)
 
     def geometry(self) -> tuple[coal.CollisionGeometry, Array]:
         """The coal shape and its pose in ``base_link`` (4, 4)."""
-        T = np.eye(4)
-        T[:3, :3] = rotation_from_rpy(self.rpy)
-        T[:3, 3] = self.center
-        return coal.Cylinder(self.radius, self.length), T
+        return coal.Cylinder(self.radius, self.length), placement(self.center, self.rpy)
 
 
 @dataclass(frozen=True)

@@ -17,13 +17,9 @@ from imu_ipp_ros.core.planning.validity import EdgeVerdict
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 from .config import JointTrajectoryConfig
-from .joint_trajectory import (
-    REASONS,
-    JointTrajectory,
-    JointTrajectoryError,
-    to_joint_trajectories,
-    to_joint_trajectory,
-)
+from .joint_motion import JointMotion
+from .joint_trajectory import to_joint_trajectories, to_joint_trajectory
+from .rejection import REASONS, JointTrajectoryError
 from .ur5 import UR5
 
 
@@ -58,12 +54,12 @@ class ArmEdgeValidator:
             verdicts.append(self._verdict(out))
         return verdicts
 
-    def _verdict(self, out: JointTrajectory | JointTrajectoryError) -> EdgeVerdict:
+    def _verdict(self, out: JointMotion | JointTrajectoryError) -> EdgeVerdict:
         if isinstance(out, JointTrajectoryError):
             self.counts[out.reason] += 1
             return EdgeVerdict(out.reason)
         self.counts["ok"] += 1
-        q_end = out.positions[-1].copy()
+        q_end = out.q[-1].copy()
         q_end.setflags(write=False)
         return EdgeVerdict(None, q_end)
 

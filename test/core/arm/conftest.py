@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from joint_motion import JointMotion
+from sine_motion import SineMotion
 
 from imu_ipp_ros.core.arm.config import ArmSettings, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
@@ -50,9 +50,9 @@ def q_high() -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
-def motion(arm: UR5) -> JointMotion:
+def motion(arm: UR5) -> SineMotion:
     """A collision-free joint motion around ``Q_HIGH`` within all limits (peak 1.0 rad/s)."""
-    return JointMotion(
+    return SineMotion(
         arm,
         Q_HIGH,
         np.array([0.3, 0.2, 0.2, 0.3, 0.3, 0.5]),

@@ -6,13 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-from joint_motion import JointMotion
+from sine_motion import SineMotion
 
 from imu_ipp_ros.core.arm.config import ArmSettings, JointLimits, JointTrajectoryConfig
+from imu_ipp_ros.core.arm.joint_rates import condition_numbers
 from imu_ipp_ros.core.arm.joint_trajectory import (
     JointTrajectoryError,
-    _condition_numbers,
-    quintic_spline,
+    spline_at,
     to_joint_trajectory,
 )
 from imu_ipp_ros.core.arm.ur5 import UR5
@@ -22,30 +22,30 @@ from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 RETIME = JointTrajectoryConfig(retime=True)
 
 
-def faster(motion: JointMotion, factor: float) -> JointMotion:
+def faster(motion: SineMotion, factor: float) -> SineMotion:
     """The same joint path traversed ``factor`` times faster."""
-    return JointMotion(motion.arm, motion.q0, motion.amp, motion.w * factor)
+    return SineMotion(motion.arm, motion.q0, motion.amp, motion.w * factor)
 
 
 def assert_within_limits(arm: UR5, joint: object) -> None:
-    q, qd, qdd = joint.positions, joint.velocities, joint.accelerations  # type: ignore[attr-defined]
+    q, qd, qdd = joint.q, joint.qd, joint.qdd  # type: ignore[attr-defined]
     assert np.all(q >= arm.lower) and np.all(q <= arm.upper)
     assert np.all(np.abs(qd) <= arm.velocity_limit)
     assert np.all(np.abs(qdd) <= arm.acceleration_limit)
 
 
 def test_joint_trajectory_recovers_the_joint_motion_that_made_the_poses(
-    arm: UR5, motion: JointMotion
+    arm: UR5, motion: SineMotion
 ) -> None:
     """Positions, velocities (Jacobian) and accelerations (with Jdot qdot) match the true motion."""
     t = np.linspace(0.0, 2.0, 201)
     joint = to_joint_trajectory(arm, motion.trajectory(t), motion.q0)
-    np.testing.assert_allclose(joint.times, t)
-    np.testing.assert_allclose(joint.positions, motion.q(t), atol=1e-9)
-    np.testing.assert_allclose(joint.velocities, motion.qd(t), atol=1e-6)
-    np.testing.assert_allclose(joint.accelerations, motion.qdd(t), atol=5e-3)
-    assert joint.joint_names == arm.joint_names
-    assert joint.time_scale == 1.0
+    np.testing.assert_allclose(joint.t, t)
+    np.testing.assert_allclose(joint.q, motion.q(t), atol=1e-9)
+    np.testing.assert_allclose(joint.qd, motion.qd(t), atol=1e-6)
+    np.testing.assert_allclose(joint.qdd, motion.qdd(t), atol=5e-3)
+    assert joint.q.shape == (len(t), len(arm.joint_names))  # one column per UR joint, in order
+    assert joint.t_end - joint.t_start == t[-1] - t[0]  # not retimed
 
 
 def test_every_sample_of_produced_trajectories_is_within_the_limits(arm: UR5) -> None:
@@ -54,7 +54,7 @@ def test_every_sample_of_produced_trajectories_is_within_the_limits(arm: UR5) ->
     q0 = np.array([0.0, -1.7, 1.5, -1.4, -1.57, 0.0])
     accepted = 0
     for _ in range(12):
-        m = JointMotion(arm, q0, rng.uniform(0.05, 0.3, 6), rng.uniform(0.5, 6.0, 6))
+        m = SineMotion(arm, q0, rng.uniform(0.05, 0.3, 6), rng.uniform(0.5, 6.0, 6))
         try:
             joint = to_joint_trajectory(arm, m.trajectory(np.linspace(0, 1.0, 41)), q0, RETIME)
         except JointTrajectoryError:
@@ -65,7 +65,7 @@ def test_every_sample_of_produced_trajectories_is_within_the_limits(arm: UR5) ->
 
 
 def test_retiming_preserves_the_path_and_meets_the_binding_limit(
-    arm: UR5, motion: JointMotion
+    arm: UR5, motion: SineMotion
 ) -> None:
     """A 5x faster copy is slowed uniformly: same joint path, rates scaled, peak at the limit."""
     n = 81
@@ -73,28 +73,27 @@ def test_retiming_preserves_the_path_and_meets_the_binding_limit(
     fast_motion = faster(motion, 5.0)
     t_fast = np.linspace(0, 0.4, n)
     joint = to_joint_trajectory(arm, fast_motion.trajectory(t_fast), motion.q0, RETIME)
-    assert 1.0 < joint.time_scale <= RETIME.max_time_scale
-    np.testing.assert_allclose(joint.positions, slow.positions, atol=1e-9)
-    np.testing.assert_allclose(joint.times, t_fast * joint.time_scale)
-    np.testing.assert_allclose(
-        joint.velocities, fast_motion.qd(t_fast) / joint.time_scale, atol=1e-5
-    )
+    time_scale = (joint.t_end - joint.t_start) / (t_fast[-1] - t_fast[0])
+    assert 1.0 < time_scale <= RETIME.max_time_scale
+    np.testing.assert_allclose(joint.q, slow.q, atol=1e-9)
+    np.testing.assert_allclose(joint.t, t_fast * time_scale)
+    np.testing.assert_allclose(joint.qd, fast_motion.qd(t_fast) / time_scale, atol=1e-5)
     assert_within_limits(arm, joint)
     # Uniform scaling is the smallest slow-down: some limit (incl. between samples) is met exactly.
-    peak_v = np.max(np.abs(joint.velocities) / arm.velocity_limit)
-    peak_a = np.max(np.abs(joint.accelerations) / arm.acceleration_limit)
+    peak_v = np.max(np.abs(joint.qd) / arm.velocity_limit)
+    peak_a = np.max(np.abs(joint.qdd) / arm.acceleration_limit)
     assert max(peak_v, peak_a) > 0.95
 
 
-def test_limit_violations_are_rejected_without_retiming(arm: UR5, motion: JointMotion) -> None:
+def test_limit_violations_are_rejected_without_retiming(arm: UR5, motion: SineMotion) -> None:
     """Wide pan sweep -> "velocity"; small but jerky -> "acceleration"; too fast to retime."""
-    sweep = JointMotion(arm, motion.q0, np.array([2.5, 0, 0, 0, 0, 0]), np.full(6, 1.5))
+    sweep = SineMotion(arm, motion.q0, np.array([2.5, 0, 0, 0, 0, 0]), np.full(6, 1.5))
     with pytest.raises(
         JointTrajectoryError, match=r"velocity at sample 0: peak joint speed 1\.19x"
     ):
         to_joint_trajectory(arm, sweep.trajectory(np.linspace(0, 1.0, 101)), motion.q0)
     t = np.linspace(0, 0.4, 41)
-    jerky = JointMotion(arm, motion.q0, np.full(6, 0.01), np.full(6, 30.0))
+    jerky = SineMotion(arm, motion.q0, np.full(6, 0.01), np.full(6, 30.0))
     with pytest.raises(JointTrajectoryError, match="acceleration") as info:
         to_joint_trajectory(arm, jerky.trajectory(np.linspace(0, 0.4, 161)), motion.q0)
     assert info.value.reason == "acceleration"
@@ -103,7 +102,7 @@ def test_limit_violations_are_rejected_without_retiming(arm: UR5, motion: JointM
 
 
 def test_unreachable_colliding_and_jumping_trajectories_are_rejected_by_reason(
-    arm: UR5, motion: JointMotion
+    arm: UR5, motion: SineMotion
 ) -> None:
     """Out of reach -> "ik"; pose inside the table -> "collision"; start far away -> "jump"."""
     t = np.linspace(0, 1.0, 11)
@@ -122,7 +121,7 @@ def test_unreachable_colliding_and_jumping_trajectories_are_rejected_by_reason(
 
 
 def test_joint_limit_and_singularity_are_rejected(
-    settings: ArmSettings, motion: JointMotion
+    settings: ArmSettings, motion: SineMotion
 ) -> None:
     """Wrist 3 confined to +-0.1 rad -> "joint_limit"; a wrist singularity -> "singularity"."""
     lower = np.array([-6.28, -6.28, -3.14, -6.28, -6.28, -0.1])
@@ -150,14 +149,15 @@ def test_quintic_spline_reproduces_quintic_polynomials() -> None:
         return np.stack([np.polyval(np.polyder(c[:, j], d), x) for j in range(2)], axis=-1)
 
     s = np.linspace(0, 1, 7)
-    x, dx, ddx = quintic_spline(poly(t, 0), poly(t, 1), poly(t, 2), t, s)
+    k = np.arange(len(t) - 1)[:, None]
+    x, dx, ddx = spline_at(poly(t, 0), poly(t, 1), poly(t, 2), t, k, s[None, :])
     times = t[:-1, None] + s[None, :] * np.diff(t)[:, None]
     np.testing.assert_allclose(x, poly(times, 0), atol=1e-12)
     np.testing.assert_allclose(dx, poly(times, 1), atol=1e-10)
     np.testing.assert_allclose(ddx, poly(times, 2), atol=1e-9)
 
 
-def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: JointMotion) -> None:
+def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: SineMotion) -> None:
     """A q_start of the wrong shape and non-positive config values raise clear errors."""
     from imu_ipp_ros.core.errors import ConfigError
 
@@ -171,11 +171,11 @@ def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: JointMotion) -> 
 
 
 def test_collision_between_samples_is_caught_on_the_joint_spline(
-    arm: UR5, motion: JointMotion
+    arm: UR5, motion: SineMotion
 ) -> None:
     """Two free samples whose joint spline dips the tool into the table are rejected for collision,
     and only because of the dense checks (a huge collision_step lets the edge through)."""
-    dip = JointMotion(arm, motion.q0, np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0]), np.full(6, 1.0))
+    dip = SineMotion(arm, motion.q0, np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0]), np.full(6, 1.0))
     t = np.array([0.0, np.pi])
     assert not arm.in_collision_many(dip.q(t)).any()
     traj = dip.trajectory(t)
@@ -198,6 +198,6 @@ def test_condition_test_decides_like_the_svd_around_the_limit() -> None:
     sv = np.linalg.svd(J, compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         truth = sv[:, 0] / sv[:, -1] < limit
-    got = _condition_numbers(J, limit) < limit
+    got = condition_numbers(J, limit) < limit
     np.testing.assert_array_equal(got, truth)
     assert 50 < truth.sum() < 190  # both verdicts occur

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from joint_motion import JointMotion
+from sine_motion import SineMotion
 
 from imu_ipp_ros.core.arm.config import ArmSettings, JointTrajectoryConfig
 from imu_ipp_ros.core.arm.ur5 import UR5
@@ -14,9 +14,7 @@ from imu_ipp_ros.core.planning.validity import EdgeValidator, EdgeVerdict
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 
-def test_feasible_edge_is_accepted_with_the_end_configuration(
-    arm: UR5, motion: JointMotion
-) -> None:
+def test_feasible_edge_is_accepted_with_the_end_configuration(arm: UR5, motion: SineMotion) -> None:
     """An executable edge is ok; q_end is the true configuration at the edge's last pose."""
     validator: EdgeValidator = ArmEdgeValidator(arm)
     t = np.linspace(0.0, 1.0, 21)
@@ -27,14 +25,14 @@ def test_feasible_edge_is_accepted_with_the_end_configuration(
     np.testing.assert_allclose(arm.fk(verdict.q_end)[:3, 3], motion.trajectory(t).p[-1], atol=1e-9)
 
 
-def test_rejections_are_counted_by_reason(arm: UR5, motion: JointMotion) -> None:
+def test_rejections_are_counted_by_reason(arm: UR5, motion: SineMotion) -> None:
     """ik, jump, velocity and collision rejections each land in their own count; ok ones too."""
     validator = ArmEdgeValidator(arm)
     t = np.linspace(0.0, 1.0, 21)
     good = motion.trajectory(t)
     into_table = np.array([0.0, -0.3, 1.6, -1.87, -1.5708, 0.0])
     T = arm.fk(into_table)
-    fast = JointMotion(arm, motion.q0, np.array([2.5, 0, 0, 0, 0, 0]), np.full(6, 1.5))
+    fast = SineMotion(arm, motion.q0, np.array([2.5, 0, 0, 0, 0, 0]), np.full(6, 1.5))
     verdicts = [
         validator(good, motion.q0),
         validator(good, None),
@@ -138,7 +136,7 @@ def _reference_verdict(
 
 
 def test_batched_verdicts_equal_a_per_sample_reference(
-    arm: UR5, settings: ArmSettings, motion: JointMotion
+    arm: UR5, settings: ArmSettings, motion: SineMotion
 ) -> None:
     """validate_many and the per-edge call give exactly the reference's verdicts on random edges."""
     rng = np.random.default_rng(7)
@@ -147,7 +145,7 @@ def test_batched_verdicts_equal_a_per_sample_reference(
     trajs, starts = [], []
     for _ in range(36):
         q0 = motion.q0 + rng.normal(0.0, 0.4, 6)
-        m = JointMotion(arm, q0, rng.uniform(0.0, 0.6, 6), rng.uniform(0.5, 3.2, 6))
+        m = SineMotion(arm, q0, rng.uniform(0.0, 0.6, 6), rng.uniform(0.5, 3.2, 6))
         trajs.append(m.trajectory(t))
         kick = rng.random() < 0.15
         starts.append(q0 + (np.array([0, 0, 0, 0, 0, 0.8]) if kick else 0.0))
@@ -166,7 +164,7 @@ def test_batched_verdicts_equal_a_per_sample_reference(
             np.testing.assert_allclose(got.q_end, q_end, atol=1e-9)
 
 
-def test_validate_many_needs_one_start_per_edge(arm: UR5, motion: JointMotion) -> None:
+def test_validate_many_needs_one_start_per_edge(arm: UR5, motion: SineMotion) -> None:
     """A batch with more trajectories than starts is refused with a message naming q_starts."""
     traj = motion.trajectory(np.linspace(0.0, 1.0, 21))
     with pytest.raises(InputError, match="q_starts must give one start per trajectory: 1 for 2"):

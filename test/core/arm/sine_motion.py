@@ -9,7 +9,7 @@ from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 
-class JointMotion:
+class SineMotion:
     """A smooth joint motion ``q(t) = q0 + amp sin(w t)`` and the IMU trajectory it produces.
 
     The SE(3) trajectory is built from FK alone (positions and rotations), with velocity,
