@@ -1,0 +1,65 @@
+"""State estimation: the IMU model, the error-state Kalman filter and the planner's covariance forecast.
+
+Here live the error-state layout (``state``), the IMU noise model, simulation and strapdown
+integration (``imu``), the exteroceptive sensor models with their Jacobians (``sensors``,
+``pose_sensor``), the ESKF (``eskf``) with its prediction model (``transition``) and static
+initialisation (``static_init``), the accelerometer/gyroscope stream pairing (``imu_sync``) and the
+batched covariance forecast along planned trajectories (``forecast``). It may import NumPy, SciPy,
+the foundation modules (``so3``, ``errors``, ``checks``) and ``trajectories.trajectory`` (the
+trajectory type the forecast runs along); never ``planning``, ``arm``, ``experiments`` or ``ros``.
+"""
+
+from . import state
+from .eskf import ESKF, EskfConfig, NominalState, UpdateResult
+from .forecast import Forecaster, ForecastResult
+from .imu import (
+    ImuNoise,
+    ImuSamples,
+    integrate_imu,
+    simulate_imu,
+    strapdown_step,
+    strapdown_translation,
+)
+from .imu_sync import GyroAccelSync
+from .pose_sensor import PoseSensor
+from .sensors import LandmarkSensor, Measurement, PinholeCamera, RangeSensor, Sensor
+from .state import STATE_DIM
+from .static_init import StaticInit, static_initialization
+from .transition import (
+    TransitionBlocks,
+    noise_covariance,
+    noise_jacobian,
+    transition_blocks,
+    transition_matrix,
+)
+
+__all__ = [
+    "ESKF",
+    "STATE_DIM",
+    "EskfConfig",
+    "ForecastResult",
+    "Forecaster",
+    "GyroAccelSync",
+    "ImuNoise",
+    "ImuSamples",
+    "LandmarkSensor",
+    "Measurement",
+    "NominalState",
+    "PinholeCamera",
+    "PoseSensor",
+    "RangeSensor",
+    "Sensor",
+    "StaticInit",
+    "TransitionBlocks",
+    "UpdateResult",
+    "integrate_imu",
+    "noise_covariance",
+    "noise_jacobian",
+    "simulate_imu",
+    "state",
+    "static_initialization",
+    "strapdown_step",
+    "strapdown_translation",
+    "transition_blocks",
+    "transition_matrix",
+]
