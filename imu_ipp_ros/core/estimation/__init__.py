@@ -3,8 +3,10 @@
 Here live the error-state layout (``state``), the IMU noise model, simulation and strapdown
 integration (``imu``), the exteroceptive sensor models with their Jacobians (``sensors``,
 ``pose_sensor``), the ESKF (``eskf``) with its prediction model (``transition``) and static
-initialisation (``static_init``), the accelerometer/gyroscope stream pairing (``imu_sync``) and the
-batched covariance forecast along planned trajectories (``forecast``). It may import NumPy, SciPy,
+initialisation (``static_init``), the accelerometer/gyroscope stream pairing (``imu_sync``), the
+start belief assembled from another estimator's odometry (``odometry_belief``) with a bias-only
+shadow filter (``shadow_bias``), and the batched covariance forecast along planned trajectories
+(``forecast``). It may import NumPy, SciPy,
 the foundation modules (``so3``, ``errors``, ``checks``) and ``trajectories.trajectory`` (the
 trajectory type the forecast runs along); never ``planning``, ``arm``, ``experiments`` or ``ros``.
 """
@@ -21,8 +23,10 @@ from .imu import (
     strapdown_translation,
 )
 from .imu_sync import GyroAccelSync
+from .odometry_belief import BeliefPrior, OdometryLike, odometry_blocks
 from .pose_sensor import PoseSensor
 from .sensors import LandmarkSensor, Measurement, PinholeCamera, RangeSensor, Sensor
+from .shadow_bias import PositionFix, ShadowBiasFilter
 from .state import STATE_DIM
 from .static_init import StaticInit, static_initialization
 from .transition import (
@@ -36,6 +40,7 @@ from .transition import (
 __all__ = [
     "ESKF",
     "STATE_DIM",
+    "BeliefPrior",
     "EskfConfig",
     "ForecastResult",
     "Forecaster",
@@ -45,16 +50,20 @@ __all__ = [
     "LandmarkSensor",
     "Measurement",
     "NominalState",
+    "OdometryLike",
     "PinholeCamera",
     "PoseSensor",
+    "PositionFix",
     "RangeSensor",
     "Sensor",
+    "ShadowBiasFilter",
     "StaticInit",
     "TransitionBlocks",
     "UpdateResult",
     "integrate_imu",
     "noise_covariance",
     "noise_jacobian",
+    "odometry_blocks",
     "simulate_imu",
     "state",
     "static_initialization",

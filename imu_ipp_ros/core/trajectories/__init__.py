@@ -1,7 +1,8 @@
 """Trajectories: the sampled SE(3) trajectory type and the connectors that join two kinematic states.
 
 Here live the trajectory and kinematic-state types (``trajectory``), the connector interface with
-its boundary weights and sampling (``connectors``), the Gaussian-process connector conditioned on
+its boundary weights and sampling (``connectors``), the one quintic Hermite segment shared with the
+arm's joint splines (``hermite``), the Gaussian-process connector conditioned on
 position, velocity and acceleration at both ends (``gp``), the minimum-snap polynomial connector
 (``minsnap``) and the segment-time allocation (``time_allocation``). It may import NumPy, SciPy and
 the foundation modules (``so3``, ``errors``, ``checks``, ``config``); never ``estimation``,
@@ -10,6 +11,7 @@ the foundation modules (``so3``, ``errors``, ``checks``, ``config``); never ``es
 
 from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig, sample_times
 from .gp import DerivativeGP, GPConfig, GPConnector, GramJitterWarning, block_form_mean, se_kernel
+from .hermite import quintic_coefficients, quintic_derivatives, quintic_hermite
 from .minsnap import MinSnapConnector, PiecewisePolynomial, minimum_snap, polynomial_basis
 from .time_allocation import allocate_times, trapezoid_duration
 from .trajectory import GRAVITY_W, ContinuousTrajectory, KinematicState, Trajectory
@@ -32,6 +34,9 @@ __all__ = [
     "block_form_mean",
     "minimum_snap",
     "polynomial_basis",
+    "quintic_coefficients",
+    "quintic_derivatives",
+    "quintic_hermite",
     "sample_times",
     "se_kernel",
     "trapezoid_duration",
