@@ -20,11 +20,10 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .. import so3
-from ..checks import Array, check_covariance
+from ..checks import Array, check_array, check_covariance
 from ..errors import (
     ConfigError,
     EstimationError,
-    InputError,
     NonFiniteError,
     TimestampError,
 )
@@ -67,11 +66,7 @@ class NominalState:
 
     def __post_init__(self) -> None:
         for name in ("r", "v", "b_f", "b_w", "c"):
-            value = np.array(getattr(self, name), dtype=np.float64)
-            if value.shape != (3,):
-                raise InputError(f"state.{name} must have shape (3,), got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise NonFiniteError(f"state.{name} = {value.tolist()} (expected finite)")
+            value = check_array(f"state.{name}", getattr(self, name), (3,))
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         for name in ("R", "R_IS"):
@@ -132,15 +127,6 @@ class UpdateResult:
     nis: float
 
 
-def _finite_vector(x: ArrayLike, name: str) -> Array:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (3,):
-        raise InputError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(f"{name} = {arr.tolist()} (expected finite)")
-    return arr
-
-
 class ESKF:
     """Error-state Kalman filter (see the module docstring for the model).
 
@@ -170,7 +156,7 @@ class ESKF:
         self._P = check_covariance("P", P, STATE_DIM, rtol=self.config.symmetry_tol)
         self._last: tuple[Array, Array] | None = None
         if imu0 is not None:
-            self._last = (_finite_vector(imu0[0], "accel"), _finite_vector(imu0[1], "gyro"))
+            self._last = (check_array("accel", imu0[0], (3,)), check_array("gyro", imu0[1], (3,)))
         if not np.isfinite(t0):
             raise NonFiniteError(f"t0 = {t0} (expected finite)")
         self.t = float(t0)
@@ -211,8 +197,8 @@ class ESKF:
             NonFiniteError: for a NaN or inf reading or ``dt``.
             TimestampError: for ``dt <= 0`` or ``dt > config.max_dt``.
         """
-        f1 = _finite_vector(accel, "accel")
-        w1 = _finite_vector(gyro, "gyro")
+        f1 = check_array("accel", accel, (3,))
+        w1 = check_array("gyro", gyro, (3,))
         if not np.isfinite(dt):
             raise NonFiniteError(f"dt = {dt} (expected finite)")
         if dt <= 0.0:

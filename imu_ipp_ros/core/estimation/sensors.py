@@ -152,6 +152,17 @@ class LandmarkSensor:
         B, L = visible.shape
         return Hc.reshape(B, L * self.dim, -1), self.noise_var, _rows(visible, self.dim)
 
+    def measure(
+        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
+    ) -> Measurement:
+        """Noisy measurements of the landmarks visible from one pose ``r (3,)``, ``R (3, 3)``
+        (in range, or in view): the predictions plus white noise of variance ``noise_var``."""
+        z, _, visible = self.model(np.asarray(r)[None], np.asarray(R)[None], c, R_IS)
+        idx = np.flatnonzero(visible[0])
+        std = np.sqrt(self.noise_var.reshape(-1, self.dim)[idx])  # sqrt(σ²) == σ exactly
+        noisy = z[0, idx] + rng.standard_normal((idx.size, self.dim)) * std
+        return Measurement(self.ids[idx], noisy)
+
     def _init_landmarks(self) -> None:
         lm = np.array(self.landmarks, dtype=np.float64)
         if lm.size == 0:
@@ -252,15 +263,6 @@ class RangeSensor(LandmarkSensor):
         Hc = np.concatenate([u, uRc, uR], axis=-1)
         return rng_[..., None], Hc[..., None, :], visible
 
-    def measure(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
-    ) -> Measurement:
-        """Noisy ranges to the landmarks in range of one pose ``r (3,)``, ``R (3, 3)``."""
-        z, _, visible = self.model(np.asarray(r)[None], np.asarray(R)[None], c, R_IS)
-        idx = np.flatnonzero(visible[0])
-        noisy = z[0, idx] + rng.standard_normal((idx.size, 1)) * self.noise_std
-        return Measurement(self.ids[idx], noisy)
-
 
 @dataclass(frozen=True)
 class PinholeCamera(LandmarkSensor):
@@ -341,12 +343,3 @@ class PinholeCamera(LandmarkSensor):
             [-JpRt @ Rt[..., None, :, :], JpRt @ so3.skew(w_I), -JpRt, Jp @ so3.skew(q)], axis=-1
         )
         return np.stack([u, v], axis=-1), Hc, visible
-
-    def measure(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
-    ) -> Measurement:
-        """Noisy pixels of the landmarks visible from one pose ``r (3,)``, ``R (3, 3)``."""
-        z, _, visible = self.model(np.asarray(r)[None], np.asarray(R)[None], c, R_IS)
-        idx = np.flatnonzero(visible[0])
-        noisy = z[0, idx] + rng.standard_normal((idx.size, 2)) * self.noise_std
-        return Measurement(self.ids[idx], noisy)

@@ -31,8 +31,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import so3
-from ..checks import Array
-from ..errors import ConfigError, InputError, NonFiniteError, TrajectoryError
+from ..checks import Array, check_array
+from ..errors import ConfigError, InputError, TrajectoryError
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
 
@@ -114,14 +114,8 @@ class BoundaryWeights:
 
 
 def _vectors(x: ArrayLike | None, shape: tuple[int, ...], name: str) -> Array:
-    if x is None:
-        return np.zeros(shape)
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != shape:
-        raise InputError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(f"{name} contains NaN or inf")
-    return arr
+    """``x`` checked to ``shape`` (:func:`check_array`), or zeros when ``None`` (at rest)."""
+    return np.zeros(shape) if x is None else check_array(name, x, shape)
 
 
 def _batch_size(goal_p: ArrayLike) -> int:

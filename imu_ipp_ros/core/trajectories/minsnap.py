@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ..checks import Array
+from ..checks import Array, check_array
 from ..errors import InputError, NonFiniteError, TimestampError, TrajectoryError
 from .connectors import BoundaryConnector, BoundaryWeights
 
@@ -125,14 +125,8 @@ class PiecewisePolynomial:
 
 
 def _end_values(x: ArrayLike | None, D: int, name: str) -> Array:
-    if x is None:
-        return np.zeros(D)
-    arr = np.asarray(x, dtype=np.float64).reshape(-1)
-    if arr.shape != (D,):
-        raise InputError(f"{name} must have shape ({D},) like a waypoint, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(f"{name} contains NaN or inf")
-    return arr
+    """An end derivative, flattened to (D,) like a waypoint and checked; zeros when ``None``."""
+    return np.zeros(D) if x is None else check_array(name, np.ravel(x), (D,))
 
 
 def minimum_snap(

@@ -179,9 +179,14 @@ def test_monte_carlo_nees_and_nis_lie_within_the_95_percent_chi_square_bounds() 
 def test_bad_imu_input_raises_errors_naming_the_value() -> None:
     """NaN/inf readings, repeated, backward and too-long timestamps are rejected by message."""
     kf = _filter(config=EskfConfig(max_dt=0.02), t0=1.0)
-    with pytest.raises(NonFiniteError, match=r"accel = \[nan, 0.0, 9.81\] \(expected finite\)"):
+    with pytest.raises(
+        NonFiniteError,
+        match=r"accel contains NaN or inf \(1 entries\): accel\[0\] = nan \(expected finite\)",
+    ):
         kf.predict([np.nan, 0.0, 9.81], [0.0, 0.0, 0.0], 0.01)
-    with pytest.raises(NonFiniteError, match=r"gyro = \[0.0, inf, 0.0\]"):
+    with pytest.raises(
+        NonFiniteError, match=r"gyro contains NaN or inf \(1 entries\): gyro\[1\] = inf"
+    ):
         kf.predict([0.0, 0.0, 9.81], [0.0, np.inf, 0.0], 0.01)
     with pytest.raises(TimestampError, match=r"t = 1.000000000 s repeats"):
         kf.predict_to(1.0, [0.0, 0.0, 9.81], np.zeros(3))
@@ -220,7 +225,9 @@ def test_bad_covariances_rotations_and_config_are_rejected_by_message() -> None:
         _filter(np.eye(15))
     with pytest.raises(RotationError, match="R is not a rotation"):
         NominalState(np.zeros(3), np.zeros(3), np.diag([1.0, 1.0, 1.1]))
-    with pytest.raises(NonFiniteError, match=r"state.v = \[0.0, nan, 0.0\]"):
+    with pytest.raises(
+        NonFiniteError, match=r"state.v contains NaN or inf \(1 entries\): state.v\[1\] = nan"
+    ):
         NominalState(np.zeros(3), np.array([0.0, np.nan, 0.0]), np.eye(3))
     with pytest.raises(ConfigError, match=r"max_dt must be a finite number > 0 \[s\], got 0"):
         EskfConfig(max_dt=0.0)
