@@ -2,8 +2,8 @@
 
 The planners (:mod:`.rrt_star`, :mod:`.greedy`) are generic over an :class:`EdgeModel`: given ``B``
 start nodes and ``B`` goal poses it returns ``B`` scored edges (or rejection reasons). The real one is
-:class:`BeliefEdgeModel`: a connector (GP or minimum snap, CONTRACTS.md) joins the start node's full
-kinematic state to the goal pose, an :class:`~.validity.EdgeValidator` may reject the sampled poses,
+:class:`BeliefEdgeModel`: a connector (GP or minimum snap, :mod:`~imu_ipp_ros.core.trajectories`)
+joins the start node's full kinematic state to the goal pose, an :class:`~.validity.EdgeValidator` may reject the sampled poses,
 and one batched :meth:`Forecaster.forecast` call propagates every start covariance along its edge
 (paper §Covariance Propagation, eqs. pred1/upd2); :func:`~imu_ipp_ros.core.planning.cost.edge_cost` scores it
 (eqs. utility_fxn/planning_cost).
@@ -122,8 +122,9 @@ class BeliefEdgeModel:
     """Edges scored by the forecast covariance: the paper's planning cost.
 
     Args:
-        connector: anything with ``connect_many(start, goal_p, goal_R)`` (CONTRACTS.md), e.g.
-            ``GPConnector`` or ``MinSnapConnector``; ``connect_pairs(starts, goal_p, goal_R)`` is used
+        connector: anything with ``connect_many(start, goal_p, goal_R)``
+            (:class:`~imu_ipp_ros.core.trajectories.BoundaryConnector`), e.g. ``GPConnector`` or
+            ``MinSnapConnector``; ``connect_pairs(starts, goal_p, goal_R)`` is used
             when it exists.
         forecaster: a ``Forecaster`` (batched covariance propagation).
         cost: how an edge is scored.

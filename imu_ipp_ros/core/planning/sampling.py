@@ -1,6 +1,6 @@
 """6-D pose sampling for the planners: positions in a box, orientations in a cone, roadmap bias.
 
-A *pose sampler* (CONTRACTS.md) is a callable ``(rng, n) -> (p (n, 3), R (n, 3, 3))``; ``R`` is
+A *pose sampler* is a callable ``(rng, n) -> (p (n, 3), R (n, 3, 3))``; ``R`` is
 ``R_WI``. :class:`PoseBounds` describes the sampled region: an axis-aligned box for the position and a
 geodesic ball ``angle(R_refᵀ R) ≤ max_angle`` for the orientation, sampled uniformly with respect to
 the Haar measure restricted to the ball (``max_angle = π`` is uniform on SO(3)).

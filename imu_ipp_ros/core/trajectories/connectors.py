@@ -136,7 +136,7 @@ def _boundary(orders: tuple[int, ...], values: dict[int, Array], T: Array) -> Ar
 
 
 class BoundaryConnector(ABC):
-    """Shared ``connect`` / ``connect_many`` / ``duration_for`` (docs/CONTRACTS.md "Trajectories").
+    """Shared ``connect`` / ``connect_many`` / ``duration_for`` (see the module docstring).
 
     Subclasses give the boundary orders they constrain (``position_orders``, ``rotation_orders``,
     the same at both ends) and :meth:`_compute_weights`.

@@ -33,7 +33,7 @@ from ..errors import NonFiniteError, TimestampError, TrajectoryError
 from .hermite import quintic_hermite
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
-"""Gravity in the world frame [m/s^2] (DESIGN.md: W is z-up)."""
+"""Gravity in the world frame [m/s^2] (W is z-up)."""
 
 # Joints of concatenated segments must meet within this time [s].
 _JOINT_TIME_TOL = 1e-9
