@@ -18,6 +18,10 @@ positions, velocities and accelerations), at the driver's ``rate_hz`` (125 Hz), 
 Stepping: ``timer`` advances time by ``1/rate_hz`` every ``1/(rate_hz·real_time_factor)`` wall
 seconds (with ``publish_clock``; otherwise it follows the node clock); ``external`` leaves it to the
 caller of :meth:`ArmSimNode.advance` (the demo steps the simulation deterministically).
+
+A trajectory that is not for the six UR joints, starts more than ``max_start_offset`` from the
+current joints or is malformed is refused with a warning (throttled per cause,
+:class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`); the current motion goes on.
 """
 
 from __future__ import annotations

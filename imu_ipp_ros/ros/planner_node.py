@@ -10,7 +10,8 @@ Services ``~/plan_now``, ``~/pause``, ``~/resume`` (std_srvs/Trigger).
 Planning runs in a worker thread (:class:`~imu_ipp_ros.core.planning.receding.RecedingPlanner`),
 so callbacks keep flowing while a stretch is planned. Bad input (NaN or non-PSD covariance, an
 unknown frame, a joint state missing a joint, a stale estimate) is logged as a warning naming the
-problem; the node keeps the last good state and never plans from invalid data. Every trajectory
+problem, throttled per cause (:class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`); the node
+keeps the last good state and never plans from invalid data. Every trajectory
 passes the stitcher's independent safety check right before it is published.
 """
 
