@@ -11,32 +11,16 @@ The recomputed costs decide, never the stale ones.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol
-
 import numpy as np
 
 from ..checks import Array
 from ..trajectories.trajectory import KinematicState, Trajectory
-from .belief import Edge, NodeData
+from .belief import Edge, EdgeModel, NodeData
 from .result import PlanStats
 from .tree import Tree
 from .validity import EdgeVerdict
 
 _COST_TOL = 1e-12  # relative: a recomputed cost this close to the old one is not "worse"
-
-
-class EvaluateEdges(Protocol):
-    """:meth:`EdgeModel.edges` as the planner calls it (counting what it evaluates)."""
-
-    def __call__(
-        self,
-        starts: list[NodeData],
-        goal_p: Array,
-        goal_R: Array,
-        trajectories: Sequence[Trajectory | None] | None = None,
-        verdicts: Sequence[EdgeVerdict | None] | None = None,
-    ) -> list[Edge | str]: ...
 
 
 def _same_motion(a: KinematicState, b: KinematicState, tol: float = 1e-9) -> bool:
@@ -56,7 +40,7 @@ def _same_q(a: Array | None, b: Array | None) -> bool:
 def repropagate_rewires(
     tree: Tree,
     offers: list[tuple[int, int, Edge]],
-    evaluate: EvaluateEdges,
+    model: EdgeModel,
     stats: PlanStats,
 ) -> None:
     """Re-parent each ``target`` under ``new`` unless a node of its subtree would get worse.
@@ -66,8 +50,8 @@ def repropagate_rewires(
         offers: ``(new, target, edge)``: the evaluated edge from ``new`` to ``target``. The offers
             are independent (disjoint subtrees, no offering node inside another's subtree), so
             their subtrees are re-propagated together; each is accepted or refused on its own.
-        evaluate: the edge evaluation.
-        stats: counts rewires, refusals (by reason) and re-propagated edges.
+        model: evaluates the re-propagated edges.
+        stats: counts rewires, refusals (by reason), re-propagated and evaluated edges.
     """
     group: dict[int, int] = {}
     cost: dict[int, float] = {}
@@ -102,7 +86,8 @@ def repropagate_rewires(
                 trajs.append(None)
                 known.append(None)
             starts.append(new_start)
-        results = evaluate(starts, tree.p[kids], tree.R[kids], trajs, known)
+        results = model.edges(starts, tree.p[kids], tree.R[kids], trajs, known)
+        stats.edges_evaluated += len(kids)
         stats.repropagated_edges += len(kids)
         for c, res in zip(kids, results, strict=True):
             if group[c] in failed:

@@ -16,8 +16,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .belief import Edge, NodeData
-from .repropagate import EvaluateEdges, repropagate_rewires
+from .belief import Edge, EdgeModel, NodeData
+from .repropagate import repropagate_rewires
 from .result import PlanStats
 from .tree import Tree
 
@@ -47,7 +47,7 @@ def apply_rewire_offers(
     tree: Tree,
     jobs: list[RewireOffers],
     results: list[Edge | str],
-    evaluate: EvaluateEdges,
+    model: EdgeModel,
     stats: PlanStats,
 ) -> None:
     """Apply the evaluated offers ``results`` of ``jobs`` (in job order, one per target).
@@ -56,7 +56,7 @@ def apply_rewire_offers(
         tree: the tree, changed in place.
         jobs: the offers.
         results: their evaluated edges or rejection reasons, flattened in job order.
-        evaluate: the edge evaluation (for the re-propagation).
+        model: evaluates the edges of the re-propagation.
         stats: counts rejections by reason and the rewires.
     """
     pending: list[tuple[float, int, int, Edge, NodeData]] = []
@@ -96,5 +96,5 @@ def apply_rewire_offers(
             chosen_targets.add(target)
             chosen_lineage |= lineage
         if chosen:
-            repropagate_rewires(tree, chosen, evaluate, stats)
+            repropagate_rewires(tree, chosen, model, stats)
         pending = later

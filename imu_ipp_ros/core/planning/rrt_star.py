@@ -234,7 +234,7 @@ class BeliefRRTStar:
             n_offers = sum(len(job.targets) for job in offers)
             results = self._evaluate_offers_and(tree, offers, used, goal_p, goal_R)
             if offers:
-                apply_rewire_offers(tree, offers, results[:n_offers], self._evaluate, self.stats)
+                apply_rewire_offers(tree, offers, results[:n_offers], self.model, self.stats)
                 offers = []
             if goal_p is None or goal_R is None:
                 failed += m
@@ -270,7 +270,7 @@ class BeliefRRTStar:
                 offers = rewire_offers(tree, added)
         if offers:
             results = self._evaluate_offers_and(tree, offers, [], None, None)
-            apply_rewire_offers(tree, offers, results, self._evaluate, self.stats)
+            apply_rewire_offers(tree, offers, results, self.model, self.stats)
         if tree.n == 1:
             raise PlanningError(
                 f"no edge could be added to the tree after {self.stats.samples} samples: "
