@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
+from odometry_estimate import Odometry
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError
@@ -18,16 +17,6 @@ from imu_ipp_ros.core.estimation.state import (
     POSITION,
     VELOCITY,
 )
-
-
-@dataclass(frozen=True)
-class Odometry:
-    t: float
-    p: np.ndarray
-    R: np.ndarray
-    v: np.ndarray
-    P_pose: np.ndarray
-    P_twist: np.ndarray
 
 
 def _odometry(rng: np.random.Generator, P_twist: np.ndarray | None = None) -> Odometry:

@@ -3,10 +3,9 @@ positions, and its position-fix sensor."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
+from odometry_estimate import Odometry
 
 from imu_ipp_ros.core.arm.config import load_arm_settings
 from imu_ipp_ros.core.arm.flange_sim import FlangeSimulator
@@ -17,18 +16,6 @@ from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
 from imu_ipp_ros.core.estimation.shadow_bias import PositionFix, ShadowBiasFilter
 from imu_ipp_ros.core.planning.scenario import config_path, load_scenario
-
-
-@dataclass(frozen=True)
-class Odometry:
-    """An odometry estimate (the fields :class:`ShadowBiasFilter` reads)."""
-
-    t: float
-    p: np.ndarray
-    R: np.ndarray
-    v: np.ndarray
-    P_pose: np.ndarray
-    P_twist: np.ndarray
 
 
 def test_the_shadow_filter_learns_the_biases_from_imu_and_odometry_positions() -> None:

@@ -12,16 +12,10 @@ from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 
 from imu_ipp_ros.core import so3
+from imu_ipp_ros.core.arm.config import JOINT_NAMES
 from imu_ipp_ros.core.errors import ImuIppError
 
-UR = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-]
+UR = list(JOINT_NAMES)
 
 
 def spd(rng: np.random.Generator, n: int) -> np.ndarray:
