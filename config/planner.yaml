@@ -6,6 +6,8 @@ planner_node:
     planner: rrt_star        # paper: the RRT* variant (greedy is the baseline)
     connector_kind: gp       # paper: GP regression connect (minsnap is the baseline)
     update_every: 1          # a range update after every 20 Hz forecast step (the sensor's rate)
+    forecast_threads: 0      # threads of the compiled forecast: 0 = every core; -1 leaves one core
+                             # to the ROS executor; n > 0 = n. The plan is the same for any value
 
     cost:                    # imu_ipp_ros.core.planning.cost.CostConfig
       mode: adaptive         # paper eq. (utility_fxn); "position" is the non-adaptive baseline

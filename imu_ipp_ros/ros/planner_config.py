@@ -174,6 +174,7 @@ class PlannerNodeConfig:
 
 SETTINGS_RANGES: dict[str, tuple[float | None, float | None]] = {
     "update_every": (1, 1000),
+    "forecast_threads": (-1024, 1024),
     "cost.threshold": (1e-12, 1e6),
     "rrt_star.max_nodes": (2, 1_000_000),
     "rrt_star.k": (1, 10_000),
@@ -357,7 +358,7 @@ def build_receding_planner(
     """
     arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
     validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
-    forecaster = Forecaster(scenario.imu, [sensor])
+    forecaster = Forecaster(scenario.imu, [sensor], threads=settings.forecast_threads)
     connector: Any = GPConnector(settings.connector, settings.gp)
     if settings.connector_kind == "minsnap":
         from ..core.trajectories.minsnap import MinSnapConnector

@@ -10,22 +10,10 @@ the filter's own nominal states: the trajectory's first state dead-reckoned with
 :func:`imu.strapdown_step`. Hence the forecast equals the full :class:`eskf.ESKF` covariance on the
 same trajectory and measurement schedule (tested to 1e-9 relative).
 
-Speed comes from structure, not from a different model:
-
-* ``F`` differs from the identity only in rows ``δr, δv, δθ`` over columns ``δr .. δb_ω`` (9×15), so
-  ``F P Fᵀ`` costs a (9×15)(15×21) and a (9×15)(15×9) product per step instead of two 21³ products.
-* Everything that does not depend on ``P`` (nominal states, ``F`` blocks, ``Q``, whitened
-  measurement rows) is computed for a chunk of steps at once, vectorized, in time-major arrays
-  sized to stay in cache.
-* Measurement rows touch only the columns ``c`` of the sensors (``δr, δθ, δc`` for range; plus
-  ``δz`` for the camera). With whitened rows ``W = R^{-1/2} H[:, c]`` (zero rows for invisible
-  landmarks, which is the same as omitting them), the update is
-  ``P⁺ = P - Vᵀ S⁻¹ V`` with ``V = W P[c, :]`` and ``S = I + W P_cc Wᵀ`` (≥ I, so its Cholesky
-  factor is well conditioned): the Kalman update ``P - P Hᵀ (H P Hᵀ + R)⁻¹ H P``. When the rows
-  outnumber the columns (many camera features) they are first replaced by the square root of
-  their information ``Wᵀ W`` (eigendecomposition), so ``S`` is at most ``len(c)`` square.
-* Trajectories are sorted by length, so the still-running ones are a contiguous prefix of the batch
-  and shorter ones simply stop (no padded work).
+The recursion runs in one compiled call per batch (:mod:`.forecast_kernel`, launched by :mod:`.forecast_threads`: nominal states, the
+structured ``F``, the whitened measurement rows and both updates fused per step, parallel over the
+trajectories); this module checks the inputs, lays the trajectories out for it and returns a
+:class:`ForecastResult`.
 """
 
 from __future__ import annotations
@@ -40,14 +28,15 @@ from .. import so3
 from ..checks import Array, check_covariance
 from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
-from .eskf import noise_covariance, transition_blocks
+from .eskf import noise_covariance
+from .forecast_kernel import STATUS_OK
+from .forecast_threads import launch, resolve_threads
 from .imu import ImuNoise
-from .sensors import STATE_DIM, LandmarkSensor, Sensor
+from .sensors import STATE_DIM, PinholeCamera, RangeSensor, Sensor
 
 IntArray = NDArray[np.int64]
 
 _POSITION = slice(0, 3)
-_SYMMETRIZE_EVERY = 16  # steps between explicit symmetrizations of P
 _BIAS = slice(9, 15)
 
 
@@ -84,23 +73,69 @@ class Forecaster:
 
     Args:
         noise: IMU noise parameters (as used by the filter).
-        sensors: exteroceptive sensors whose predicted measurements update the covariance.
-        chunk_size: trajectory-steps whose ``P``-independent terms are precomputed together (about
-            4 kB each: 1024 keeps a chunk in cache); a chunk spans ``max(8, chunk_size // B)`` steps.
+        sensors: exteroceptive sensors whose predicted measurements update the covariance:
+            :class:`~.sensors.RangeSensor` and :class:`~.sensors.PinholeCamera` (their measurement
+            rows are compiled into the kernel), any number of each.
+        threads: threads the forecast runs on: 0 = every core, ``n > 0`` = ``n`` (at most the
+            cores), ``n < 0`` = every core but ``|n|`` (at least one). The result does not depend
+            on it.
+
+    Raises:
+        ConfigError: for a sensor of another type or a non-integer ``threads``.
     """
 
     def __init__(
-        self, noise: ImuNoise, sensors: Sequence[Sensor] = (), *, chunk_size: int = 1024
+        self, noise: ImuNoise, sensors: Sequence[Sensor] = (), *, threads: int = 0
     ) -> None:
-        if chunk_size < 1:
-            raise ConfigError(f"chunk_size must be >= 1, got {chunk_size!r}")
         self.noise = noise
         self.sensors = tuple(sensors)
-        self.chunk_size = int(chunk_size)
+        self.threads = resolve_threads(threads)
         cols = sorted({c for s in self.sensors for c in s.state_columns})
         self._cols = np.array(cols, dtype=np.int64)
-        n_rows = sum(s.noise_var.size for s in self.sensors)
-        self._rows = min(n_rows, len(cols))
+        local = {c: k for k, c in enumerate(cols)}
+        ranges = [s for s in self.sensors if isinstance(s, RangeSensor)]
+        cameras = [s for s in self.sensors if isinstance(s, PinholeCamera)]
+        other = [s for s in self.sensors if not isinstance(s, RangeSensor | PinholeCamera)]
+        if other:
+            raise ConfigError(
+                f"Forecaster sensors must be RangeSensor or PinholeCamera (their rows are "
+                f"compiled), got {type(other[0]).__name__}"
+            )
+        beacons = [
+            np.column_stack(
+                [s.landmarks, np.full((len(s.landmarks), 2), [1 / s.noise_std, s.max_range])]
+            )
+            for s in ranges
+        ]
+        features = [
+            np.column_stack(
+                [
+                    s.landmarks,
+                    np.tile(
+                        [
+                            s.fx,
+                            s.fy,
+                            s.cx,
+                            s.cy,
+                            s.width,
+                            s.height,
+                            1 / s.noise_std,
+                            s.min_depth,
+                            s.max_depth,
+                        ],
+                        (len(s.landmarks), 1),
+                    ),
+                ]
+            )
+            for s in cameras
+        ]
+        self._sensors = (
+            _stack(beacons, 5),
+            np.array([local.get(c, 0) for c in RangeSensor.state_columns], dtype=np.int64),
+            _stack(features, 12),
+            np.array([local.get(c, 0) for c in PinholeCamera.state_columns], dtype=np.int64),
+        )
+        self._noise = np.ascontiguousarray(noise_covariance(noise, 1.0))
 
     def forecast(
         self,
@@ -121,6 +156,7 @@ class Forecaster:
         Raises:
             InputError: for an empty batch or a ``P0`` batch of the wrong size.
             CovarianceError: for a ``P0`` that is not symmetric positive definite.
+            EstimationError: when an update meets a covariance that is not positive definite.
         """
         B = len(trajectories)
         if B == 0:
@@ -128,166 +164,65 @@ class Forecaster:
         if update_every < 1:
             raise ConfigError(f"update_every must be >= 1, got {update_every!r}")
         c, R_IS = (np.zeros(3), np.eye(3)) if extrinsics is None else extrinsics
-        c = np.asarray(c, dtype=np.float64)
-        R_IS = np.asarray(R_IS, dtype=np.float64)
+        c = np.ascontiguousarray(c, dtype=np.float64)
+        R_IS = np.ascontiguousarray(R_IS, dtype=np.float64)
+        if c.shape != (3,) or R_IS.shape != (3, 3):
+            raise InputError(
+                f"extrinsics must be (c (3,), R_IS (3, 3)), got shapes {c.shape} and {R_IS.shape}"
+            )
         P_init = np.asarray(P0, dtype=np.float64)
         if P_init.shape not in ((STATE_DIM, STATE_DIM), (B, STATE_DIM, STATE_DIM)):
             raise InputError(f"P0 must have shape (21, 21) or ({B}, 21, 21), got {np.shape(P0)}")
         lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
-        order = np.argsort(-lengths, kind="stable")
         if P_init.ndim == 2:
-            P = np.broadcast_to(_checked(P_init[None], order[:1]), (B, STATE_DIM, STATE_DIM)).copy()
+            P_start = _checked(P_init[None], np.zeros(1, dtype=np.int64))
         else:
-            P = _checked(P_init[order], order)
+            P_start = _checked(P_init, np.arange(B, dtype=np.int64))
+        offsets = np.concatenate([[0], np.cumsum(lengths[:-1])]).astype(np.int64)
+        R = np.ascontiguousarray(np.concatenate([tr.R for tr in trajectories]))
+        a = np.concatenate([tr.a for tr in trajectories])
+        f = np.ascontiguousarray(np.einsum("nji,nj->ni", R, a - GRAVITY_W))  # specific force
         n_max = int(lengths.max())
-        steps_sorted = lengths[order] - 1
-        nominal = _Nominal.build([trajectories[i] for i in order], n_max)
-
-        # Time-major buffers: each step reads and writes contiguous memory.
-        variances = np.empty((n_max, B, STATE_DIM))
-        variances[0] = np.diagonal(P, axis1=1, axis2=2)
-        # active[k]: trajectories (a prefix of the sorted batch) that take step k.
-        active = np.searchsorted(-steps_sorted, -np.arange(n_max - 1), side="left")
-        eye_m = np.eye(self._rows)
-        Pflat = P.reshape(B, STATE_DIM * STATE_DIM)  # a view: diagonal = every 22nd entry
-        stride = STATE_DIM + 1
-        bias_diag = slice(9 * stride, 15 * stride, stride)
-        cols = self._cols
-        chunk_steps = max(8, self.chunk_size // B)
-        for k0 in range(0, n_max - 1, chunk_steps):
-            k1 = min(k0 + chunk_steps, n_max - 1)
-            pre = self._precompute(nominal, int(active[k0]), k0, k1, c, R_IS)
-            for k in range(k0, k1):
-                b = int(active[k])
-                j = k - k0
-                Pb = P[:b]
-                # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
-                FP = pre.top[j, :b] @ Pb[:, :15, :]
-                TT = FP[:, :, :15] @ pre.top_t[j, :b]
-                TT += pre.Q[j, :b]
-                Pb[:, :9, :9] = TT
-                Pb[:, :9, 9:] = FP[:, :, 9:]
-                Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
-                Pflat[:b, bias_diag] += pre.q_bias[j, :b]
-                if pre.W is not None and pre.WT is not None and (k + 1) % update_every == 0:
-                    # Update (eq. 16) with whitened rows W: P -= Vᵀ S⁻¹ V, V = W P[c, :].
-                    Vt = pre.W[j, :b] @ Pb[:, cols, :]
-                    S = Vt[:, :, cols] @ pre.WT[j, :b]
-                    S += eye_m
-                    Zt = _cholesky_left_solve(S, Vt)
-                    Pb -= np.ascontiguousarray(np.swapaxes(Zt, 1, 2)) @ Zt
-                variances[k + 1, :b] = Pflat[:b, ::stride]
-                if b < B:
-                    variances[k + 1, b:] = variances[k, b:]
-                if k % _SYMMETRIZE_EVERY == 0:
-                    # F P Fᵀ is symmetric only up to rounding; keep the drift at rounding level.
-                    Pb += np.swapaxes(Pb, 1, 2)
-                    Pb *= 0.5
-        P = 0.5 * (P + np.swapaxes(P, 1, 2))
-        inverse = np.empty_like(order)
-        inverse[order] = np.arange(B)
-        variances = np.ascontiguousarray(np.swapaxes(variances, 0, 1)[inverse])
-        return ForecastResult(P[inverse], variances, lengths, int(steps_sorted.sum()))
-
-    def _precompute(
-        self, nominal: _Nominal, b: int, k0: int, k1: int, c: Array, R_IS: Array
-    ) -> _Chunk:
-        """``F`` blocks, ``Q`` and sensor information for steps ``k0 .. k1-1`` of the first ``b``."""
-        R = nominal.R[k0:k1, :b]
-        dt = nominal.dt[k0:k1, :b]
-        blocks = transition_blocks(
+        P_out = np.empty((B, STATE_DIM, STATE_DIM))
+        variances = np.empty((B, n_max, STATE_DIM))
+        status = np.zeros(B, dtype=np.int64)
+        launch(
+            self.threads,
+            np.ascontiguousarray(P_start),
+            np.ascontiguousarray(np.concatenate([tr.t for tr in trajectories])),
             R,
-            nominal.f[k0:k1, :b],
-            nominal.w[k0:k1, :b],
-            nominal.f[k0 + 1 : k1 + 1, :b],
-            nominal.w[k0 + 1 : k1 + 1, :b],
-            dt,
-            Phi=nominal.Phi[k0:k1, :b],
+            f,
+            np.ascontiguousarray(np.concatenate([tr.omega for tr in trajectories])),
+            np.ascontiguousarray(np.stack([tr.p[0] for tr in trajectories])),
+            np.ascontiguousarray(np.stack([tr.v[0] for tr in trajectories])),
+            offsets,
+            lengths,
+            np.argsort(-lengths, kind="stable").astype(np.int64),
+            np.ascontiguousarray(GRAVITY_W, dtype=np.float64),
+            float(so3._SMALL_ANGLE),  # the kernel's Exp / J_r series switch where so3's does
+            self._noise,
+            int(update_every),
+            c,
+            R_IS,
+            *self._sensors,
+            self._cols,
+            P_out,
+            variances,
+            status,
         )
-        top_t = np.ascontiguousarray(np.swapaxes(blocks.top, -1, -2))
-        # Rows δr, δv, δθ of G for η_f, η_ω equal the F columns δb_f, δb_ω (see TransitionBlocks).
-        GT = top_t[..., 9:15, :]
-        sigma = noise_covariance(self.noise, dt)[..., :6]
-        Q = (blocks.top[..., 9:15] * sigma[..., None, :]) @ GT
-        W = None
-        if self.sensors:
-            n = b * (k1 - k0)
-            r_end = nominal.r[k0 + 1 : k1 + 1, :b].reshape(n, 3)
-            R_end = nominal.R[k0 + 1 : k1 + 1, :b].reshape(n, 3, 3)
-            rows = []
-            for sensor in self.sensors:
-                if isinstance(sensor, LandmarkSensor) and len(self.sensors) == 1:
-                    H, noise_var, visible = sensor.linearize_columns(r_end, R_end, c, R_IS)
-                else:
-                    H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
-                    H = H[:, :, self._cols]
-                rows.append(H * np.sqrt(visible / noise_var)[..., None])
-            W = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
-            if W.shape[1] > self._cols.size:
-                # More rows than columns: replace them by the square root of the information
-                # Y = Wᵀ W (same Wᵀ W, so the same update), m = len(cols) rows.
-                lam, vec = np.linalg.eigh(np.swapaxes(W, 1, 2) @ W)
-                W = np.sqrt(np.clip(lam, 0.0, None))[..., None] * np.swapaxes(vec, 1, 2)
-            W = W.reshape(k1 - k0, b, self._rows, self._cols.size)
-        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[6:12]
-        WT = None if W is None else np.ascontiguousarray(np.swapaxes(W, -1, -2))
-        return _Chunk(blocks.top, top_t, Q, q_bias, W, WT)
+        bad = np.flatnonzero(status != STATUS_OK)
+        if bad.size:
+            raise EstimationError(
+                f"forecast innovation covariance is not positive definite (trajectory {bad[0]})"
+            )
+        return ForecastResult(P_out, variances, lengths, int((lengths - 1).sum()))
 
 
-@dataclass(frozen=True)
-class _Chunk:
-    top: Array  # (C, b, 9, 15)
-    top_t: Array  # (C, b, 15, 9), contiguous (numpy's batched matmul is slow on transposed views)
-    Q: Array  # (C, b, 9, 9)
-    q_bias: Array  # (C, b, 6): bias random-walk variances of the step
-    W: Array | None  # (C, b, rows, m): whitened measurement rows over the touched columns
-    WT: Array | None  # (C, b, m, rows), contiguous
-
-
-@dataclass(frozen=True)
-class _Nominal:
-    """The filter's nominal states along each (sorted, padded) trajectory, time-major (N, B, ...)."""
-
-    r: Array
-    R: Array
-    f: Array
-    w: Array
-    dt: Array
-    Phi: Array  # (N-1, B, 3, 3): Exp of the mean body rate times dt of each step
-
-    @staticmethod
-    def build(trajectories: Sequence[Trajectory], n_max: int) -> _Nominal:
-        lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
-        offsets = np.concatenate([[0], np.cumsum(lengths[:-1])])
-        t_all = np.concatenate([tr.t for tr in trajectories])
-        R_all = np.concatenate([tr.R for tr in trajectories])
-        a_all = np.concatenate([tr.a for tr in trajectories])
-        w_all = np.concatenate([tr.omega for tr in trajectories])
-        f_all = np.einsum("nji,nj->ni", R_all, a_all - GRAVITY_W)  # Trajectory.specific_force
-        # Sample k of trajectory i, held at its last sample past its end: (N, B) flat indices.
-        k = np.arange(n_max)[:, None]
-        idx = offsets + np.minimum(k, lengths - 1)
-        f = f_all[idx]
-        w = w_all[idx]
-        dt = np.where(k[:-1] < lengths - 1, np.diff(t_all[idx], axis=0), 1.0)
-        r = np.empty((n_max, len(trajectories), 3))
-        v = np.empty_like(r)
-        R = np.empty((n_max, len(trajectories), 3, 3))
-        r[0] = np.concatenate([tr.p[:1] for tr in trajectories])
-        v[0] = np.concatenate([tr.v[:1] for tr in trajectories])
-        R[0] = R_all[offsets]
-        Phi = np.empty((n_max - 1, len(trajectories), 3, 3))
-        if n_max > 1:
-            Phi[:] = so3.exp(0.5 * (w[:-1] + w[1:]) * dt[..., None])
-            for j in range(n_max - 1):
-                R[j + 1] = R[j] @ Phi[j]
-            a = (R @ f[..., None])[..., 0] + GRAVITY_W
-            d = dt[..., None]
-            dv = 0.5 * (a[:-1] + a[1:]) * d
-            v[1:] = v[:1] + np.cumsum(dv, axis=0)
-            dr = v[:-1] * d + (a[:-1] / 3.0 + a[1:] / 6.0) * d * d
-            r[1:] = r[:1] + np.cumsum(dr, axis=0)
-        return _Nominal(r, R, f, w, dt, Phi)
+def _stack(blocks: list[Array], width: int) -> Array:
+    """Rows of ``blocks`` stacked, (n, width) float64 (n = 0 without blocks)."""
+    if not blocks:
+        return np.zeros((0, width))
+    return np.ascontiguousarray(np.concatenate(blocks), dtype=np.float64)
 
 
 def _checked(P0: Array, index: IntArray) -> Array:
@@ -312,36 +247,3 @@ def _checked(P0: Array, index: IntArray) -> Array:
     return np.stack(
         [check_covariance(f"P0[{i}]", M, STATE_DIM) for M, i in zip(P0, index, strict=True)]
     )
-
-
-def _cholesky_left_solve(S: Array, V: Array) -> Array:
-    """``Z = L⁻¹ V`` with ``S = L Lᵀ`` (batched Cholesky), so that ``Vᵀ S⁻¹ V = Zᵀ Z``.
-
-    numpy has no batched triangular solve and its per-matrix LAPACK calls cost more than the work
-    here, so ``L⁻¹`` is formed in closed form: with ``L = D (I - N)`` (``D`` its diagonal, ``N``
-    strictly lower triangular, hence nilpotent), ``(I - N)⁻¹ = (I + N)(I + N²)(I + N⁴)…`` exactly
-    once ``2^k ≥ m``: a handful of tiny batched products instead of ``m`` substitution steps.
-
-    Args:
-        S: symmetric positive definite matrices, (b, m, m) (here ``I + W P_cc Wᵀ`` ≥ I, so ``L``
-            is well conditioned).
-        V: right-hand sides, (b, m, n).
-
-    Raises:
-        EstimationError: when ``S`` is not positive definite (a non-finite covariance).
-    """
-    try:
-        L = np.linalg.cholesky(S)
-    except np.linalg.LinAlgError:
-        raise EstimationError("forecast innovation covariance is not positive definite") from None
-    m = S.shape[-1]
-    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)
-    eye = np.eye(m)
-    N = eye - L * d[:, :, None]  # I - D⁻¹ L, strictly lower
-    inverse = eye + N
-    power = 2
-    while power < m:
-        N = N @ N
-        inverse = inverse @ (eye + N)
-        power *= 2
-    return (inverse * d[:, None, :]) @ V  # L⁻¹ = (I - N)⁻¹ D⁻¹

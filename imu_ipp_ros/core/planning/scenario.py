@@ -289,12 +289,16 @@ class PlannerSettings:
         planner: ``"rrt_star"`` or ``"greedy"``.
         connector_kind: ``"gp"`` (the paper's Connect) or ``"minsnap"`` (the baseline).
         update_every: exteroceptive update every this many forecast steps (≥ 1).
+        forecast_threads: threads the covariance forecast runs on: 0 = every core, n > 0 = n
+            (at most the cores), n < 0 = every core but |n| (−1 leaves one core to the ROS
+            executor); the plan does not depend on it.
         cost, rrt_star, greedy, connector, gp: the component configs.
     """
 
     planner: Literal["rrt_star", "greedy"] = "rrt_star"
     connector_kind: Literal["gp", "minsnap"] = "gp"
     update_every: int = 1
+    forecast_threads: int = 0
     cost: CostConfig = field(default_factory=CostConfig)
     rrt_star: RRTStarConfig = field(default_factory=RRTStarConfig)
     greedy: GreedyConfig = field(default_factory=GreedyConfig)
@@ -310,6 +314,10 @@ class PlannerSettings:
             )
         if not (isinstance(self.update_every, int) and self.update_every >= 1):
             raise ConfigError(f"update_every must be an integer >= 1, got {self.update_every!r}")
+        if isinstance(self.forecast_threads, bool) or not isinstance(self.forecast_threads, int):
+            raise ConfigError(
+                f"forecast_threads must be an integer (0 = every core), got {self.forecast_threads!r}"
+            )
 
 
 _SECTIONS: dict[str, type] = {
@@ -319,7 +327,7 @@ _SECTIONS: dict[str, type] = {
     "connector": ConnectorConfig,
     "gp": GPConfig,
 }
-_SCALARS = ("planner", "connector_kind", "update_every")
+_SCALARS = ("planner", "connector_kind", "update_every", "forecast_threads")
 
 
 def planner_settings_from_parameters(params: Mapping[str, Any], where: str) -> PlannerSettings:
@@ -363,7 +371,7 @@ def build_edge_model(
         from ..trajectories.minsnap import MinSnapConnector
 
         connector = MinSnapConnector(settings.connector)
-    forecaster = Forecaster(scenario.imu, scenario.sensors())
+    forecaster = Forecaster(scenario.imu, scenario.sensors(), threads=settings.forecast_threads)
     return BeliefEdgeModel(
         connector,
         forecaster,

@@ -3,18 +3,27 @@ and the bias observability the planner relies on."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from motions import LissajousTrajectory
+from numpy_forecast import NumpyForecaster
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.errors import CovarianceError, InputError
+from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.forecast_threads import available_threads, resolve_threads
 from imu_ipp_ros.core.estimation.imu import ImuNoise
+from imu_ipp_ros.core.estimation.pose_sensor import PoseSensor
 from imu_ipp_ros.core.estimation.sensors import Measurement, PinholeCamera, RangeSensor
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
+ROOT = Path(__file__).resolve().parents[3]
 NOISE = ImuNoise(accel_bias_rw_std=1e-3, gyro_bias_rw_std=1e-4)
 C = np.array([0.05, 0.02, -0.03])
 R_IS = so3.exp([0.0, np.pi / 2, 0.0])  # camera looks along +x of the IMU
@@ -88,7 +97,7 @@ def test_forecast_equals_the_full_filter_covariance_to_1e9_relative(with_camera:
 
 def test_a_trajectory_forecasts_the_same_alone_and_in_a_batch() -> None:
     """Batching, sorting and padding do not change any trajectory's result."""
-    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)], chunk_size=20)
+    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)])
     trajs = [_trajectory(d, p) for d, p in [(1.0, 0.1), (2.5, 0.2), (0.05, 0.3), (1.7, 0.4)]]
     batch = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS))
     for i, traj in enumerate(trajs):
@@ -128,3 +137,99 @@ def test_bad_forecast_inputs_are_rejected_by_message() -> None:
     bad[0, 0] = -1.0
     with pytest.raises(CovarianceError, match=r"P0\[0\] is not positive definite"):
         forecaster.forecast(bad, [traj])
+
+
+@pytest.mark.parametrize("with_camera", [False, True])
+def test_compiled_forecast_equals_the_numpy_forecast_it_replaced(with_camera: bool) -> None:
+    """Kernel = the previous numpy implementation (kept in the tests) on every output, to 1e-12."""
+    sensors = [RangeSensor(LANDMARKS, max_range=3.0)] + ([_camera()] if with_camera else [])
+    trajs = [_trajectory(d, p) for d, p in [(2.0, 0.1), (0.05, 0.3), (3.1, 0.2), (1.2, 0.9)]]
+    P0s = np.stack([P0, 3 * P0, 0.5 * P0, P0])
+    kwargs = {"update_every": 3, "extrinsics": (C, R_IS)}
+    new = Forecaster(NOISE, sensors).forecast(P0s, trajs, **kwargs)  # type: ignore[arg-type]
+    old = NumpyForecaster(NOISE, sensors).forecast(P0s, trajs, **kwargs)  # type: ignore[arg-type]
+    assert new.steps == old.steps
+    np.testing.assert_array_equal(new.lengths, old.lengths)
+    for i in range(len(trajs)):
+        assert np.abs(new.P[i] - old.P[i]).max() <= 1e-12 * np.abs(old.P[i]).max()
+    np.testing.assert_allclose(new.variances, old.variances, rtol=1e-12)
+
+
+def test_the_result_does_not_depend_on_the_thread_count() -> None:
+    """One thread and every core give bit-identical covariances (each trajectory is computed by
+    one thread with the same code)."""
+    sensors = [RangeSensor(LANDMARKS), _camera()]
+    trajs = [_trajectory(0.5 + 0.3 * i, 0.1 * i) for i in range(7)]
+    one = Forecaster(NOISE, sensors, threads=1).forecast(P0, trajs, extrinsics=(C, R_IS))
+    every = Forecaster(NOISE, sensors, threads=0).forecast(P0, trajs, extrinsics=(C, R_IS))
+    np.testing.assert_array_equal(one.P, every.P)
+    np.testing.assert_array_equal(one.variances, every.variances)
+
+
+def test_thread_settings_resolve_to_a_count_within_the_cores() -> None:
+    """0 = every core, n > 0 at most the cores, n < 0 leaves |n| cores (keeping one)."""
+    n = available_threads()
+    assert resolve_threads(0) == n
+    assert resolve_threads(1) == 1
+    assert resolve_threads(n + 5) == n
+    assert resolve_threads(-1) == max(1, n - 1)
+    assert resolve_threads(-n - 3) == 1
+    with pytest.raises(
+        ConfigError, match=r"threads must be an integer \(0 = every core\), got 1.5"
+    ):
+        Forecaster(NOISE, threads=1.5)  # type: ignore[arg-type]
+
+
+def test_a_sensor_without_compiled_rows_is_rejected_by_name() -> None:
+    """Only the sensors whose rows the kernel computes are accepted."""
+    with pytest.raises(
+        ConfigError, match=r"must be RangeSensor or PinholeCamera .* got PoseSensor"
+    ):
+        Forecaster(NOISE, [PoseSensor(np.zeros(3), np.eye(3), np.diag(np.full(6, 1e-4)))])  # type: ignore[list-item]
+
+
+_CONCURRENT = """
+import sys, threading
+import numpy as np
+sys.path.insert(0, {test_dir!r})
+from test_forecast import LANDMARKS, NOISE, P0, C, R_IS, _trajectory
+from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.sensors import RangeSensor
+import numba
+
+forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)])
+trajs = [_trajectory(1.0 + 0.2 * i, 0.1 * i) for i in range(6)]
+expected = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS)).P
+errors = []
+
+def work():
+    for _ in range(15):
+        got = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS)).P
+        if not np.array_equal(got, expected):
+            errors.append("mismatch")
+
+threads = [threading.Thread(target=work) for _ in range(4)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+print(numba.threading_layer(), len(errors))
+"""
+
+
+@pytest.mark.parametrize("layer", ["workqueue", "default"])
+def test_concurrent_forecasts_from_python_threads_neither_crash_nor_differ(layer: str) -> None:
+    """Four Python threads forecasting at once (as the planner node's worker thread and a caller
+    may): the process survives — numba's workqueue layer aborts on concurrent launches without the
+    kernel's lock — and every result equals the single-threaded one."""
+    env = {**os.environ, "NUMBA_THREADING_LAYER": layer}
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    code = _CONCURRENT.format(test_dir=str(Path(__file__).parent))
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=240
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    used, mismatches = out.stdout.split()
+    assert mismatches == "0"
+    if layer == "workqueue":
+        assert used == "workqueue"

@@ -1,0 +1,449 @@
+"""The compiled forecast kernel: the whole covariance recursion of a batch of trajectories in one
+call, parallel over the trajectories (:mod:`.forecast` prepares its inputs and reads its outputs).
+
+Per trajectory and per filter step the kernel does, in place on one 21×21 ``P`` held in cache:
+
+1. the filter's nominal state (the trajectory's first state dead-reckoned with the noise-free,
+   bias-corrected IMU reading of the motion, as :func:`imu.strapdown_step`);
+2. the non-identity blocks of ``F`` (:func:`eskf.transition_blocks`): ``F = E + D`` with ``E`` the
+   identities and ``dt I`` of rows ``δr, δv`` and ``D`` dense over rows ``δr, δv, δθ`` × columns
+   ``δθ, δb_f, δb_ω`` (9×9), and ``Q = G Σ Gᵀ`` whose ``G`` rows are ``D``'s bias columns;
+3. the structured prediction ``P ← F P Fᵀ + Q`` (eq. 15): only rows and columns ``δr, δv, δθ``
+   change, ``F P`` costs a 9×9 by 9×21 product instead of two 21³ ones;
+4. every ``update_every`` steps the whitened measurement update (eq. 16) with zero innovation:
+   the visible landmarks' rows ``W = R^{-1/2} H[:, c]`` over the sensors' columns ``c``,
+   ``P ← P - Zᵀ Z`` with ``Z = L⁻¹ W P[c, :]`` and ``L Lᵀ = I + W P_cc Wᵀ`` (≥ I, so the
+   Cholesky factor is well conditioned) — the Kalman update ``P - P Hᵀ (H P Hᵀ + R)⁻¹ H P``.
+   More visible rows than columns (many camera features) are first replaced by the square root
+   of their information ``Wᵀ W`` (an eigendecomposition), so ``L`` is at most ``len(c)`` square.
+
+Each changed block is mirrored (or averaged with its transpose) after the step, so ``P`` stays
+exactly symmetric. The sensor rows are compiled here for :class:`~.sensors.RangeSensor` and
+:class:`~.sensors.PinholeCamera` (their ``_compact`` models' formulas; the forecast equals the
+ESKF, which uses those models, in the tests), so no per-step work is left to numpy.
+
+:func:`forecast_kernel` runs ``slots`` parallel loops (one per thread), each taking every
+``slots``-th trajectory of the batch sorted by length: balanced, and a trajectory's result does not
+depend on the thread count. Launch it through :func:`.forecast_threads.launch`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..checks import Array
+from .sensors import STATE_DIM
+
+# Reassociation and contraction let LLVM vectorize the small products (sums in another order:
+# rounding-level differences, far inside the 1e-9 the tests require); no "nnan"/"ninf", so the
+# positive-definiteness test of the update still sees a NaN.
+_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
+STATUS_OK = 0
+STATUS_NOT_PD = 1  # the innovation covariance of an update was not positive definite (NaN input)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _rotation_step(w: Array, k: int, dt: float, small: float, Phi: Array, J: Array) -> None:
+    """``Φ = Exp(φ)`` and ``J = J_r(φ)`` of ``φ = (ω_k + ω_k+1) dt / 2`` into ``Phi``, ``J``
+    (so3.py's closed forms, with the same series below the angle ``small``). Samples are read by
+    index: a slice in the step loop would cost a reference count per step."""
+    p0 = 0.5 * (w[k, 0] + w[k + 1, 0]) * dt
+    p1 = 0.5 * (w[k, 1] + w[k + 1, 1]) * dt
+    p2 = 0.5 * (w[k, 2] + w[k + 1, 2]) * dt
+    theta2 = p0 * p0 + p1 * p1 + p2 * p2
+    theta = np.sqrt(theta2)
+    if theta < small:
+        A = 1.0 - theta2 / 6.0
+        B = 0.5 - theta2 / 24.0
+        C = 1.0 / 6.0 - theta2 / 120.0
+    else:
+        s = np.sin(theta)
+        A = s / theta
+        B = (1.0 - np.cos(theta)) / (theta * theta)
+        C = (theta - s) / (theta * theta * theta)
+    _series(p0, p1, p2, 1.0 - B * theta2, A, B, Phi)
+    _series(p0, p1, p2, 1.0 - C * theta2, -B, C, J)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _series(p0: float, p1: float, p2: float, a: float, b: float, c: float, out: Array) -> None:
+    """``out = a I + b [φ]× + c φφᵀ`` (so3._series)."""
+    out[0, 0] = c * p0 * p0 + a
+    out[0, 1] = c * p0 * p1 - b * p2
+    out[0, 2] = c * p0 * p2 + b * p1
+    out[1, 0] = c * p1 * p0 + b * p2
+    out[1, 1] = c * p1 * p1 + a
+    out[1, 2] = c * p1 * p2 - b * p0
+    out[2, 0] = c * p2 * p0 - b * p1
+    out[2, 1] = c * p2 * p1 + b * p0
+    out[2, 2] = c * p2 * p2 + a
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _mat3(A: Array, B: Array, out: Array) -> None:
+    """``out = A B`` for 3×3 matrices (explicit loops: no BLAS call, no allocation)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _accel(R: Array, f: Array, k: int, gravity: Array, out: Array) -> None:
+    """World acceleration ``R f_k + g`` of the nominal state [m/s^2]."""
+    for i in range(3):
+        out[i] = R[i, 0] * f[k, 0] + R[i, 1] * f[k, 1] + R[i, 2] * f[k, 2] + gravity[i]
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _transition(
+    R: Array, R1: Array, Phi: Array, J: Array, f: Array, k: int, dt: float, D: Array, C: Array
+) -> None:
+    """The dense part ``D`` (9×9: rows δr, δv, δθ; columns δθ, δb_f, δb_ω) of ``F`` for the step
+    from sample ``k`` of the specific forces ``f``, as :func:`eskf.transition_blocks` (see
+    :class:`eskf.TransitionBlocks`); ``C`` is 3×3 scratch."""
+    f10, f11, f12 = f[k + 1, 0], f[k + 1, 1], f[k + 1, 2]
+    # g = Φ f1; rows δr take R [2 f0 + g]×, rows δv R [f0 + g]× (row i of M [x]× is M[i] × x).
+    g0 = Phi[0, 0] * f10 + Phi[0, 1] * f11 + Phi[0, 2] * f12
+    g1 = Phi[1, 0] * f10 + Phi[1, 1] * f11 + Phi[1, 2] * f12
+    g2 = Phi[2, 0] * f10 + Phi[2, 1] * f11 + Phi[2, 2] * f12
+    y0, y1, y2 = f[k, 0] + g0, f[k, 1] + g1, f[k, 2] + g2
+    x0, x1, x2 = 2.0 * f[k, 0] + g0, 2.0 * f[k, 1] + g1, 2.0 * f[k, 2] + g2
+    sr = -dt * dt / 6.0
+    sv = -0.5 * dt
+    for i in range(3):
+        D[i, 0] = sr * (R[i, 1] * x2 - R[i, 2] * x1)
+        D[i, 1] = sr * (R[i, 2] * x0 - R[i, 0] * x2)
+        D[i, 2] = sr * (R[i, 0] * x1 - R[i, 1] * x0)
+        D[3 + i, 0] = sv * (R[i, 1] * y2 - R[i, 2] * y1)
+        D[3 + i, 1] = sv * (R[i, 2] * y0 - R[i, 0] * y2)
+        D[3 + i, 2] = sv * (R[i, 0] * y1 - R[i, 1] * y0)
+        # C = R1 [f1]× J (= -N1 / dt).
+        m0 = R1[i, 1] * f12 - R1[i, 2] * f11
+        m1 = R1[i, 2] * f10 - R1[i, 0] * f12
+        m2 = R1[i, 0] * f11 - R1[i, 1] * f10
+        for j in range(3):
+            C[i, j] = m0 * J[0, j] + m1 * J[1, j] + m2 * J[2, j]
+    for i in range(3):
+        for j in range(3):
+            D[i, 3 + j] = (2.0 * R[i, j] + R1[i, j]) * sr
+            D[i, 6 + j] = C[i, j] * (dt * dt * dt / 6.0)
+            D[3 + i, 3 + j] = (R[i, j] + R1[i, j]) * sv
+            D[3 + i, 6 + j] = C[i, j] * (0.5 * dt * dt)
+            D[6 + i, j] = Phi[j, i]
+            D[6 + i, 3 + j] = 0.0
+            D[6 + i, 6 + j] = -J[i, j] * dt
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _predict(
+    P: Array, D: Array, dt: float, sigma: Array, q_bias: Array, FP: Array, DG: Array
+) -> None:
+    """``P ← F P Fᵀ + Q`` in place, ``F = E + D`` (module docstring), ``Q = G diag(σ) Gᵀ`` with
+    ``G`` = columns δb_f, δb_ω of ``D``; then the bias random walk ``q_bias`` on the bias diagonal.
+
+    Every inner loop runs along a contiguous row with a fixed trip count and accumulates
+    independent entries (no dependent sums), which LLVM vectorizes. ``FP`` (9, 21) and ``DG``
+    (9, 9) are scratch."""
+    n = STATE_DIM
+    # FP = F[0:9, 0:15] P[0:15, :].
+    for a in range(9):
+        if a < 3:
+            for j in range(n):
+                FP[a, j] = P[a, j] + dt * P[a + 3, j]
+        elif a < 6:
+            for j in range(n):
+                FP[a, j] = P[a, j]
+        else:
+            for j in range(n):
+                FP[a, j] = 0.0
+        for k in range(9):
+            coef = D[a, k]
+            for j in range(n):
+                FP[a, j] += coef * P[6 + k, j]
+    # Rows/columns δr, δv, δθ against the others: F P (the lower-right block is unchanged).
+    for a in range(9):
+        for j in range(9, n):
+            P[a, j] = FP[a, j]
+            P[j, a] = FP[a, j]
+    # The 9×9 block (F P) Fᵀ + Q = E-part + (FP[:, 6:15] + D[:, 3:9] σ) Dᵀ, with Dᵀ in DG.
+    for k in range(9):
+        for b in range(9):
+            DG[k, b] = D[b, k]
+    for a in range(9):
+        for b in range(9):
+            P[a, b] = FP[a, b] if b < 6 else 0.0
+        for b in range(3):
+            P[a, b] += dt * FP[a, b + 3]
+        for k in range(9):
+            coef = FP[a, 6 + k]
+            if k >= 3:
+                coef += D[a, k] * sigma[k - 3]
+            for b in range(9):
+                P[a, b] += coef * DG[k, b]
+    # Symmetric up to rounding: keep the mean.
+    for a in range(9):
+        for b in range(a):
+            mean = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = mean
+            P[b, a] = mean
+    for k in range(6):
+        P[9 + k, 9 + k] += q_bias[k]
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _range_rows(r: Array, R: Array, c: Array, beacons: Array, cols: Array, W: Array, v: int) -> int:
+    """Append the whitened rows of the beacons in range of ``(r, R)`` to ``W`` from row ``v``;
+    returns the new row count. ``beacons`` rows: x, y, z [m], 1/σ [1/m], max range [m]; ``cols``
+    maps ``δr, δθ, δc`` to ``W``'s columns. As ``RangeSensor._compact``: ``ρ = |r + R c - l|``,
+    ``u = (r + R c - l) / ρ``, rows ``(uᵀ, c × Rᵀu, Rᵀu) / σ``."""
+    o0 = r[0] + R[0, 0] * c[0] + R[0, 1] * c[1] + R[0, 2] * c[2]
+    o1 = r[1] + R[1, 0] * c[0] + R[1, 1] * c[1] + R[1, 2] * c[2]
+    o2 = r[2] + R[2, 0] * c[0] + R[2, 1] * c[1] + R[2, 2] * c[2]
+    for m in range(beacons.shape[0]):
+        d0, d1, d2 = o0 - beacons[m, 0], o1 - beacons[m, 1], o2 - beacons[m, 2]
+        rho = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if not (rho <= beacons[m, 4] and rho > 1e-9):
+            continue
+        d0, d1, d2 = d0 / rho, d1 / rho, d2 / rho
+        u0 = d0 * R[0, 0] + d1 * R[1, 0] + d2 * R[2, 0]
+        u1 = d0 * R[0, 1] + d1 * R[1, 1] + d2 * R[2, 1]
+        u2 = d0 * R[0, 2] + d1 * R[1, 2] + d2 * R[2, 2]
+        w = beacons[m, 3]
+        for k in range(W.shape[1]):
+            W[v, k] = 0.0
+        W[v, cols[0]], W[v, cols[1]], W[v, cols[2]] = w * d0, w * d1, w * d2
+        W[v, cols[3]] = w * (c[1] * u2 - c[2] * u1)
+        W[v, cols[4]] = w * (c[2] * u0 - c[0] * u2)
+        W[v, cols[5]] = w * (c[0] * u1 - c[1] * u0)
+        W[v, cols[6]], W[v, cols[7]], W[v, cols[8]] = w * u0, w * u1, w * u2
+        v += 1
+    return v
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _camera_rows(
+    r: Array, R: Array, c: Array, R_IS: Array, features: Array, cols: Array, W: Array, v: int
+) -> int:
+    """Append the whitened pixel rows of the features the camera sees from ``(r, R)`` (as
+    ``PinholeCamera._compact``) to ``W`` from row ``v``; returns the new row count. ``features``
+    rows: x, y, z [m], fx, fy, cx, cy, width, height [px], 1/σ [1/px], min and max depth [m];
+    ``cols`` maps ``δr, δθ, δc, δz`` to ``W``'s columns."""
+    wI = np.empty(3)
+    q = np.empty(3)
+    Jp = np.zeros((2, 3))
+    JpRt = np.empty((2, 3))
+    Rm = np.empty(3)
+    for m in range(features.shape[0]):
+        fx, fy, cx, cy = features[m, 3], features[m, 4], features[m, 5], features[m, 6]
+        width, height, w = features[m, 7], features[m, 8], features[m, 9]
+        lo, hi = features[m, 10], features[m, 11]
+        for i in range(3):
+            wI[i] = (
+                R[0, i] * (features[m, 0] - r[0])
+                + R[1, i] * (features[m, 1] - r[1])
+                + R[2, i] * (features[m, 2] - r[2])
+            )
+        for i in range(3):
+            q[i] = (
+                R_IS[0, i] * (wI[0] - c[0])
+                + R_IS[1, i] * (wI[1] - c[1])
+                + R_IS[2, i] * (wI[2] - c[2])
+            )
+        depth = q[2]
+        safe = depth if abs(depth) > 1e-9 else 1e-9
+        u = fx * q[0] / safe + cx
+        vv = fy * q[1] / safe + cy
+        if not (lo <= depth <= hi and 0.0 <= u < width and 0.0 <= vv < height):
+            continue
+        Jp[0, 0] = fx / safe
+        Jp[1, 1] = fy / safe
+        Jp[0, 2] = -fx * q[0] / (safe * safe)
+        Jp[1, 2] = -fy * q[1] / (safe * safe)
+        for row in range(2):
+            for j in range(3):
+                JpRt[row, j] = (
+                    Jp[row, 0] * R_IS[j, 0] + Jp[row, 1] * R_IS[j, 1] + Jp[row, 2] * R_IS[j, 2]
+                )
+        for row in range(2):
+            for k in range(W.shape[1]):
+                W[v, k] = 0.0
+            mr = JpRt[row]
+            jr = Jp[row]
+            for j in range(3):
+                Rm[j] = R[j, 0] * mr[0] + R[j, 1] * mr[1] + R[j, 2] * mr[2]
+            for i in range(3):
+                W[v, cols[i]] = -w * Rm[i]
+                W[v, cols[6 + i]] = -w * mr[i]
+            # Row vectors times [x]×: m [x]× = m × x.
+            W[v, cols[3]] = w * (mr[1] * wI[2] - mr[2] * wI[1])
+            W[v, cols[4]] = w * (mr[2] * wI[0] - mr[0] * wI[2])
+            W[v, cols[5]] = w * (mr[0] * wI[1] - mr[1] * wI[0])
+            W[v, cols[9]] = w * (jr[1] * q[2] - jr[2] * q[1])
+            W[v, cols[10]] = w * (jr[2] * q[0] - jr[0] * q[2])
+            W[v, cols[11]] = w * (jr[0] * q[1] - jr[1] * q[0])
+            v += 1
+    return v
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool:
+    """``P ← P - Zᵀ Z``, ``Z = L⁻¹ W P[c, :]``, ``L Lᵀ = I + W P_cc Wᵀ`` over the first ``v`` rows of
+    ``W`` (module docstring). Returns False when ``L`` does not exist (a non-finite ``P``)."""
+    m = cols.size
+    n = STATE_DIM
+    if v > m:
+        # Square root of the information: the same Wᵀ W with m rows.
+        Y = np.zeros((m, m))
+        for a in range(v):
+            for k in range(m):
+                for j in range(m):
+                    Y[k, j] += W[a, k] * W[a, j]
+        lam, vec = np.linalg.eigh(Y)
+        for k in range(m):
+            s = np.sqrt(max(lam[k], 0.0))
+            for j in range(m):
+                W[k, j] = s * vec[j, k]
+        v = m
+    for a in range(v):
+        for j in range(n):
+            V[a, j] = 0.0
+        for k in range(m):
+            coef = W[a, k]
+            row = cols[k]
+            for j in range(n):
+                V[a, j] += coef * P[row, j]
+    # S = I + V[:, c] Wᵀ, factored in place (lower Cholesky).
+    for a in range(v):
+        for b in range(a + 1):
+            s = 1.0 if a == b else 0.0
+            for k in range(m):
+                s += V[a, cols[k]] * W[b, k]
+            for k in range(b):
+                s -= S[a, k] * S[b, k]
+            if a == b:
+                if not s > 0.0:
+                    return False
+                S[a, a] = np.sqrt(s)
+            else:
+                S[a, b] = s / S[b, b]
+    # Z = L⁻¹ V in place of V (forward substitution), then P -= Zᵀ Z (full rows: fixed trip
+    # counts vectorize better than the triangle), the lower triangle mirrored.
+    for a in range(v):
+        for k in range(a):
+            coef = S[a, k]
+            for j in range(n):
+                V[a, j] -= coef * V[k, j]
+        inv = 1.0 / S[a, a]
+        for j in range(n):
+            V[a, j] *= inv
+    for i in range(n):
+        for a in range(v):
+            z = V[a, i]
+            for j in range(n):
+                P[i, j] -= z * V[a, j]
+    for i in range(n):
+        for j in range(i):
+            P[j, i] = P[i, j]
+    return True
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
+def forecast_kernel(
+    slots: int,
+    P0: Array,
+    t: Array,
+    R: Array,
+    f: Array,
+    w: Array,
+    p0: Array,
+    v0: Array,
+    offsets: Array,
+    lengths: Array,
+    order: Array,
+    gravity: Array,
+    small_angle: float,
+    noise: Array,
+    update_every: int,
+    c: Array,
+    R_IS: Array,
+    beacons: Array,
+    beacon_cols: Array,
+    features: Array,
+    feature_cols: Array,
+    cols: Array,
+    P_out: Array,
+    variances: Array,
+    status: Array,
+) -> None:
+    """Forecast every trajectory (module docstring): samples ``t, R, f, w`` of all trajectories
+    concatenated (trajectory ``i`` at ``offsets[i]``, ``lengths[i]`` samples, starting at
+    ``p0[i], v0[i]``), ``P0`` (1 or B, 21, 21), ``noise`` = ``Σ_ε`` of a 1 s step (12,), sensors
+    as :func:`_range_rows` / :func:`_camera_rows`, ``cols`` the columns their rows touch. Writes
+    ``P_out`` (B, 21, 21), ``variances`` (B, N, 21) and ``status`` (B,)."""
+    B = lengths.size
+    n_max = variances.shape[1]
+    m = cols.size
+    rows = max(beacons.shape[0] + 2 * features.shape[0], m)
+    for slot in prange(slots):
+        P = np.empty((STATE_DIM, STATE_DIM))
+        FP = np.empty((9, STATE_DIM))
+        D = np.empty((9, 9))
+        DG = np.empty((9, 9))
+        W = np.zeros((rows, max(m, 1)))
+        V = np.empty((max(m, 1), STATE_DIM))
+        S = np.empty((max(m, 1), max(m, 1)))
+        Phi = np.empty((3, 3))
+        J = np.empty((3, 3))
+        Rn = np.empty((3, 3))
+        R1 = np.empty((3, 3))
+        C = np.empty((3, 3))
+        sigma = np.empty(6)
+        q_bias = np.empty(6)
+        r = np.empty(3)
+        vel = np.empty(3)
+        a0 = np.empty(3)
+        a1 = np.empty(3)
+        for idx in range(slot, B, slots):
+            i = order[idx]
+            P[:, :] = P0[i if P0.shape[0] > 1 else 0]
+            o = offsets[i]
+            n = lengths[i]
+            for j in range(STATE_DIM):
+                variances[i, 0, j] = P[j, j]
+            r[:] = p0[i]
+            vel[:] = v0[i]
+            for j in range(3):
+                for jj in range(3):
+                    Rn[j, jj] = R[o, j, jj]
+            _accel(Rn, f, o, gravity, a0)
+            status[i] = STATUS_OK
+            for k in range(n - 1):
+                dt = t[o + k + 1] - t[o + k]
+                _rotation_step(w, o + k, dt, small_angle, Phi, J)
+                _mat3(Rn, Phi, R1)
+                _accel(R1, f, o + k + 1, gravity, a1)
+                _transition(Rn, R1, Phi, J, f, o + k, dt, D, C)
+                for j in range(6):
+                    sigma[j] = noise[j] / dt  # white noise averaged over the step
+                    q_bias[j] = noise[6 + j] * dt  # bias random-walk increments
+                _predict(P, D, dt, sigma, q_bias, FP, DG)
+                for j in range(3):
+                    r[j] += vel[j] * dt + (a0[j] / 3.0 + a1[j] / 6.0) * dt * dt
+                    vel[j] += 0.5 * (a0[j] + a1[j]) * dt
+                for j in range(3):
+                    a0[j] = a1[j]
+                    for jj in range(3):
+                        Rn[j, jj] = R1[j, jj]
+                if m > 0 and (k + 1) % update_every == 0:
+                    nv = _range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
+                    nv = _camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
+                    if nv > 0 and not _update(P, W, nv, cols, V, S):
+                        status[i] = STATUS_NOT_PD
+                        break
+                for j in range(STATE_DIM):
+                    variances[i, k + 1, j] = P[j, j]
+            for k in range(n, n_max):
+                for j in range(STATE_DIM):
+                    variances[i, k, j] = variances[i, n - 1, j]
+            P_out[i] = P
