@@ -28,16 +28,14 @@ from .. import so3
 from ..checks import Array, check_covariance
 from ..errors import ConfigError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
-from .eskf import noise_covariance
 from .forecast_kernel import STATUS_OK
 from .forecast_threads import launch, resolve_threads
 from .imu import ImuNoise
-from .sensors import STATE_DIM, PinholeCamera, RangeSensor, Sensor
+from .sensors import PinholeCamera, RangeSensor, Sensor
+from .state import BIAS, POSITION, STATE_DIM
+from .transition import noise_covariance
 
 IntArray = NDArray[np.int64]
-
-_POSITION = slice(0, 3)
-_BIAS = slice(9, 15)
 
 
 @dataclass(frozen=True)
@@ -60,12 +58,12 @@ class ForecastResult:
     @property
     def bias_trace(self) -> Array:
         """``tr(P_b)`` over both biases at every sample, (B, N) [(m/s^2)^2 + (rad/s)^2]."""
-        return self.variances[:, :, _BIAS].sum(axis=-1)
+        return self.variances[:, :, BIAS].sum(axis=-1)
 
     @property
     def position_trace(self) -> Array:
         """``tr(P_r)`` at every sample, (B, N) [m^2]."""
-        return self.variances[:, :, _POSITION].sum(axis=-1)
+        return self.variances[:, :, POSITION].sum(axis=-1)
 
 
 class Forecaster:

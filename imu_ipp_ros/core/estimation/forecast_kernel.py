@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..checks import Array
-from .sensors import STATE_DIM
+from .state import STATE_DIM
 
 # Reassociation and contraction let LLVM vectorize the small products (sums in another order:
 # rounding-level differences, far inside the 1e-9 the tests require); no "nnan"/"ninf", so the

@@ -42,15 +42,24 @@ from numpy.typing import ArrayLike, NDArray
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.checks import Array, check_covariance
 from imu_ipp_ros.core.errors import ConfigError, EstimationError, InputError
-from imu_ipp_ros.core.estimation.eskf import noise_covariance, transition_blocks
 from imu_ipp_ros.core.estimation.forecast import ForecastResult
 from imu_ipp_ros.core.estimation.imu import ImuNoise
-from imu_ipp_ros.core.estimation.sensors import STATE_DIM, LandmarkSensor, Sensor
+from imu_ipp_ros.core.estimation.sensors import Sensor
+from imu_ipp_ros.core.estimation.state import (
+    BIAS,
+    BIAS_WALK,
+    IMU_STATE,
+    KINEMATICS,
+    STATE_DIM,
+    WHITE_NOISE,
+)
+from imu_ipp_ros.core.estimation.transition import noise_covariance, transition_blocks
 from imu_ipp_ros.core.trajectories.trajectory import GRAVITY_W, Trajectory
 
 IntArray = NDArray[np.int64]
 
 _SYMMETRIZE_EVERY = 16  # steps between explicit symmetrizations of P
+_UNMOVED = slice(KINEMATICS.stop, STATE_DIM)  # rows the prediction leaves as they are
 
 
 class NumpyForecaster:
@@ -125,7 +134,7 @@ class NumpyForecaster:
         eye_m = np.eye(self._rows)
         Pflat = P.reshape(B, STATE_DIM * STATE_DIM)  # a view: diagonal = every 22nd entry
         stride = STATE_DIM + 1
-        bias_diag = slice(9 * stride, 15 * stride, stride)
+        bias_diag = slice(BIAS.start * stride, BIAS.stop * stride, stride)
         cols = self._cols
         chunk_steps = max(8, self.chunk_size // B)
         for k0 in range(0, n_max - 1, chunk_steps):
@@ -136,12 +145,12 @@ class NumpyForecaster:
                 j = k - k0
                 Pb = P[:b]
                 # Prediction (eq. 15): only rows/columns δr, δv, δθ change, plus the bias noise.
-                FP = pre.top[j, :b] @ Pb[:, :15, :]
-                TT = FP[:, :, :15] @ pre.top_t[j, :b]
+                FP = pre.top[j, :b] @ Pb[:, IMU_STATE, :]
+                TT = FP[:, :, IMU_STATE] @ pre.top_t[j, :b]
                 TT += pre.Q[j, :b]
-                Pb[:, :9, :9] = TT
-                Pb[:, :9, 9:] = FP[:, :, 9:]
-                Pb[:, 9:, :9] = np.swapaxes(FP[:, :, 9:], 1, 2)
+                Pb[:, KINEMATICS, KINEMATICS] = TT
+                Pb[:, KINEMATICS, _UNMOVED] = FP[:, :, _UNMOVED]
+                Pb[:, _UNMOVED, KINEMATICS] = np.swapaxes(FP[:, :, _UNMOVED], 1, 2)
                 Pflat[:b, bias_diag] += pre.q_bias[j, :b]
                 if pre.W is not None and pre.WT is not None and (k + 1) % update_every == 0:
                     # Update (eq. 16) with whitened rows W: P -= Vᵀ S⁻¹ V, V = W P[c, :].
@@ -180,9 +189,9 @@ class NumpyForecaster:
         )
         top_t = np.ascontiguousarray(np.swapaxes(blocks.top, -1, -2))
         # Rows δr, δv, δθ of G for η_f, η_ω equal the F columns δb_f, δb_ω (see TransitionBlocks).
-        GT = top_t[..., 9:15, :]
-        sigma = noise_covariance(self.noise, dt)[..., :6]
-        Q = (blocks.top[..., 9:15] * sigma[..., None, :]) @ GT
+        GT = top_t[..., BIAS, :]
+        sigma = noise_covariance(self.noise, dt)[..., WHITE_NOISE]
+        Q = (blocks.top[..., BIAS] * sigma[..., None, :]) @ GT
         W = None
         if self.sensors:
             n = b * (k1 - k0)
@@ -190,11 +199,8 @@ class NumpyForecaster:
             R_end = nominal.R[k0 + 1 : k1 + 1, :b].reshape(n, 3, 3)
             rows = []
             for sensor in self.sensors:
-                if isinstance(sensor, LandmarkSensor) and len(self.sensors) == 1:
-                    H, noise_var, visible = sensor.linearize_columns(r_end, R_end, c, R_IS)
-                else:
-                    H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
-                    H = H[:, :, self._cols]
+                H, noise_var, visible = sensor.linearize(r_end, R_end, c, R_IS)
+                H = H[:, :, self._cols]
                 rows.append(H * np.sqrt(visible / noise_var)[..., None])
             W = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
             if W.shape[1] > self._cols.size:
@@ -203,7 +209,7 @@ class NumpyForecaster:
                 lam, vec = np.linalg.eigh(np.swapaxes(W, 1, 2) @ W)
                 W = np.sqrt(np.clip(lam, 0.0, None))[..., None] * np.swapaxes(vec, 1, 2)
             W = W.reshape(k1 - k0, b, self._rows, self._cols.size)
-        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[6:12]
+        q_bias = dt[..., None] * noise_covariance(self.noise, 1.0)[BIAS_WALK]
         WT = None if W is None else np.ascontiguousarray(np.swapaxes(W, -1, -2))
         return _Chunk(blocks.top, top_t, Q, q_bias, W, WT)
 
