@@ -184,8 +184,10 @@ class Forecaster:
         P_out = np.empty((B, STATE_DIM, STATE_DIM))
         variances = np.empty((B, n_max, STATE_DIM))
         status = np.zeros(B, dtype=np.int64)
+        steps = int((lengths - 1).sum())
         launch(
             self.threads,
+            steps,
             np.ascontiguousarray(P_start),
             np.ascontiguousarray(np.concatenate([tr.t for tr in trajectories])),
             R,
@@ -213,7 +215,7 @@ class Forecaster:
             raise EstimationError(
                 f"forecast innovation covariance is not positive definite (trajectory {bad[0]})"
             )
-        return ForecastResult(P_out, variances, lengths, int((lengths - 1).sum()))
+        return ForecastResult(P_out, variances, lengths, steps)
 
 
 def _stack(blocks: list[Array], width: int) -> Array:

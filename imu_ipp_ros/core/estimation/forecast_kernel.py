@@ -22,12 +22,15 @@ exactly symmetric. The sensor rows are compiled here for :class:`~.sensors.Range
 :class:`~.sensors.PinholeCamera` (their ``_compact`` models' formulas; the forecast equals the
 ESKF, which uses those models, in the tests), so no per-step work is left to numpy.
 
-:func:`forecast_kernel` runs ``slots`` parallel loops (one per thread), each taking every
-``slots``-th trajectory of the batch sorted by length: balanced, and a trajectory's result does not
-depend on the thread count. Launch it through :func:`.forecast_threads.launch`.
+:func:`forecast_slot` forecasts every ``slots``-th trajectory of the batch sorted by length;
+:func:`forecast_parallel` runs ``slots`` of them in parallel (one per thread: balanced, and a
+trajectory's result does not depend on the thread count), ``forecast_slot(0, 1, ...)`` all of them
+on the calling thread. Launch them through :func:`.forecast_threads.launch`.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
@@ -348,8 +351,17 @@ def _update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool
     return True
 
 
-@njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
-def forecast_kernel(
+@njit(cache=True, nogil=True, parallel=True)
+def forecast_parallel(slots: int, *args: Any) -> None:
+    """:func:`forecast_slot` ``(slot, slots, *args)`` for every slot, one per thread (the parallel
+    loop holds only the call: numba compiles a large parallel body far slower than a serial one)."""
+    for slot in prange(slots):
+        forecast_slot(slot, slots, *args)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def forecast_slot(
+    slot: int,
     slots: int,
     P0: Array,
     t: Array,
@@ -376,7 +388,7 @@ def forecast_kernel(
     variances: Array,
     status: Array,
 ) -> None:
-    """Forecast every trajectory (module docstring): samples ``t, R, f, w`` of all trajectories
+    """Forecast trajectories ``order[slot::slots]`` (module docstring): samples ``t, R, f, w`` of all trajectories
     concatenated (trajectory ``i`` at ``offsets[i]``, ``lengths[i]`` samples, starting at
     ``p0[i], v0[i]``), ``P0`` (1 or B, 21, 21), ``noise`` = ``Σ_ε`` of a 1 s step (12,), sensors
     as :func:`_range_rows` / :func:`_camera_rows`, ``cols`` the columns their rows touch. Writes
@@ -385,65 +397,64 @@ def forecast_kernel(
     n_max = variances.shape[1]
     m = cols.size
     rows = max(beacons.shape[0] + 2 * features.shape[0], m)
-    for slot in prange(slots):
-        P = np.empty((STATE_DIM, STATE_DIM))
-        FP = np.empty((9, STATE_DIM))
-        D = np.empty((9, 9))
-        DG = np.empty((9, 9))
-        W = np.zeros((rows, max(m, 1)))
-        V = np.empty((max(m, 1), STATE_DIM))
-        S = np.empty((max(m, 1), max(m, 1)))
-        Phi = np.empty((3, 3))
-        J = np.empty((3, 3))
-        Rn = np.empty((3, 3))
-        R1 = np.empty((3, 3))
-        C = np.empty((3, 3))
-        sigma = np.empty(6)
-        q_bias = np.empty(6)
-        r = np.empty(3)
-        vel = np.empty(3)
-        a0 = np.empty(3)
-        a1 = np.empty(3)
-        for idx in range(slot, B, slots):
-            i = order[idx]
-            P[:, :] = P0[i if P0.shape[0] > 1 else 0]
-            o = offsets[i]
-            n = lengths[i]
-            for j in range(STATE_DIM):
-                variances[i, 0, j] = P[j, j]
-            r[:] = p0[i]
-            vel[:] = v0[i]
+    P = np.empty((STATE_DIM, STATE_DIM))
+    FP = np.empty((9, STATE_DIM))
+    D = np.empty((9, 9))
+    DG = np.empty((9, 9))
+    W = np.zeros((rows, max(m, 1)))
+    V = np.empty((max(m, 1), STATE_DIM))
+    S = np.empty((max(m, 1), max(m, 1)))
+    Phi = np.empty((3, 3))
+    J = np.empty((3, 3))
+    Rn = np.empty((3, 3))
+    R1 = np.empty((3, 3))
+    C = np.empty((3, 3))
+    sigma = np.empty(6)
+    q_bias = np.empty(6)
+    r = np.empty(3)
+    vel = np.empty(3)
+    a0 = np.empty(3)
+    a1 = np.empty(3)
+    for idx in range(slot, B, slots):
+        i = order[idx]
+        P[:, :] = P0[i if P0.shape[0] > 1 else 0]
+        o = offsets[i]
+        n = lengths[i]
+        for j in range(STATE_DIM):
+            variances[i, 0, j] = P[j, j]
+        r[:] = p0[i]
+        vel[:] = v0[i]
+        for j in range(3):
+            for jj in range(3):
+                Rn[j, jj] = R[o, j, jj]
+        _accel(Rn, f, o, gravity, a0)
+        status[i] = STATUS_OK
+        for k in range(n - 1):
+            dt = t[o + k + 1] - t[o + k]
+            _rotation_step(w, o + k, dt, small_angle, Phi, J)
+            _mat3(Rn, Phi, R1)
+            _accel(R1, f, o + k + 1, gravity, a1)
+            _transition(Rn, R1, Phi, J, f, o + k, dt, D, C)
+            for j in range(6):
+                sigma[j] = noise[j] / dt  # white noise averaged over the step
+                q_bias[j] = noise[6 + j] * dt  # bias random-walk increments
+            _predict(P, D, dt, sigma, q_bias, FP, DG)
             for j in range(3):
+                r[j] += vel[j] * dt + (a0[j] / 3.0 + a1[j] / 6.0) * dt * dt
+                vel[j] += 0.5 * (a0[j] + a1[j]) * dt
+            for j in range(3):
+                a0[j] = a1[j]
                 for jj in range(3):
-                    Rn[j, jj] = R[o, j, jj]
-            _accel(Rn, f, o, gravity, a0)
-            status[i] = STATUS_OK
-            for k in range(n - 1):
-                dt = t[o + k + 1] - t[o + k]
-                _rotation_step(w, o + k, dt, small_angle, Phi, J)
-                _mat3(Rn, Phi, R1)
-                _accel(R1, f, o + k + 1, gravity, a1)
-                _transition(Rn, R1, Phi, J, f, o + k, dt, D, C)
-                for j in range(6):
-                    sigma[j] = noise[j] / dt  # white noise averaged over the step
-                    q_bias[j] = noise[6 + j] * dt  # bias random-walk increments
-                _predict(P, D, dt, sigma, q_bias, FP, DG)
-                for j in range(3):
-                    r[j] += vel[j] * dt + (a0[j] / 3.0 + a1[j] / 6.0) * dt * dt
-                    vel[j] += 0.5 * (a0[j] + a1[j]) * dt
-                for j in range(3):
-                    a0[j] = a1[j]
-                    for jj in range(3):
-                        Rn[j, jj] = R1[j, jj]
-                if m > 0 and (k + 1) % update_every == 0:
-                    nv = _range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
-                    nv = _camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
-                    if nv > 0 and not _update(P, W, nv, cols, V, S):
-                        status[i] = STATUS_NOT_PD
-                        break
-                for j in range(STATE_DIM):
-                    variances[i, k + 1, j] = P[j, j]
-            for k in range(n, n_max):
-                for j in range(STATE_DIM):
-                    variances[i, k, j] = variances[i, n - 1, j]
-            P_out[i] = P
+                    Rn[j, jj] = R1[j, jj]
+            if m > 0 and (k + 1) % update_every == 0:
+                nv = _range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
+                nv = _camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
+                if nv > 0 and not _update(P, W, nv, cols, V, S):
+                    status[i] = STATUS_NOT_PD
+                    break
+            for j in range(STATE_DIM):
+                variances[i, k + 1, j] = P[j, j]
+        for k in range(n, n_max):
+            for j in range(STATE_DIM):
+                variances[i, k, j] = variances[i, n - 1, j]
+        P_out[i] = P

@@ -4,8 +4,13 @@ The forecast kernel (:mod:`.forecast_kernel`) is a ``numba.prange`` loop. Numba'
 layer is its default choice (TBB, else OpenMP, else its own ``workqueue``; ``NUMBA_THREADING_LAYER``
 overrides it). The workqueue layer — the one every machine has, without TBB or OpenMP — aborts the
 process when two Python threads launch parallel kernels at once (the planner node plans in a
-worker thread), so every launch holds one process-wide lock: one forecast at a time, each on all
+worker thread), so every parallel launch holds one process-wide lock: one at a time, each on all
 the threads it was given. The thread count is set per launch (numba keeps it per calling thread).
+
+Waking the pool costs about as much as a few hundred filter steps on a loaded 2-core machine (it
+dominated a belief RRT*'s small batches), so a batch runs on the calling thread, without the
+pool, when one thread is asked for or it has fewer than :data:`PARALLEL_MIN_STEPS` steps; the
+result is the same either way.
 """
 
 from __future__ import annotations
@@ -17,11 +22,13 @@ import numba
 import numpy as np
 
 from ..errors import ConfigError
-from .forecast_kernel import forecast_kernel
+from .forecast_kernel import forecast_parallel, forecast_slot
 
-__all__ = ["available_threads", "launch", "resolve_threads"]
+__all__ = ["PARALLEL_MIN_STEPS", "available_threads", "launch", "resolve_threads"]
 
 _LAUNCH_LOCK = threading.Lock()
+PARALLEL_MIN_STEPS = 4000
+"""Filter steps a batch needs before it is split over threads (about 4 ms of work on one core)."""
 
 
 def available_threads() -> int:
@@ -46,10 +53,15 @@ def resolve_threads(threads: int) -> int:
     return max(1, n + int(threads))
 
 
-def launch(threads: int, *args: object) -> None:
-    """Run :func:`~.forecast_kernel.forecast_kernel` on ``threads`` threads (a count from
-    :func:`resolve_threads`), one launch at a time; ``args`` are its arguments after ``slots``."""
-    kernel: Any = forecast_kernel  # numba's dispatcher checks the argument types
+def launch(threads: int, steps: int, *args: object) -> None:
+    """Forecast a batch of ``steps`` filter steps on ``threads`` threads (a count from
+    :func:`resolve_threads`; one when the batch is small, see the module docstring); ``args`` are
+    :func:`~.forecast_kernel.forecast_slot`'s arguments after ``slot, slots``."""
+    serial: Any = forecast_slot  # numba's dispatchers check the argument types
+    parallel: Any = forecast_parallel
+    if threads == 1 or steps < PARALLEL_MIN_STEPS:
+        serial(0, 1, *args)
+        return
     with _LAUNCH_LOCK:
         numba.set_num_threads(threads)
-        kernel(threads, *args)
+        parallel(threads, *args)

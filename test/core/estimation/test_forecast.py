@@ -17,7 +17,11 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.forecast import Forecaster
-from imu_ipp_ros.core.estimation.forecast_threads import available_threads, resolve_threads
+from imu_ipp_ros.core.estimation.forecast_threads import (
+    PARALLEL_MIN_STEPS,
+    available_threads,
+    resolve_threads,
+)
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.pose_sensor import PoseSensor
 from imu_ipp_ros.core.estimation.sensors import Measurement, PinholeCamera, RangeSensor
@@ -157,9 +161,10 @@ def test_compiled_forecast_equals_the_numpy_forecast_it_replaced(with_camera: bo
 
 def test_the_result_does_not_depend_on_the_thread_count() -> None:
     """One thread and every core give bit-identical covariances (each trajectory is computed by
-    one thread with the same code)."""
+    one thread with the same code), on a batch large enough to be split over the threads."""
     sensors = [RangeSensor(LANDMARKS), _camera()]
-    trajs = [_trajectory(0.5 + 0.3 * i, 0.1 * i) for i in range(7)]
+    trajs = [_trajectory(20.0 + 3.0 * i, 0.1 * i) for i in range(7)]
+    assert sum(len(t) - 1 for t in trajs) >= PARALLEL_MIN_STEPS
     one = Forecaster(NOISE, sensors, threads=1).forecast(P0, trajs, extrinsics=(C, R_IS))
     every = Forecaster(NOISE, sensors, threads=0).forecast(P0, trajs, extrinsics=(C, R_IS))
     np.testing.assert_array_equal(one.P, every.P)
@@ -194,16 +199,20 @@ import numpy as np
 sys.path.insert(0, {test_dir!r})
 from test_forecast import LANDMARKS, NOISE, P0, C, R_IS, _trajectory
 from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.forecast_threads import PARALLEL_MIN_STEPS
 from imu_ipp_ros.core.estimation.sensors import RangeSensor
 import numba
 
 forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)])
-trajs = [_trajectory(1.0 + 0.2 * i, 0.1 * i) for i in range(6)]
-expected = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS)).P
+trajs = [_trajectory(30.0 + 2.0 * i, 0.1 * i) for i in range(6)]
+assert sum(len(t) - 1 for t in trajs) >= PARALLEL_MIN_STEPS  # the parallel path
+expected = Forecaster(NOISE, [RangeSensor(LANDMARKS)], threads=1).forecast(
+    P0, trajs, extrinsics=(C, R_IS)
+).P
 errors = []
 
 def work():
-    for _ in range(15):
+    for _ in range(5):
         got = forecaster.forecast(P0, trajs, extrinsics=(C, R_IS)).P
         if not np.array_equal(got, expected):
             errors.append("mismatch")
