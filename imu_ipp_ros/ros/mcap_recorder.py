@@ -6,23 +6,53 @@ profile: one ``ros2msg`` schema per type (the message definition with its depend
 rosbags' Jazzy typestore) and ``cdr`` message encoding. The log time of each message is the
 recorder's clock (the simulated time in the demo), so the file's timeline is the simulation's.
 Call :meth:`McapRecorder.discover` whenever new topics may have appeared, :meth:`close` at the end.
+
+Topics nobody publishes over DDS can be written beside them: :meth:`McapRecorder.add_channel`
+declares one (latched channels carry the transient-local QoS ``ros2 bag`` records for
+``robot_state_publisher``'s topics), :meth:`McapRecorder.write` writes a message, and
+:meth:`McapRecorder.derive` writes what a function makes of each message of a recorded topic
+(``/tf`` from ``/joint_states``), with that message's log time.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
 from typing import IO, Any
 
+import yaml
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
-from ..core.errors import BagError
+from ..core.errors import BagError, ImuIppError
 
-__all__ = ["McapRecorder", "message_class"]
+__all__ = ["Deriver", "McapRecorder", "message_class"]
+
+Deriver = Callable[[bytes], Iterable[tuple[str, bytes]]]
+"""Serialized message of a recorded topic -> ``(topic, serialized message)`` to write beside it."""
+
+# What `ros2 bag record` (Jazzy) stores for a latched publisher such as robot_state_publisher's
+# /robot_description and /tf_static: keep last 1, reliable, transient local, no deadline/lifespan.
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+_LATCHED_QOS = yaml.safe_dump(
+    [
+        {
+            "history": "keep_last",
+            "depth": 1,
+            "reliability": "reliable",
+            "durability": "transient_local",
+            "deadline": _INFINITE,
+            "lifespan": _INFINITE,
+            "liveliness": "automatic",
+            "liveliness_lease_duration": _INFINITE,
+            "avoid_ros_namespace_conventions": False,
+        }
+    ],
+    sort_keys=False,
+)
 
 
 def message_class(type_name: str) -> Any:
@@ -71,7 +101,58 @@ class McapRecorder(Node):
         self._exclude = set(exclude)
         self._depth = depth
         self.counts: dict[str, int] = {}
+        self.derive_errors: dict[str, int] = {}  # per source topic: messages a deriver refused
+        self._derivers: dict[str, list[Deriver]] = {}
         self._closed = False
+
+    def _schema(self, type_name: str) -> int:
+        if type_name not in self._schemas:
+            text, _ = self._typestore.generate_msgdef(type_name, ros_version=2)
+            self._schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding="ros2msg", data=text.encode()
+            )
+        return self._schemas[type_name]
+
+    def add_channel(self, topic: str, type_name: str, *, latched: bool = False) -> None:
+        """Declare a topic written with :meth:`write` (``pkg/msg/Type`` of rosbags' Jazzy store).
+
+        Raises:
+            BagError: the topic is recorded already or the type is unknown.
+        """
+        if topic in self._channels:
+            raise BagError(f"topic {topic} is recorded already")
+        if type_name not in self._typestore.fielddefs:
+            raise BagError(f"cannot record {type_name} on {topic}: unknown to ros2_jazzy")
+        metadata = {"offered_qos_profiles": _LATCHED_QOS} if latched else {}
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schema(type_name),
+            metadata=metadata,
+        )
+        self.counts[topic] = 0
+
+    def write(self, topic: str, data: bytes, log_time_ns: int | None = None) -> None:
+        """Write one serialized message on a declared topic (log time: the clock when ``None``)."""
+        if self._closed:
+            return
+        t = int(self._log_clock()) if log_time_ns is None else int(log_time_ns)
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=t,
+            data=data,
+            publish_time=t,
+            sequence=self.counts[topic],
+        )
+        self.counts[topic] += 1
+
+    def derive(self, source: str, deriver: Deriver) -> None:
+        """After each message on ``source``, write what ``deriver`` makes of it, same log time.
+
+        A message the deriver refuses (an error of the package's tree) is counted in
+        ``derive_errors`` and logged once per topic; the recording goes on.
+        """
+        self._derivers.setdefault(source, []).append(deriver)
 
     def discover(self) -> list[str]:
         """Subscribe to every topic not yet recorded; returns the new topics."""
@@ -81,39 +162,33 @@ class McapRecorder(Node):
                 continue
             type_name = types[0]
             cls = message_class(type_name)
-            if type_name not in self._schemas:
-                text, _ = self._typestore.generate_msgdef(type_name, ros_version=2)
-                self._schemas[type_name] = self._writer.register_schema(
-                    name=type_name, encoding="ros2msg", data=text.encode()
-                )
-            channel = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name]
-            )
-            self._channels[topic] = channel
-            self.counts[topic] = 0
+            self.add_channel(topic, type_name)
             self.create_subscription(
                 cls,
                 topic,
-                self._writer_for(topic, channel),
+                self._writer_for(topic),
                 QoSProfile(depth=self._depth),
                 raw=True,
             )
             new.append(topic)
         return new
 
-    def _writer_for(self, topic: str, channel: int) -> Callable[[bytes], None]:
+    def _writer_for(self, topic: str) -> Callable[[bytes], None]:
         def write(data: bytes) -> None:
             if self._closed:
                 return
             t = int(self._log_clock())
-            self._writer.add_message(
-                channel_id=channel,
-                log_time=t,
-                data=data,
-                publish_time=t,
-                sequence=self.counts[topic],
-            )
-            self.counts[topic] += 1
+            self.write(topic, data, t)
+            for deriver in self._derivers.get(topic, ()):
+                try:
+                    derived = list(deriver(data))
+                except ImuIppError as err:
+                    n = self.derive_errors[topic] = self.derive_errors.get(topic, 0) + 1
+                    if n == 1:
+                        self.get_logger().warning(f"not deriving from a {topic} message: {err}")
+                    continue
+                for out_topic, out in derived:
+                    self.write(out_topic, out, t)
 
         return write
 
