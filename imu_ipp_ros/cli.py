@@ -25,6 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
     demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     demo.add_argument(
+        "--verbose", action="store_true", help="one line per published stretch above the bar"
+    )
+    demo.add_argument(
         "--estimator-only",
         action="store_true",
         help="no ROS: only the ESKF on a simulated excited trajectory (fast)",

@@ -13,8 +13,16 @@ worker thread), simulated time waits for it (lock-step), so the run is faster th
 independent of the machine's speed; the real planning latency is measured and reported against the
 stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
 
+Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
+on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
+every recorded joint state (``ros.tf_tree``), and ``tr(P_b)`` and the position std per estimate
+(``ros.uncertainty_topics``); ``docs/foxglove_layout.json`` lays them out. While it runs, a progress
+bar over simulated time shows the stretches, the last planning latency and ``tr(P_b)``
+(``demo_progress``).
+
 At the end the MCAP file is read back (``ros.bag``) for a figure (``<out>/demo.png``: bias and
-position standard deviations over time, the executed 3-D path) and a summary on stdout.
+position standard deviations over time, the executed 3-D path), an animation (``<out>/demo.gif``,
+``demo_animation``) and a summary on stdout.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -60,6 +68,9 @@ class DemoResult:
         counts: Messages recorded per topic.
         position_error: Median and largest distance between estimated and true IMU position
             from the first stretch on [m].
+        animation: The GIF (``None`` when not asked for).
+        extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
+            on the GIF after it (``gif``) [s].
     """
 
     mcap: Path
@@ -73,6 +84,8 @@ class DemoResult:
     wall_s: float
     counts: dict[str, int]
     position_error: tuple[float, float] = (np.nan, np.nan)
+    animation: Path | None = None
+    extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -157,6 +170,7 @@ class _Driver:
 
 _BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
+_PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
 def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
@@ -177,9 +191,21 @@ def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
 
 
 def run_closed_loop(
-    out: Path, duration: float, seed: int, demo_file: str | Path | None = None
+    out: Path,
+    duration: float,
+    seed: int,
+    demo_file: str | Path | None = None,
+    *,
+    verbose: bool = False,
+    progress_file: TextIO | None = None,
+    animate: bool = True,
 ) -> DemoResult:
     """Run the closed loop for ``duration`` simulated seconds and record it (module docstring).
+
+    Args:
+        verbose: One progress line per published stretch.
+        progress_file: Where the progress bar goes (standard error when ``None``).
+        animate: Also write ``<out>/demo.gif``.
 
     Raises:
         ConfigError: bad demo configuration; ImuIppError from the nodes' start-up.
@@ -191,10 +217,13 @@ def run_closed_loop(
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
+    from .demo_progress import DemoProgress, loop_snapshot
     from .ros.arm_sim_node import ArmSimNode
     from .ros.estimator_node import EstimatorNode
     from .ros.mcap_recorder import McapRecorder
     from .ros.planner_node import PlannerNode
+    from .ros.tf_tree import record_robot
+    from .ros.uncertainty_topics import record_uncertainty
 
     demo = read_yaml(demo_file or config_path("demo.yaml"))
     settings = demo.get("demo") or {}
@@ -236,6 +265,8 @@ def run_closed_loop(
         )
         planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
         recorder = McapRecorder(mcap, clock=lambda: round(arm.t * 1e9), **common)
+        record_robot(recorder, arm.arm)
+        record_uncertainty(recorder)
         nodes = [arm, estimator, planner, recorder]
         executor = SingleThreadedExecutor(context=context)
         for node in nodes:
@@ -245,10 +276,20 @@ def run_closed_loop(
         time.sleep(0.3)  # DDS discovery of this process's own topics
         _call(executor, recorder.discover)
         driver = _Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate)
-        while not driver.done.done():
-            if not _call(executor, driver.tick):
-                time.sleep(2e-4)
+        progress = DemoProgress(duration, verbose=verbose, file=progress_file)
+        shown = -np.inf
+        try:
+            while not driver.done.done():
+                if not _call(executor, driver.tick):
+                    time.sleep(2e-4)
+                if time.perf_counter() - shown > _PROGRESS_PERIOD_S:
+                    progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+                    shown = time.perf_counter()
+            progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+        finally:
+            progress.close()
         _call(executor, recorder.close)
+        ur5, derive_s = arm.arm, dict(recorder.derive_s)
         segments = arm.trajectories
         planning = tuple(s.planning_s for s in planner.stretches)
         latency = tuple(planner.latencies)
@@ -264,6 +305,13 @@ def run_closed_loop(
     series = read_series(mcap)
     figure = out / "demo.png"
     plot_demo(series, figure)
+    animation, gif_s = None, np.nan
+    if animate:
+        from .demo_animation import write_demo_gif
+
+        gif_s = time.perf_counter()
+        animation = write_demo_gif(mcap, series, ur5, out / "demo.gif")
+        gif_s = time.perf_counter() - gif_s
     P_b, P_r = series["bias_trace"], series["position_var"]
     return DemoResult(
         mcap,
@@ -277,6 +325,8 @@ def run_closed_loop(
         wall,
         counts,
         _position_error(series),
+        animation,
+        {"tf": derive_s.get("/joint_states", 0.0), "gif": gif_s},
     )
 
 
@@ -396,11 +446,23 @@ def summary(result: DemoResult) -> str:
         f"  recording: {result.mcap} ({sum(result.counts.values())} messages, {len(result.counts)} topics)",
         f"  figure: {result.figure}",
     ]
+    if result.animation is not None:
+        size = result.animation.stat().st_size / 1e6
+        lines.append(f"  animation: {result.animation} ({size:.1f} MB)")
+    if result.extras_s:
+        extra = result.extras_s
+        lines.append(
+            f"  extra wall time: /tf from FK {extra.get('tf', np.nan):.2f} s during the loop, "
+            f"GIF {extra.get('gif', np.nan):.1f} s after it"
+        )
     return "\n".join(lines)
 
 
 def run_demo(args: Any) -> int:
-    """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``)."""
-    result = run_closed_loop(Path(args.out), float(args.duration), int(args.seed))
+    """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
+    ``args.verbose``)."""
+    result = run_closed_loop(
+        Path(args.out), float(args.duration), int(args.seed), verbose=bool(args.verbose)
+    )
     print(summary(result))
     return 0

@@ -30,6 +30,7 @@ __all__ = [
     "read_joint_states_at",
     "read_tree_markers",
     "render_gif",
+    "write_demo_gif",
 ]
 
 ARM_CHAIN = (
@@ -45,6 +46,11 @@ ARM_CHAIN = (
 )
 """Frames whose origins, joined in this order, draw the arm."""
 
+# Two frames per simulated second played at 12 fps: the arm's 5-12 s stretches move smoothly
+# enough and a minute of demo is a 10 s loop; capped so long runs still render in seconds.
+DEMO_FRAMES_PER_S = 2.0
+DEMO_MAX_FRAMES = 150
+DEMO_FPS = 12.0
 _COLOURS = 96  # GIF palette size: the plot's few flat colours and their anti-aliased edges
 JOINT_STATES_TOPIC = "/joint_states"
 TREE_TOPIC = "/planner/tree"
@@ -301,3 +307,12 @@ def render_gif(
         path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
     )
     return path
+
+
+def write_demo_gif(mcap: Path, series: dict[str, Array], arm: Any, path: Path) -> Path:
+    """``demo.gif`` of a demo recording: :data:`DEMO_FRAMES_PER_S` frames per simulated second
+    (at most :data:`DEMO_MAX_FRAMES`) at :data:`DEMO_FPS`; ``arm`` is the recorded UR5."""
+    span = float(series["t_cov"][-1] - series["t_cov"][0]) if series["t_cov"].size else 0.0
+    frames = int(min(DEMO_MAX_FRAMES, max(2, round(span * DEMO_FRAMES_PER_S))))
+    data = animation_inputs(mcap, series, FrameTree(arm), frames)
+    return render_gif(data, path, fps=DEMO_FPS)

@@ -17,6 +17,7 @@ declares one (latched channels carry the transient-local QoS ``ros2 bag`` record
 from __future__ import annotations
 
 import importlib
+import time
 from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
 from typing import IO, Any
@@ -102,6 +103,7 @@ class McapRecorder(Node):
         self._depth = depth
         self.counts: dict[str, int] = {}
         self.derive_errors: dict[str, int] = {}  # per source topic: messages a deriver refused
+        self.derive_s: dict[str, float] = {}  # per source topic: wall time in its derivers [s]
         self._derivers: dict[str, list[Deriver]] = {}
         self._closed = False
 
@@ -179,7 +181,9 @@ class McapRecorder(Node):
                 return
             t = int(self._log_clock())
             self.write(topic, data, t)
-            for deriver in self._derivers.get(topic, ()):
+            derivers = self._derivers.get(topic, ())
+            tic = time.perf_counter()
+            for deriver in derivers:
                 try:
                     derived = list(deriver(data))
                 except ImuIppError as err:
@@ -189,6 +193,8 @@ class McapRecorder(Node):
                     continue
                 for out_topic, out in derived:
                     self.write(out_topic, out, t)
+            if derivers:
+                self.derive_s[topic] = self.derive_s.get(topic, 0.0) + time.perf_counter() - tic
 
         return write
 

@@ -24,7 +24,7 @@ import struct
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,12 +34,16 @@ from ..core.arm.ur5 import UR5, URDF_NAME
 from ..core.checks import Array
 from ..core.errors import BagError
 
+if TYPE_CHECKING:
+    from .mcap_recorder import McapRecorder
+
 __all__ = [
     "STRING_TYPE",
     "TF_TYPE",
     "TfEncoder",
     "encode_string",
     "encode_tf",
+    "record_robot",
     "robot_description",
     "schema_text",
 ]
@@ -232,3 +236,17 @@ def _quaternion(R: list[list[float]]) -> tuple[float, float, float, float]:
         z = 0.5 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
         w, x, y = (m10 - m01) / (4 * z), (m02 + m20) / (4 * z), (m12 + m21) / (4 * z)
     return (x, y, z, w) if w >= 0 else (-x, -y, -z, -w)
+
+
+def record_robot(recorder: McapRecorder, arm: UR5) -> TfEncoder:
+    """Make ``recorder`` carry the arm: ``/robot_description`` and ``/tf_static`` (latched, written
+    now), and ``/tf`` for every ``/joint_states`` message it records. Call before
+    :meth:`~McapRecorder.discover`."""
+    encoder = TfEncoder(arm)
+    recorder.add_channel("/robot_description", STRING_TYPE, latched=True)
+    recorder.add_channel("/tf_static", TF_TYPE, latched=True)
+    recorder.add_channel("/tf", TF_TYPE)
+    recorder.write("/robot_description", encode_string(robot_description(arm)))
+    recorder.write("/tf_static", encoder.static())
+    recorder.derive("/joint_states", lambda data: [("/tf", encoder.from_joint_state(data))])
+    return encoder

@@ -13,6 +13,7 @@ of the 21x21 covariance, so the demo's recording carries two derived topics besi
 from __future__ import annotations
 
 import struct
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rclpy.serialization import deserialize_message
@@ -21,7 +22,17 @@ from std_msgs.msg import Float64MultiArray
 from ..core.errors import BagError
 from . import conversions as cv
 
-__all__ = ["BIAS_TRACE_TOPIC", "CHANNELS", "POSITION_STD_TOPIC", "uncertainty_messages"]
+if TYPE_CHECKING:
+    from .mcap_recorder import McapRecorder
+
+__all__ = [
+    "BIAS_TRACE_TOPIC",
+    "CHANNELS",
+    "POSITION_STD_TOPIC",
+    "record_uncertainty",
+    "uncertainty_messages",
+]
+COVARIANCE_TOPIC = "/estimator/covariance"
 
 BIAS_TRACE_TOPIC = "/demo/bias_trace"
 POSITION_STD_TOPIC = "/demo/position_std"
@@ -52,3 +63,11 @@ def uncertainty_messages(data: bytes) -> list[tuple[str, bytes]]:
         (BIAS_TRACE_TOPIC, _CDR_LE + struct.pack("<d", float(d[_BIASES].sum()))),
         (POSITION_STD_TOPIC, _CDR_LE + struct.pack("<3d", *np.sqrt(d[_POSITION]).tolist())),
     ]
+
+
+def record_uncertainty(recorder: McapRecorder) -> None:
+    """Make ``recorder`` write both derived topics for every ``/estimator/covariance`` it records.
+    Call before :meth:`~McapRecorder.discover`."""
+    for topic, type_name in CHANNELS.items():
+        recorder.add_channel(topic, type_name)
+    recorder.derive(COVARIANCE_TOPIC, uncertainty_messages)
