@@ -21,6 +21,7 @@ import numpy as np
 from .core.arm.frame_tree import FrameTree
 from .core.checks import Array
 from .core.errors import InputError
+from .ros import topics
 
 __all__ = [
     "ARM_CHAIN",
@@ -52,8 +53,6 @@ DEMO_FRAMES_PER_S = 2.0
 DEMO_MAX_FRAMES = 150
 DEMO_FPS = 12.0
 _COLOURS = 96  # GIF palette size: the plot's few flat colours and their anti-aliased edges
-JOINT_STATES_TOPIC = "/joint_states"
-TREE_TOPIC = "/planner/tree"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +114,7 @@ def read_tree_markers(mcap: Path) -> tuple[PlannerTree, ...]:
 
     out = []
     with BagReader(mcap) as bag:
-        for m in bag.messages([TREE_TOPIC]):
+        for m in bag.messages([topics.PLANNER_TREE]):
             markers = {mk.ns: mk for mk in decode(m).markers}
             pts = {
                 ns: np.array([[p.x, p.y, p.z] for p in mk.points]).reshape(-1, 3)
@@ -143,7 +142,7 @@ def read_joint_states_at(mcap: Path, t: Array) -> Array:
     out = np.full((len(t), 6), np.nan)
     k, prev = 0, None
     with BagReader(mcap) as bag:
-        for m in bag.messages([JOINT_STATES_TOPIC]):
+        for m in bag.messages([topics.JOINT_STATES]):
             while k < len(t) and m.log_time_ns * 1e-9 > t[k]:
                 out[k] = _ur_joints(prev or m)
                 k += 1
@@ -154,7 +153,7 @@ def read_joint_states_at(mcap: Path, t: Array) -> Array:
     if k < len(t) and last is not None:
         out[k:] = _ur_joints(last)
     if np.isnan(out).any():
-        raise InputError(f"{mcap} has no {JOINT_STATES_TOPIC} to animate")
+        raise InputError(f"{mcap} has no {topics.JOINT_STATES} to animate")
     return out
 
 

@@ -16,9 +16,9 @@ from typing import Any, TextIO
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["DemoProgress", "LoopSnapshot", "StretchInfo", "loop_snapshot"]
+from .core.estimation.state import BIAS
 
-_BIASES = slice(9, 15)  # δb_f, δb_w in the error state (README "Conventions")
+__all__ = ["DemoProgress", "LoopSnapshot", "StretchInfo", "loop_snapshot"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +55,7 @@ def loop_snapshot(arm: Any, estimator: Any, planner: Any) -> LoopSnapshot:
         StretchInfo(float(s.motion.t[0]), s.plan.trajectory.duration, s.planning_s, lat)
         for s, lat in zip(planner.stretches, planner.latencies, strict=False)
     )
-    trace = float(np.trace(P[_BIASES, _BIASES])) if P is not None else float("nan")
+    trace = float(np.trace(P[BIAS, BIAS])) if P is not None else float("nan")
     return LoopSnapshot(float(arm.t), stretches, trace)
 
 

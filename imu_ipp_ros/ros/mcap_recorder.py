@@ -16,7 +16,6 @@ declares one (latched channels carry the transient-local QoS ``ros2 bag`` record
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
@@ -29,8 +28,9 @@ from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
 from ..core.errors import BagError, ImuIppError
+from .bag import message_class
 
-__all__ = ["Deriver", "McapRecorder", "message_class"]
+__all__ = ["Deriver", "McapRecorder"]
 
 Deriver = Callable[[bytes], Iterable[tuple[str, bytes]]]
 """Serialized message of a recorded topic -> ``(topic, serialized message)`` to write beside it."""
@@ -54,19 +54,6 @@ _LATCHED_QOS = yaml.safe_dump(
     ],
     sort_keys=False,
 )
-
-
-def message_class(type_name: str) -> Any:
-    """The rclpy message class of ``pkg/msg/Type``.
-
-    Raises:
-        BagError: the type is unknown here.
-    """
-    pkg, kind, name = type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-    except (ImportError, AttributeError) as err:
-        raise BagError(f"cannot record {type_name}: no such message type here ({err})") from err
 
 
 class McapRecorder(Node):

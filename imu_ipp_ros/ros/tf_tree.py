@@ -29,10 +29,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..core.arm.config import JOINT_NAMES
+from ..core.arm.description import URDF_NAME
 from ..core.arm.frame_tree import CAMERA_FRAME, FLANGE_FRAME, IMU_FRAME, FrameTransform, FrameTree
-from ..core.arm.ur5 import UR5, URDF_NAME
+from ..core.arm.ur5 import UR5
 from ..core.checks import Array
 from ..core.errors import BagError
+from . import topics
 
 if TYPE_CHECKING:
     from .mcap_recorder import McapRecorder
@@ -243,10 +245,10 @@ def record_robot(recorder: McapRecorder, arm: UR5) -> TfEncoder:
     now), and ``/tf`` for every ``/joint_states`` message it records. Call before
     :meth:`~McapRecorder.discover`."""
     encoder = TfEncoder(arm)
-    recorder.add_channel("/robot_description", STRING_TYPE, latched=True)
-    recorder.add_channel("/tf_static", TF_TYPE, latched=True)
-    recorder.add_channel("/tf", TF_TYPE)
-    recorder.write("/robot_description", encode_string(robot_description(arm)))
-    recorder.write("/tf_static", encoder.static())
-    recorder.derive("/joint_states", lambda data: [("/tf", encoder.from_joint_state(data))])
+    recorder.add_channel(topics.ROBOT_DESCRIPTION, STRING_TYPE, latched=True)
+    recorder.add_channel(topics.TF_STATIC, TF_TYPE, latched=True)
+    recorder.add_channel(topics.TF, TF_TYPE)
+    recorder.write(topics.ROBOT_DESCRIPTION, encode_string(robot_description(arm)))
+    recorder.write(topics.TF_STATIC, encoder.static())
+    recorder.derive(topics.JOINT_STATES, lambda data: [(topics.TF, encoder.from_joint_state(data))])
     return encoder

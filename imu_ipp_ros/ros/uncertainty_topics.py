@@ -20,30 +20,21 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 
 from ..core.errors import BagError
-from . import conversions as cv
+from ..core.estimation.state import BIAS, POSITION
+from . import topics
+from .msgs import covariance_from_msg
 
 if TYPE_CHECKING:
     from .mcap_recorder import McapRecorder
 
-__all__ = [
-    "BIAS_TRACE_TOPIC",
-    "CHANNELS",
-    "POSITION_STD_TOPIC",
-    "record_uncertainty",
-    "uncertainty_messages",
-]
-COVARIANCE_TOPIC = "/estimator/covariance"
+__all__ = ["CHANNELS", "record_uncertainty", "uncertainty_messages"]
 
-BIAS_TRACE_TOPIC = "/demo/bias_trace"
-POSITION_STD_TOPIC = "/demo/position_std"
 CHANNELS = {
-    BIAS_TRACE_TOPIC: "std_msgs/msg/Float64",
-    POSITION_STD_TOPIC: "geometry_msgs/msg/Vector3",
+    topics.BIAS_TRACE: "std_msgs/msg/Float64",
+    topics.POSITION_STD: "geometry_msgs/msg/Vector3",
 }
 """Derived topic -> its message type."""
 
-_POSITION = slice(0, 3)  # δr in the error state (README "Conventions")
-_BIASES = slice(9, 15)  # δb_f, δb_w
 _CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header; a float64 at offset 0 needs no padding
 
 
@@ -58,10 +49,10 @@ def uncertainty_messages(data: bytes) -> list[tuple[str, bytes]]:
         msg = deserialize_message(data, Float64MultiArray)
     except Exception as err:  # rclpy raises bare exceptions of its C layer
         raise BagError(f"covariance does not decode: {err}") from err
-    d = np.diag(cv.covariance_from_msg(msg))
+    d = np.diag(covariance_from_msg(msg))
     return [
-        (BIAS_TRACE_TOPIC, _CDR_LE + struct.pack("<d", float(d[_BIASES].sum()))),
-        (POSITION_STD_TOPIC, _CDR_LE + struct.pack("<3d", *np.sqrt(d[_POSITION]).tolist())),
+        (topics.BIAS_TRACE, _CDR_LE + struct.pack("<d", float(d[BIAS].sum()))),
+        (topics.POSITION_STD, _CDR_LE + struct.pack("<3d", *np.sqrt(d[POSITION]).tolist())),
     ]
 
 
@@ -70,4 +61,4 @@ def record_uncertainty(recorder: McapRecorder) -> None:
     Call before :meth:`~McapRecorder.discover`."""
     for topic, type_name in CHANNELS.items():
         recorder.add_channel(topic, type_name)
-    recorder.derive(COVARIANCE_TOPIC, uncertainty_messages)
+    recorder.derive(topics.COVARIANCE, uncertainty_messages)

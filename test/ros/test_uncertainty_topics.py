@@ -8,13 +8,10 @@ from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
 
 from imu_ipp_ros.core.errors import BagError, CovarianceError
-from imu_ipp_ros.ros import conversions as cv
-from imu_ipp_ros.ros.uncertainty_topics import (
-    BIAS_TRACE_TOPIC,
-    CHANNELS,
-    POSITION_STD_TOPIC,
-    uncertainty_messages,
-)
+from imu_ipp_ros.ros import msgs as cv
+from imu_ipp_ros.ros.topics import BIAS_TRACE as BIAS_TRACE_TOPIC
+from imu_ipp_ros.ros.topics import POSITION_STD as POSITION_STD_TOPIC
+from imu_ipp_ros.ros.uncertainty_topics import CHANNELS, uncertainty_messages
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 from imu_ipp_ros.core.errors import ConfigError, InputError
 
 from ..checks import Array
+from .description import URDF_NAME
 
 if TYPE_CHECKING:
     from .ur5 import UR5
@@ -94,8 +95,6 @@ class FrameTree:
     """
 
     def __init__(self, arm: UR5) -> None:
-        from .ur5 import URDF_NAME
-
         self.model = arm.model
         self._data = arm.model.createData()
         self.urdf = arm.description_dir / URDF_NAME
