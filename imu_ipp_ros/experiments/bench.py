@@ -3,7 +3,8 @@
 ``--planner rrt_star --nodes N`` grows an N-node belief RRT*; ``--planner greedy --nodes N`` plans N
 forecast steps greedily (N / rate_hz seconds; the paper's 12000 steps are 600 s at 20 Hz). The
 scenario is ``config/scenario.yaml`` (or ``--config``) and the planner parameters
-``config/planner.yaml``.
+``config/planner.yaml``. An RRT* of at least :data:`PROGRESS_MIN_NODES` nodes shows a progress
+bar (tqdm, on standard error, so ``--json`` output stays one line) advancing per node.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-from typing import Any
+import sys
+from collections.abc import Callable
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -21,9 +24,20 @@ from ..core.planning.result import PlanResult
 from ..core.planning.rrt_star import plan_rrt_star
 from ..core.planning.scenario import build_edge_model, load_planner_settings, load_scenario
 
+PROGRESS_MIN_NODES = 500
+"""Trees from this size on take seconds (1.6 s idle at 500, 8.5 s at 3000): worth a bar."""
 
-def run_plan(planner: str, nodes: int, seed: int, config: str | None = None) -> PlanResult:
+
+def run_plan(
+    planner: str,
+    nodes: int,
+    seed: int,
+    config: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> PlanResult:
     """Plan once on the scenario and return the result (used by the CLI and bench scripts).
+
+    ``progress`` (RRT* only) is called with the tree's node count as it grows.
 
     Raises:
         ConfigError: for an unknown planner or a node count < 2.
@@ -38,7 +52,7 @@ def run_plan(planner: str, nodes: int, seed: int, config: str | None = None) -> 
     start = scenario.start_node()
     if planner == "rrt_star":
         rrt = dataclasses.replace(settings.rrt_star, max_nodes=int(nodes))
-        return plan_rrt_star(start, model, scenario.bounds, rrt, rng)
+        return plan_rrt_star(start, model, scenario.bounds, rrt, rng, progress=progress)
     if planner == "greedy":
         greedy = dataclasses.replace(settings.greedy, duration=nodes / settings.connector.rate_hz)
         return plan_greedy(start, model, scenario.bounds, greedy, rng)
@@ -72,7 +86,14 @@ def summary(planner: str, result: PlanResult) -> dict[str, Any]:
 
 def run_plan_bench(args: argparse.Namespace) -> int:
     """Entry point of ``imu-ipp bench plan``; prints one JSON object (``--json``) or a table."""
-    result = run_plan(args.planner, args.nodes, args.seed, args.config)
+    bar = None
+    if args.planner == "rrt_star" and args.nodes >= PROGRESS_MIN_NODES:
+        bar = NodeProgress(args.nodes)
+    try:
+        result = run_plan(args.planner, args.nodes, args.seed, args.config, bar)
+    finally:
+        if bar is not None:
+            bar.close()
     figures = summary(args.planner, result)
     figures["seed"] = args.seed
     if args.json:
@@ -81,3 +102,26 @@ def run_plan_bench(args: argparse.Namespace) -> int:
         for key, value in figures.items():
             print(f"{key:>20}: {value}")
     return 0
+
+
+class NodeProgress:
+    """A tqdm bar over the tree's nodes; call it with the node count.
+
+    Args:
+        nodes: The node budget (the bar's total).
+        file: Where to draw it (standard error when ``None``).
+    """
+
+    def __init__(self, nodes: int, file: TextIO | None = None) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(
+            total=int(nodes), desc="RRT*", unit="node", file=sys.stderr if file is None else file
+        )
+
+    def __call__(self, n: int) -> None:
+        self._bar.update(n - self._bar.n)
+
+    def close(self) -> None:
+        """End the bar."""
+        self._bar.close()

@@ -28,7 +28,7 @@ storage), :mod:`.near` (steering and near sets), :mod:`.rewire` (offers and whic
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -195,8 +195,16 @@ class BeliefRRTStar:
         Rs = [tree.R[targets]] + ([] if goal_R is None else [goal_R])
         return self._evaluate(all_starts, np.concatenate(ps), np.concatenate(Rs))
 
-    def plan(self, start: NodeData, rng: np.random.Generator) -> PlanResult:
+    def plan(
+        self,
+        start: NodeData,
+        rng: np.random.Generator,
+        progress: Callable[[int], None] | None = None,
+    ) -> PlanResult:
         """Grow the tree from ``start`` up to the node budget and extract the plan.
+
+        ``progress`` (optional) is called with the node count before every batch and once at the
+        end (for a progress bar; it must not touch the planner).
 
         Samples are processed in batches of up to ``config.batch``: their near sets are taken in
         the tree as it is before the batch, all their candidate edges are evaluated in one call
@@ -219,6 +227,8 @@ class BeliefRRTStar:
             and self.stats.samples < max_samples
             and (failed < cfg.max_failed_samples)
         ):
+            if progress is not None:
+                progress(tree.n)
             m = min(cfg.batch, max(1, tree.n // 8), cfg.max_nodes - tree.n)
             ps, Rs = self.sampler(rng, m)
             self.stats.samples += m
@@ -271,6 +281,8 @@ class BeliefRRTStar:
         if offers:
             results = self._evaluate_offers_and(tree, offers, [], None, None)
             apply_rewire_offers(tree, offers, results, self._evaluate, self.stats)
+        if progress is not None:
+            progress(tree.n)
         if tree.n == 1:
             raise PlanningError(
                 f"no edge could be added to the tree after {self.stats.samples} samples: "
@@ -317,6 +329,7 @@ def plan_rrt_star(
     config: RRTStarConfig,
     rng: np.random.Generator,
     roadmap: PoseSampler | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> PlanResult:
-    """Plan once with :class:`BeliefRRTStar` (see there)."""
-    return BeliefRRTStar(model, bounds, config, roadmap).plan(start, rng)
+    """Plan once with :class:`BeliefRRTStar` (see there; ``progress`` gets the node count)."""
+    return BeliefRRTStar(model, bounds, config, roadmap).plan(start, rng, progress)
