@@ -27,3 +27,11 @@ def test_package_errors_end_the_command_with_exit_code_2(
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith("imu-ipp: error:") and "nodes" in err.lower()
+
+
+def test_demo_takes_verbose() -> None:
+    """`imu-ipp demo --verbose` asks for one progress line per published stretch; off by default."""
+    from imu_ipp_ros.cli import build_parser
+
+    assert build_parser().parse_args(["demo", "--verbose"]).verbose is True
+    assert build_parser().parse_args(["demo"]).verbose is False
