@@ -40,6 +40,11 @@ class EstimationError(ImuIppError):
     """The filter cannot proceed (e.g. an update produced a non-finite state)."""
 
 
+class AlignmentError(EstimationError):
+    """The estimator's frame cannot be aligned with the world frame now (the arm moves, the
+    estimate is not steady, the frames disagree); the message says why."""
+
+
 class SensorError(ImuIppError, ValueError):
     """A sensor model is misconfigured (empty landmark map, bad intrinsics, ...)."""
 
