@@ -4,8 +4,9 @@ The RealSense driver publishes the two sensors as separate sensor_msgs/Imu strea
 rates (e.g. gyro 200/400 Hz, accel 63/250 Hz). :class:`GyroAccelSync` emits one united sample per
 gyro sample, with the accelerometer linearly interpolated onto the gyro time, as soon as an accel
 sample at or after that time has arrived (like the driver's ``unite_imu_method: linear_interpolation``).
-Gyro samples older than the first accel sample are dropped; both streams must be in time order
-(a sample going back in time is rejected with ``TimestampError``). No ROS types: plain floats and
+Gyro samples older than the first accel sample are dropped; each stream must be in time order
+(a sample going back in time is rejected with ``TimestampError``), but either may run ahead of
+the other. No ROS types: plain floats and
 arrays, so the logic is tested without a node.
 """
 
@@ -24,14 +25,23 @@ __all__ = ["GyroAccelSync"]
 class GyroAccelSync:
     """Interpolates accelerometer samples onto gyroscope times.
 
+    Either stream may run ahead of the other (a node handles its two subscriptions in whatever
+    order the executor takes them, and under load one backlog is drained before the other): every
+    accel sample is kept until no pending or future gyro sample can need it, so a gyro sample is
+    interpolated between the two accel samples that bracket it whenever they arrive.
+
     Args:
-        max_buffer: Most pending gyro samples kept while waiting for accel data (oldest dropped).
+        max_buffer: Most samples of either stream held while waiting for the other (the oldest
+            are dropped, and counted in :attr:`dropped`).
     """
 
-    def __init__(self, max_buffer: int = 1000) -> None:
-        self._gyro: deque[tuple[float, Array]] = deque(maxlen=max_buffer)
-        self._accel: deque[tuple[float, Array]] = deque(maxlen=2)
+    def __init__(self, max_buffer: int = 5000) -> None:
+        self._gyro: deque[tuple[float, Array]] = deque()
+        self._accel: deque[tuple[float, Array]] = deque()
+        self._max = max_buffer
         self._last_gyro_t = -np.inf
+        self.dropped = 0
+        """Gyro samples that could not be interpolated (older than the accel data held)."""
 
     def add_accel(self, t: float, accel: Array) -> list[tuple[float, Array, Array]]:
         """Add an accelerometer sample ``accel`` [m/s^2] at ``t`` [s].
@@ -47,6 +57,8 @@ class GyroAccelSync:
                 f"accel sample at {t:.9f} s does not follow the previous one at {self._accel[-1][0]:.9f} s"
             )
         self._accel.append((t, np.asarray(accel, dtype=np.float64)))
+        if len(self._accel) > self._max:
+            self._accel.popleft()
         return self._drain()
 
     def add_gyro(self, t: float, gyro: Array) -> list[tuple[float, Array, Array]]:
@@ -61,18 +73,27 @@ class GyroAccelSync:
             )
         self._last_gyro_t = t
         self._gyro.append((t, np.asarray(gyro, dtype=np.float64)))
+        if len(self._gyro) > self._max:
+            self._gyro.popleft()
+            self.dropped += 1
         return self._drain()
 
     def _drain(self) -> list[tuple[float, Array, Array]]:
         out: list[tuple[float, Array, Array]] = []
-        if not self._accel:
-            return out
-        t_new, a_new = self._accel[-1]
-        t_old, a_old = self._accel[0]
-        while self._gyro and self._gyro[0][0] <= t_new:
+        accel = self._accel
+        while self._gyro and accel and self._gyro[0][0] <= accel[-1][0]:
             t, w = self._gyro.popleft()
+            # Accel samples before the bracket of t are never needed again: gyro times increase.
+            while len(accel) >= 2 and accel[1][0] <= t:
+                accel.popleft()
+            t_old, a_old = accel[0]
             if t < t_old:
-                continue  # before the accel data we hold: cannot interpolate
-            s = 0.0 if t_new == t_old else (t - t_old) / (t_new - t_old)
+                self.dropped += 1  # before the accel data we hold: cannot interpolate
+                continue
+            if t == t_old or len(accel) == 1:
+                out.append((t, a_old, w))
+                continue
+            t_new, a_new = accel[1]
+            s = (t - t_old) / (t_new - t_old)
             out.append((t, a_old + s * (a_new - a_old), w))
         return out
