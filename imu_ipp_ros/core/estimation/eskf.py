@@ -319,6 +319,41 @@ class ESKF:
                 f"dt = {dt:.6g} s: IMU gap longer than max_dt = {self.config.max_dt:g} s"
             )
         f0, w0 = (f1, w1) if self._last is None else self._last
+        self._propagate(f0, w0, f1, w1, dt)
+        self._last = (f1, w1)
+        self.t += dt
+
+    def bridge_gap(self, t: float, accel: ArrayLike, gyro: ArrayLike) -> float:
+        """Cross an IMU dropout (a gap longer than ``config.max_dt``) to time ``t`` [s].
+
+        What happened during the gap is unknown, so the filter does not pretend to know it: one
+        prediction step over the whole gap holds the last reading (the motion continues as it was
+        measured last) and grows the covariance by the IMU noise over the gap and through the
+        error dynamics (``F P Fᵀ + Q(dt)``: velocity random walk ``σ_f² dt / rate``, angle random
+        walk, bias uncertainty times the gap), instead of keeping it as if nothing had been
+        missed. The reading at ``t`` then starts the next interval.
+
+        Returns:
+            The gap's length [s].
+
+        Raises:
+            NonFiniteError, TimestampError: a bad reading or a time not after the filter's.
+        """
+        f1 = _finite_vector(accel, "accel")
+        w1 = _finite_vector(gyro, "gyro")
+        if not np.isfinite(t):
+            raise NonFiniteError(f"IMU timestamp t = {t} (expected finite)")
+        dt = float(t) - self.t
+        if dt <= 0.0:
+            raise TimestampError(f"IMU timestamp t = {t:.9f} s is not after {self.t:.9f} s")
+        f0, w0 = (f1, w1) if self._last is None else self._last
+        self._propagate(f0, w0, f0, w0, dt)
+        self._last = (f1, w1)
+        self.t = float(t)
+        return dt
+
+    def _propagate(self, f0: Array, w0: Array, f1: Array, w1: Array, dt: float) -> None:
+        """Mean and covariance over one step of ``dt`` [s] between raw readings 0 and 1."""
         s = self._state
         blocks = transition_blocks(
             s.R, f0 - s.b_f, w0 - s.b_w, f1 - s.b_f, w1 - s.b_w, np.asarray(dt)
@@ -329,8 +364,6 @@ class ESKF:
         P = F @ self._P @ F.T + Q
         r1, v1 = strapdown_translation(s.r, s.v, s.R, blocks.R1, f0 - s.b_f, f1 - s.b_f, dt)
         self._commit(_trusted(s, r=r1, v=v1, R=_orthonormalize(blocks.R1)), P)
-        self._last = (f1, w1)
-        self.t += dt
 
     def update(self, sensor: Sensor, measurement: Measurement) -> UpdateResult:
         """Correct with a measurement of ``sensor`` (Joseph form), inject the error and reset.

@@ -226,3 +226,34 @@ def test_bad_covariances_rotations_and_config_are_rejected_by_message() -> None:
         NominalState(np.zeros(3), np.array([0.0, np.nan, 0.0]), np.eye(3))
     with pytest.raises(ConfigError, match=r"max_dt must be a finite number > 0 \[s\], got 0"):
         EskfConfig(max_dt=0.0)
+
+
+def test_a_gap_grows_the_covariance_as_constant_errors_and_the_noise_over_it() -> None:
+    """Bridging a 0.5 s dropout of a still, level IMU with a diagonal prior grows the covariance as
+    the kinematics of constant errors say (``δv(T) = δv + δb_f T``, ``δr(T) = δr + δv T +
+    ½ δb_f T²``, ``δθ(T) = δθ - δb_ω T`` on the vertical axis) plus the noise over the gap:
+    velocity random walk ``σ_f² T / rate``, angle random walk ``σ_ω² T / rate``, the averaged
+    accelerometer noise held over the gap in position ``σ_f² T³ / (4 rate)``, bias random walks
+    ``σ_rw² T``; the mean stays put and the next reading starts the next interval."""
+    noise = ImuNoise()
+    std = np.r_[np.full(3, 0.01), np.full(3, 0.02), np.full(3, 0.03), np.full(3, 0.05),
+                np.full(3, 0.004), np.full(3, 0.01), np.full(3, 0.01)]  # fmt: skip
+    P0 = np.diag(std**2)
+    g = np.array([0.0, 0.0, 9.81])
+    kf = ESKF(NominalState(np.zeros(3), np.zeros(3), np.eye(3)), P0, noise, imu0=(g, np.zeros(3)))
+    T = 0.5
+    assert kf.bridge_gap(T, g, np.zeros(3)) == pytest.approx(T)
+    P = kf.P
+    var = np.diag(P)
+    sf, sw, rate = noise.accel_noise_std, noise.gyro_noise_std, noise.rate_hz
+    assert var[5] == pytest.approx(std[5] ** 2 + T**2 * std[11] ** 2 + sf**2 * T / rate, rel=1e-9)
+    r_z = std[2] ** 2 + T**2 * std[5] ** 2 + T**4 / 4 * std[11] ** 2 + sf**2 * T**3 / (4 * rate)
+    assert var[2] == pytest.approx(r_z, rel=1e-9)
+    assert var[8] == pytest.approx(std[8] ** 2 + T**2 * std[14] ** 2 + sw**2 * T / rate, rel=1e-9)
+    assert var[11] == pytest.approx(std[11] ** 2 + noise.accel_bias_rw_std**2 * T, rel=1e-9)
+    assert np.all(var >= np.diag(P0))
+    np.testing.assert_allclose(kf.state.r, 0.0, atol=1e-12)
+    assert kf.t == T
+    kf.predict_to(T + 0.005, g, np.zeros(3))  # the reading at T started the next interval
+    with pytest.raises(TimestampError, match=r"t = 0.100000000 s is not after 0.505000000 s"):
+        kf.bridge_gap(0.1, g, np.zeros(3))
