@@ -36,12 +36,9 @@ from numpy.typing import ArrayLike
 from .. import so3
 from ..checks import Array, check_array, check_covariance
 from ..errors import InputError
-from .sensors import STATE_DIM
+from .state import ATTITUDE, POSITION, STATE_DIM, VELOCITY
 
 __all__ = ["FrameAlignment", "pose_disagreement", "rotation_from_rpy"]
-
-_R, _V, _TH = slice(0, 3), slice(3, 6), slice(6, 9)
-
 
 def rotation_from_rpy(rpy: ArrayLike) -> Array:
     """``R = R_z(yaw) R_y(pitch) R_x(roll)`` (URDF / tf ``rpy``) from ``(roll, pitch, yaw)`` [rad]."""
@@ -118,10 +115,10 @@ class FrameAlignment:
     def _alignment_columns(self, p_W: Array, v_W: Array, R_WI: Array) -> Array:
         """``G`` (21, 6): how ``(δt, φ)`` enters ``(δr, δv, δθ)`` in ``W`` (module docstring)."""
         G = np.zeros((STATE_DIM, 6))
-        G[_R, 0:3] = np.eye(3)
-        G[_R, 3:6] = -so3.skew(p_W - self.translation)
-        G[_V, 3:6] = -so3.skew(v_W)
-        G[_TH, 3:6] = R_WI.T
+        G[POSITION, 0:3] = np.eye(3)
+        G[POSITION, 3:6] = -so3.skew(p_W - self.translation)
+        G[VELOCITY, 3:6] = -so3.skew(v_W)
+        G[ATTITUDE, 3:6] = R_WI.T
         return G
 
     def pose_covariance(self, p_E: ArrayLike, R_EI: ArrayLike, P_pose: ArrayLike) -> Array:
@@ -131,7 +128,7 @@ class FrameAlignment:
         p_W, R_WI = self.pose(p_E, R_EI)
         J = np.eye(6)
         J[:3, :3] = self.rotation
-        G = self._alignment_columns(p_W, np.zeros(3), R_WI)[np.r_[_R, _TH]]
+        G = self._alignment_columns(p_W, np.zeros(3), R_WI)[np.r_[POSITION, ATTITUDE]]
         return _symmetric(J @ P6 @ J.T + G @ self.cov @ G.T)
 
     def covariance(self, P_E: ArrayLike, p_E: ArrayLike, v_E: ArrayLike, R_EI: ArrayLike) -> Array:
@@ -147,7 +144,7 @@ class FrameAlignment:
         v = check_array("estimate velocity", v_E, (3,))
         p_W, R_WI = self.pose(p_E, R_EI)
         J = np.eye(STATE_DIM)
-        J[_R, _R] = J[_V, _V] = self.rotation
+        J[POSITION, POSITION] = J[VELOCITY, VELOCITY] = self.rotation
         G = self._alignment_columns(p_W, self.rotation @ v, R_WI)
         return _symmetric(J @ P @ J.T + G @ self.cov @ G.T)
 
