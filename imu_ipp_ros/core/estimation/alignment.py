@@ -40,6 +40,7 @@ from .state import ATTITUDE, POSITION, STATE_DIM, VELOCITY
 
 __all__ = ["FrameAlignment", "pose_disagreement", "rotation_from_rpy"]
 
+
 def rotation_from_rpy(rpy: ArrayLike) -> Array:
     """``R = R_z(yaw) R_y(pitch) R_x(roll)`` (URDF / tf ``rpy``) from ``(roll, pitch, yaw)`` [rad]."""
     r, p, y = check_array("rpy", rpy, (3,))
