@@ -23,17 +23,24 @@ Outputs (stamped with the filter time, at most ``publish_rate``): ``/estimator/o
 ``angular_velocity`` = gyro bias, covariances = bias covariances) and ``/estimator/covariance``
 (std_msgs/Float64MultiArray 21×21, row-major, dims ``rows``, ``cols``).
 
-A bad message (NaN, time going backwards, unknown landmark, singular covariance, a gap longer than
-``max_dt``) is logged (throttled per cause, :class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`),
-counted in ``rejected`` and ignored; the last good state is kept.
+Input sanity: a bad message (NaN, time going backwards, unknown landmark, singular covariance, an
+IMU sample beyond the sensor's range ``accel_range`` / ``gyro_range``) is logged (throttled per
+cause, :class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`), counted in ``rejected`` by kind and
+ignored; the last good state is kept. A gap in the IMU stamps longer than ``max_dt`` is bridged
+(:meth:`~imu_ipp_ros.core.estimation.eskf.ESKF.bridge_gap`: the covariance grows by the IMU noise
+over the gap), counted and warned about.
+
+Real rate: every IMU sample is handled on the executor's one thread as it arrives
+(``node_main``: a single-threaded executor, see there why), and the lag from its publication to the
+end of its handling is measured from the DDS source timestamp (:mod:`.input_stats`).
+``/diagnostics`` (1 Hz) reports the state, the IMU rate and lag (p50/p99/max), the rejected counts
+by kind and the gaps.
 """
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -45,9 +52,9 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import ConfigError, EstimationError, TimestampError
+from ..core.errors import EstimationError, InputError, TimestampError
 from ..core.estimation.eskf import ESKF, EskfConfig, NominalState
-from ..core.estimation.imu import ImuNoise
+from ..core.estimation.imu import range_violation
 from ..core.estimation.imu_sync import GyroAccelSync
 from ..core.estimation.pose_sensor import PoseSensor
 from ..core.estimation.sensors import Measurement, RangeSensor
@@ -55,110 +62,22 @@ from ..core.estimation.state import ACCEL_BIAS, ATTITUDE, GYRO_BIAS, POSITION, V
 from ..core.estimation.static_init import static_initialization
 from . import msgs, topics
 from .callback_guard import CallbackGuard
+from .diagnostics import OK, WARN, DiagnosticsPublisher, Status
+from .estimator_config import NOISE_SPECS, EstimatorNodeConfig
+from .input_stats import StreamStats
 from .node_main import run_node
-from .params import ParamSpec, declare_config, param_field
+from .params import declare_config
 
-__all__ = ["EstimatorNode", "EstimatorNodeConfig", "main"]
+__all__ = ["EstimatorNode", "main"]
 
-NOISE_SPECS = {
-    "noise.accel_noise_std": ParamSpec(
-        "Accelerometer white noise, std per sample [m/s^2]", low=0.0
-    ),
-    "noise.gyro_noise_std": ParamSpec("Gyroscope white noise, std per sample [rad/s]", low=0.0),
-    "noise.accel_bias_rw_std": ParamSpec("Accel bias random-walk density [m/s^2/sqrt(s)]", low=0.0),
-    "noise.gyro_bias_rw_std": ParamSpec("Gyro bias random-walk density [rad/s/sqrt(s)]", low=0.0),
-    "noise.rate_hz": ParamSpec("IMU rate the per-sample stds refer to [Hz]", low=1e-3),
-}
-
-
-@dataclass(frozen=True)
-class EstimatorNodeConfig:
-    """Settings of the estimator node (one ROS parameter per field; ``noise.*`` nested)."""
-
-    imu_topic: str = param_field(topics.IMU, "United IMU stream (sensor_msgs/Imu)")
-    separate_imu_streams: bool = param_field(
-        False, "Use gyro_topic + accel_topic instead of imu_topic"
-    )
-    gyro_topic: str = param_field(topics.GYRO, "Gyroscope stream when separate (sensor_msgs/Imu)")
-    accel_topic: str = param_field(
-        topics.ACCEL, "Accelerometer stream when separate (sensor_msgs/Imu)"
-    )
-    pose_topic: str = param_field(topics.POSE, "Sensor pose updates (PoseWithCovarianceStamped)")
-    range_topic: str = param_field(
-        topics.RANGES, "Landmark ranges (sensor_msgs/Range, frame landmark_<id>)"
-    )
-    world_frame: str = param_field("world", "Frame of the odometry (z up)")
-    imu_frame: str = param_field("imu", "child_frame_id of the odometry and frame of the biases")
-    imu_frames: tuple[str, ...] = param_field(
-        (), "Accepted IMU header.frame_id values; empty = any"
-    )
-    publish_rate: float = param_field(
-        50.0, "Rate of the three output topics [Hz]", low=0.1, high=1000.0
-    )
-    init_duration: float = param_field(
-        1.0, "Still period for static initialisation [s]", low=0.05, high=60.0
-    )
-    init_max_gyro_std: float = param_field(
-        0.05, "Max gyro std per axis while still [rad/s]", low=0.0
-    )
-    gravity: float = param_field(9.81, "Gravity magnitude [m/s^2]", low=9.0, high=10.5)
-    init_gravity_tol: float = param_field(1.0, "Allowed | |f| - g | while still [m/s^2]", low=0.0)
-    sigma_r0: float = param_field(0.01, "Initial position std [m]", low=0.0)
-    sigma_v0: float = param_field(0.01, "Initial velocity std [m/s]", low=0.0)
-    sigma_tilt0: float = param_field(0.02, "Initial roll/pitch std [rad]", low=0.0)
-    sigma_yaw0: float = param_field(0.1, "Initial yaw std [rad]", low=0.0)
-    sigma_bf0: float = param_field(0.1, "Initial accelerometer bias std [m/s^2]", low=0.0)
-    sigma_bw0: float = param_field(0.01, "Initial gyroscope bias std [rad/s]", low=0.0)
-    sigma_c0: float = param_field(0.01, "Initial extrinsic position std [m]", low=0.0)
-    sigma_z0: float = param_field(0.01, "Initial extrinsic rotation std [rad]", low=0.0)
-    extrinsic_c: tuple[float, ...] = param_field(
-        (0.0, 0.0, 0.0), "Sensor position in the IMU frame [m]"
-    )
-    extrinsic_rotvec: tuple[float, ...] = param_field(
-        (0.0, 0.0, 0.0), "Sensor rotation R_IS as a rotation vector [rad]"
-    )
-    landmarks: tuple[float, ...] = param_field((), "Landmark positions x,y,z,x,y,z,... in W [m]")
-    landmark_ids: tuple[int, ...] = param_field((), "Landmark ids (empty: 0..L-1)")
-    range_noise_std: float = param_field(0.02, "Range noise std [m]", low=1e-6)
-    max_range: float = param_field(10.0, "Range sensor maximum range [m]", low=1e-3)
-    max_dt: float = param_field(
-        0.1, "Longest IMU gap integrated [s]; longer gaps restart from there", low=1e-4
-    )
-    initial_position: tuple[float, ...] = param_field(
-        (0.0, 0.0, 0.0), "Known start position of the IMU in world_frame [m] (std sigma_r0)"
-    )
-    initial_yaw: float = param_field(
-        0.0,
-        "Known start yaw of the IMU in world_frame [rad] (std sigma_yaw0); roll, pitch and the "
-        "gyro bias come from static initialisation",
-        low=-2 * np.pi,
-        high=2 * np.pi,
-    )
-    noise: ImuNoise = field(default_factory=ImuNoise)
-
-    def __post_init__(self) -> None:
-        for name in ("extrinsic_c", "extrinsic_rotvec", "initial_position"):
-            value = getattr(self, name)
-            if len(value) != 3 or not np.all(np.isfinite(value)):
-                raise ConfigError(f"parameter '{name}' = {value} must have 3 finite values")
-        if len(self.landmarks) % 3:
-            raise ConfigError(
-                f"parameter 'landmarks' has {len(self.landmarks)} values, not a multiple of 3"
-            )
-        if self.landmark_ids and 3 * len(self.landmark_ids) != len(self.landmarks):
-            raise ConfigError(
-                f"parameter 'landmark_ids' has {len(self.landmark_ids)} ids for {len(self.landmarks) // 3} landmarks"
-            )
-
-    def initial_covariance(self) -> Array:
-        """Diagonal initial error-state covariance, (21, 21), order δr, δv, δθ, δb_f, δb_w, δc, δz."""
-        s = [self.sigma_r0] * 3 + [self.sigma_v0] * 3 + [self.sigma_tilt0] * 2 + [self.sigma_yaw0]
-        s += [self.sigma_bf0] * 3 + [self.sigma_bw0] * 3 + [self.sigma_c0] * 3 + [self.sigma_z0] * 3
-        return np.diag(np.maximum(np.square(s), 1e-12))
+_IMU_QUEUE = 5000
+"""IMU subscription depth: 20 s of a 250 Hz stream may queue while the node catches up after a
+stall, instead of being overwritten (KEEP_LAST) and lost."""
 
 
 class EstimatorNode(Node):
-    """The ESKF as a node; see the module docstring. ``rejected`` counts ignored messages by kind."""
+    """The ESKF as a node; see the module docstring. ``rejected`` counts ignored messages by kind,
+    ``imu_stats`` the IMU input (count, rate, lag, gaps)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("estimator_node", allow_undeclared_parameters=False, **kwargs)
@@ -167,6 +86,8 @@ class EstimatorNode(Node):
         self.filter: ESKF | None = None
         self.guard = CallbackGuard(self.get_logger())
         self.rejected = self.guard.rejected
+        self.imu_stats = StreamStats()
+        self.integrated = 0
         self._still: list[tuple[float, Array, Array]] = []
         self._last_pub = -np.inf
         self._omega = np.zeros(3)
@@ -182,40 +103,67 @@ class EstimatorNode(Node):
         self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, 10)
         self._bias_pub = self.create_publisher(Imu, topics.IMU_BIASES, 10)
         self._cov_pub = self.create_publisher(Float64MultiArray, topics.COVARIANCE, 10)
-        qos = 1000
+        self._sync: GyroAccelSync | None = None
         if cfg.separate_imu_streams:
             self._sync = GyroAccelSync()
-            self._subscribe(Imu, cfg.gyro_topic, "gyro", self._on_gyro, qos)
-            self._subscribe(Imu, cfg.accel_topic, "accel", self._on_accel, qos)
+            self._subscribe(Imu, cfg.gyro_topic, "gyro", self._on_gyro, _IMU_QUEUE, self.imu_stats)
+            self._subscribe(Imu, cfg.accel_topic, "accel", self._on_accel, _IMU_QUEUE)
         else:
-            self._subscribe(Imu, cfg.imu_topic, "imu", self._on_imu, qos)
+            self._subscribe(Imu, cfg.imu_topic, "imu", self._on_imu, _IMU_QUEUE, self.imu_stats)
         self._subscribe(PoseWithCovarianceStamped, cfg.pose_topic, "pose", self._on_pose, 10)
         self._subscribe(Range, cfg.range_topic, "range", self._on_range, 100)
+        self.diagnostics = DiagnosticsPublisher(self, "estimation", self.status)
 
     # --- input callbacks ------------------------------------------------------------------------
     def _subscribe(
-        self, msg_type: Any, topic: str, kind: str, handle: Callable[[Any], None], depth: int
+        self,
+        msg_type: Any,
+        topic: str,
+        kind: str,
+        handle: Callable[[Any], None],
+        depth: int,
+        stats: StreamStats | None = None,
     ) -> None:
         """Each message is handled in the guard: a bad one (or a bug) is counted under ``kind``,
-        logged and dropped, and the filter keeps its last good state."""
-        self.create_subscription(msg_type, topic, partial(self.guard.call, kind, handle), depth)
+        logged and dropped, and the filter keeps its last good state. ``stats`` notes its lag."""
 
-    def _imu_sample(self, msg: Imu) -> msgs.ImuSample:
-        return msgs.imu_from_msg(msg, self.config.imu_frames or None)
+        def callback(msg: Any, info: Any) -> None:
+            self.guard.call(kind, handle, msg)
+            if stats is not None:
+                stats.note(info.get("source_timestamp"))
+
+        # rclpy passes the MessageInfo to a callback of two arguments (its stub says one).
+        self.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
+
+    def _imu_sample(self, msg: Imu, kind: str) -> msgs.ImuSample | None:
+        """The converted sample, or ``None`` (counted as ``<kind> out of range``) when it lies
+        beyond the sensor's range."""
+        s = msgs.imu_from_msg(msg, self.config.imu_frames or None)
+        cfg = self.config
+        gyro = s.gyro if kind != "accel" else np.zeros(3)  # RealSense: only one field is set
+        accel = s.accel if kind != "gyro" else np.zeros(3)
+        why = range_violation(accel, gyro, cfg.accel_range, cfg.gyro_range)
+        if why is None:
+            return s
+        self.guard.reject(f"{kind} out of range", InputError(why), f"ignoring an {kind} sample")
+        return None
 
     def _on_imu(self, msg: Imu) -> None:
-        s = self._imu_sample(msg)
-        self._process(s.t, s.accel, s.gyro)
+        s = self._imu_sample(msg, "imu")
+        if s is not None:
+            self._process(s.t, s.accel, s.gyro)
 
     def _on_gyro(self, msg: Imu) -> None:
-        s = self._imu_sample(msg)
-        for t, a, w in self._sync.add_gyro(s.t, s.gyro):
-            self._process(t, a, w)
+        s = self._imu_sample(msg, "gyro")
+        if s is not None and self._sync is not None:
+            for t, a, w in self._sync.add_gyro(s.t, s.gyro):
+                self._process(t, a, w)
 
     def _on_accel(self, msg: Imu) -> None:
-        s = self._imu_sample(msg)
-        for t, a, w in self._sync.add_accel(s.t, s.accel):
-            self._process(t, a, w)
+        s = self._imu_sample(msg, "accel")
+        if s is not None and self._sync is not None:
+            for t, a, w in self._sync.add_accel(s.t, s.accel):
+                self._process(t, a, w)
 
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
         if self.filter is None:
@@ -228,7 +176,14 @@ class EstimatorNode(Node):
         if self.filter is None:
             return
         if self._range_sensor is None:
-            raise ConfigError("range received but no 'landmarks' parameter is set")
+            # A configuration state, not a bad message: said once, then only counted.
+            self.rejected["range"] = self.rejected.get("range", 0) + 1
+            if self.rejected["range"] == 1:
+                self.get_logger().warning(
+                    "ranges arrive but no 'landmarks' parameter is set: they are ignored (and "
+                    "counted in /diagnostics); give landmarks and landmark_ids to use them"
+                )
+            return
         m = msgs.range_from_msg(msg)
         self.filter.update(
             self._range_sensor, Measurement(np.array([m.landmark_id]), np.array([[m.distance]]))
@@ -236,26 +191,25 @@ class EstimatorNode(Node):
 
     # --- filter ---------------------------------------------------------------------------------
     def _process(self, t: float, accel: Array, gyro: Array) -> None:
-        """Initialise from a still period, then predict; publish at ``publish_rate``."""
+        """Initialise from a still period, then predict (bridging gaps); publish at
+        ``publish_rate``."""
         if self.filter is None:
             self._initialise(t, accel, gyro)
             return
         dt = t - self.filter.t
         if dt > self.config.max_dt:
+            std_before = float(np.sqrt(np.max(np.diag(self.filter.P)[POSITION])))
+            self.filter.bridge_gap(t, accel, gyro)
+            self.imu_stats.note_gap(dt)
+            std_after = float(np.sqrt(np.max(np.diag(self.filter.P)[POSITION])))
             self.guard.warn(
-                f"IMU gap of {dt:.3f} s > max_dt: restarting integration at {t:.3f} s",
+                f"IMU gap of {dt:.3f} s > max_dt {self.config.max_dt:g} s at {t:.3f} s: bridged, "
+                f"position std {std_before:.3g} -> {std_after:.3g} m",
                 cause="imu gap",
             )
-            self.filter = ESKF(
-                self.filter.state,
-                self.filter.P,
-                self.config.noise,
-                self.filter.config,
-                imu0=(accel, gyro),
-                t0=t,
-            )
-            return
-        self.filter.predict_to(t, accel, gyro)
+        else:
+            self.filter.predict_to(t, accel, gyro)
+        self.integrated += 1
         self._omega = gyro - self.filter.state.b_w
         if t - self._last_pub >= 1.0 / self.config.publish_rate:
             self._last_pub = t
@@ -327,6 +281,26 @@ class EstimatorNode(Node):
             )
         )
         self._cov_pub.publish(msgs.covariance_to_msg(P))
+
+    # --- diagnostics -----------------------------------------------------------------------------
+    def status(self) -> Status:
+        """State, IMU rate and lag, rejections by kind and gaps (``/diagnostics``)."""
+        values = {f"imu {k}": v for k, v in self.imu_stats.summary().items()}
+        values["integrated"] = str(self.integrated)
+        values.update({f"rejected {k}": str(n) for k, n in sorted(self.rejected.items())})
+        if self._sync is not None:
+            values["gyro samples not interpolated"] = str(self._sync.dropped)
+        if self.filter is None:
+            still = len(self._still)
+            return Status(
+                WARN, f"waiting for a still period to initialise ({still} samples)", values
+            )
+        std = np.sqrt(np.diag(self.filter.P))
+        values["filter time [s]"] = f"{self.filter.t:.3f}"
+        values["position std [m]"] = f"{float(np.max(std[POSITION])):.4g}"
+        values["accel bias std [m/s^2]"] = f"{float(np.max(std[ACCEL_BIAS])):.4g}"
+        rate = self.imu_stats.rate()
+        return Status(OK, f"estimating from {rate:.0f} Hz IMU", values)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

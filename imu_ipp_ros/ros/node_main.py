@@ -2,8 +2,23 @@
 
 ``rclpy.init()``; build the node; spin; on ``KeyboardInterrupt`` / ``ExternalShutdownException``
 leave quietly; finally ``destroy_node()`` and ``rclpy.try_shutdown()``. Errors of the package's tree
-raised while building the node (a misspelt or out-of-range parameter, an unreadable bag) are logged
-as one line and end the process with exit code 2, without a traceback.
+raised while building the node (a misspelt or out-of-range parameter, an unreadable bag) and the
+command-line checks of :mod:`.arguments` (an empty ``-p name:=``, a missing params file, a params
+file for other nodes only) are logged as one line and end the process with exit code 2, without a
+traceback.
+A Ctrl-C while the node is still being built, or a second one while it shuts down, ends it quietly
+too.
+
+The executor is a ``SingleThreadedExecutor``, for every node. Jazzy's ``MultiThreadedExecutor``
+hands each callback to a thread pool through a future and rebuilds its wait set for every one: on
+the real 250 Hz ``phidgets_imu_upside_down`` bag the estimator fell 1.6 s (p50) to 3.8 s (p99)
+behind and its queue overflowed (the "IMU gap" warnings of issue 14), while one thread kept the lag
+at a few milliseconds (``bench/bench_estimator_rate.py``). No callback of ours blocks: the planner
+plans in its own worker thread and the replay plays from its own threads, so services and timers
+stay responsive with one executor thread, and a node's callbacks never run concurrently (no locks
+between them). ``rclpy.experimental.EventsExecutor`` would be faster still, but on this rclpy it
+aborted the process ("terminate called without an active exception") with a subscription that
+takes ``MessageInfo``, which the nodes use to measure their input lag.
 
 A node that finishes on its own (the replay at the end of a bag) sets an integer attribute
 ``exit_code`` (``None`` while running); the loop then stops and ``main`` returns it. Usage::
@@ -18,11 +33,12 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 
 from ..core.errors import ImuIppError
+from .arguments import check_params_files_apply, check_ros_arguments
 
 __all__ = ["EXIT_CONFIG_ERROR", "run_node"]
 
@@ -30,27 +46,34 @@ EXIT_CONFIG_ERROR = 2
 _POLL_S = 0.1  # how often the spin loop checks ``exit_code`` [s]
 
 
-def run_node(
-    node_factory: Callable[[], Node], argv: Sequence[str] | None = None, *, threads: int = 2
-) -> int:
+def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Initialise rclpy, build and spin one node until shutdown or until it sets ``exit_code``.
 
     Args:
         node_factory: Builds the node (typically the node class); called after ``rclpy.init``.
         argv: Command line (``sys.argv`` when ``None``), including ``--ros-args ...``.
-        threads: Executor threads (a MultiThreadedExecutor, so slow callbacks do not block
-            services).
 
     Returns:
         The process exit code: 0 on a clean stop, 2 on a configuration/start-up error, or the
         node's own ``exit_code``.
     """
-    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    name = getattr(node_factory, "__name__", "node")
+    args = list(argv) if argv is not None else list(sys.argv)
+    try:
+        check_ros_arguments(args)
+        rclpy.init(args=args)
+    except ImuIppError as err:
+        get_logger(name).fatal(f"{err}")
+        return EXIT_CONFIG_ERROR
+    except Exception as err:  # what rcl rejects otherwise: one line, not a traceback
+        get_logger(name).fatal(f"{type(err).__name__}: {err}".splitlines()[0])
+        return EXIT_CONFIG_ERROR
     node: Node | None = None
     code = 0
     try:
         node = node_factory()
-        executor = MultiThreadedExecutor(num_threads=threads)
+        check_params_files_apply(node.get_fully_qualified_name(), args)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok():
             exit_code = getattr(node, "exit_code", None)
@@ -60,13 +83,19 @@ def run_node(
             executor.spin_once(timeout_sec=_POLL_S)
         executor.shutdown(timeout_sec=1.0)
     except ImuIppError as err:
-        name = getattr(node_factory, "__name__", "node")
         get_logger(name).fatal(f"{err}")
         code = EXIT_CONFIG_ERROR
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Ctrl-C shut the context down while the node was being built: not an error.
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:  # a second Ctrl-C while shutting down: leave now, quietly
+            pass
     return code

@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from ..core.errors import BagError, ConfigError
 from . import topics
 from .bag import BagMessage, BagReader, message_class
+from .diagnostics import ERROR, OK, DiagnosticsPublisher, Status
 from .msgs import time_from_ns
 from .node_main import run_node
 from .params import declare_config, param_field
@@ -119,6 +120,7 @@ class ReplayNode(Node):
         missing = [t for t in cfg.topics if t not in self.bag.topics]
         if missing:
             self.get_logger().warning(f"topics not in the bag: {', '.join(missing)}")
+        self._check_something_to_play()
         self._clock_pub = (
             self.create_publisher(Clock, topics.CLOCK, 10) if cfg.publish_clock else None
         )
@@ -129,8 +131,9 @@ class ReplayNode(Node):
         self.timing: list[tuple[str, int, int, int]] | None = None
         self._start_ns = self.bag.start_ns + round(cfg.start_offset * 1e9)
         self._end_ns = self._start_ns + round(cfg.duration * 1e9) if cfg.duration > 0 else None
-        self.total = self.bag.count(self._topic_pubs.keys())
         self.published = 0
+        self.diagnostics = DiagnosticsPublisher(self, "playback", self.status)
+        self._progress = (0, self._start_ns)  # (messages this lap, bag time reached [ns])
         self._queue: queue.Queue[list[BagMessage] | str | BagError] = queue.Queue(
             maxsize=max(2, cfg.read_ahead // _BATCH)
         )
@@ -143,13 +146,60 @@ class ReplayNode(Node):
         self.create_service(Trigger, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/resume", self._on_resume)
         self.get_logger().info(
-            f"playing {self.total} messages on {len(self._topic_pubs)} topics from '{cfg.bag_path}' "
-            f"at rate {cfg.rate:g}" + (" (paused: call ~/resume)" if cfg.start_paused else "")
+            f"playing {len(self._topic_pubs)} topics from '{cfg.bag_path}', bag time "
+            f"{cfg.start_offset:g}-{(self.window_ns[1] - self.bag.start_ns) * 1e-9:.3f} s, at rate "
+            f"{cfg.rate:g}" + (" (paused: call ~/resume)" if cfg.start_paused else "")
         )
         self._reader = threading.Thread(target=self._read, name="replay-reader", daemon=True)
         self._player = threading.Thread(target=self._play, name="replay-player", daemon=True)
         self._reader.start()
         self._player.start()
+
+    def _check_something_to_play(self) -> None:
+        """Refuse a configuration that plays nothing (with ``loop`` it would spin for ever).
+
+        Raises:
+            ConfigError: no topic selected, or ``start_offset`` at or past the bag's end.
+        """
+        cfg = self.config
+        if not self._topic_pubs:
+            raise ConfigError(
+                f"nothing to play: no playable topic of '{cfg.bag_path}' matches topics = "
+                f"{list(cfg.topics)}, exclude_topics = {list(cfg.exclude_topics)} (the bag has "
+                f"{sorted(self.bag.topics)})"
+            )
+        length = (self.bag.end_ns - self.bag.start_ns) * 1e-9
+        if cfg.start_offset >= length:
+            raise ConfigError(
+                f"parameter 'start_offset' = {cfg.start_offset:g} s is past the end of "
+                f"'{cfg.bag_path}' ({length:.3f} s long): nothing to play"
+            )
+
+    @property
+    def window_ns(self) -> tuple[int, int]:
+        """The bag time played, ``[start, end]`` [ns] (``start_offset``, ``duration``)."""
+        end = self.bag.end_ns if self._end_ns is None else min(self._end_ns, self.bag.end_ns)
+        return self._start_ns, end
+
+    def progress(self) -> float:
+        """Share of the played window's bag time reached in this lap, 0..1."""
+        start, end = self.window_ns
+        return min(1.0, max(0.0, (self._progress[1] - start) / max(end - start, 1)))
+
+    def status(self) -> Status:
+        """Progress through the window (``/diagnostics``)."""
+        start, end = self.window_ns
+        reached = (self._progress[1] - start) * 1e-9
+        values = {
+            "messages played": str(self.published),
+            "bag time [s]": f"{reached:.2f}/{(end - start) * 1e-9:.2f}",
+            "rate": f"{self.config.rate:g}",
+        }
+        if self.exit_code is not None:
+            return Status(OK if self.exit_code == 0 else ERROR, "finished", values)
+        if not self._running.is_set():
+            return Status(OK, f"paused at {100 * self.progress():.0f} %", values)
+        return Status(OK, f"playing: {100 * self.progress():.0f} %", values)
 
     # --- pause / resume (also the ~/pause and ~/resume services) ---------------------------------
     def pause(self) -> None:
@@ -189,12 +239,20 @@ class ReplayNode(Node):
         try:
             while True:
                 batch: list[BagMessage] = []
+                lap = 0
                 for msg in self.bag.messages(topics, self._start_ns, self._end_ns):
                     batch.append(msg)
+                    lap += 1
                     if len(batch) == _BATCH:
                         if not self._put(batch):
                             return
                         batch = []
+                if lap == 0:  # a lap of nothing would repeat for ever with loop
+                    start, end = (x * 1e-9 for x in self.window_ns)
+                    raise BagError(
+                        f"nothing to play: no message of {sorted(topics)} between {start:.3f} s "
+                        f"and {end:.3f} s of '{self.config.bag_path}'"
+                    )
                 if (batch and not self._put(batch)) or not self.config.loop:
                     break
                 if not self._put(_LAP):
@@ -244,6 +302,17 @@ class ReplayNode(Node):
         bag_ns = self._start_ns + round((now_ns - origin_ns) * self.config.rate)
         self._clock_pub.publish(Clock(clock=time_from_ns(bag_ns)))
 
+    def _publish(self, msg: BagMessage) -> bool:
+        """Publish one recorded message; ``False`` when the context went down (Ctrl-C) meanwhile,
+        which ends playback quietly rather than with "publisher's context is invalid"."""
+        try:
+            self._topic_pubs[msg.topic].publish(msg.data)
+        except Exception:
+            if self.context.ok() and not self._stop.is_set():
+                raise
+            return False
+        return True
+
     def _play(self) -> None:
         rate = self.config.rate
         period_ns = round(self.config.progress_period * 1e9)
@@ -266,6 +335,7 @@ class ReplayNode(Node):
                 return
             if item == _LAP:
                 origin_ns, lap_published = time.perf_counter_ns(), 0
+                self._progress = (0, self._start_ns)
                 self.get_logger().info("end of bag reached: looping")
                 continue
             assert isinstance(item, list)
@@ -276,20 +346,25 @@ class ReplayNode(Node):
                     due, origin_ns = due + shifted - origin_ns, shifted
                     if self._stop.is_set():
                         return
-                if self._clock_pub is not None:
+                if self._clock_pub is not None and self.context.ok():
                     self._publish_clock(due, origin_ns)  # the message's bag time, never ahead
                 start = time.perf_counter_ns()
-                self._topic_pubs[msg.topic].publish(msg.data)
+                if not self._publish(msg):
+                    return
                 if self.timing is not None:
                     self.timing.append((msg.topic, due, start, time.perf_counter_ns()))
                 self.published += 1
                 lap_published += 1
+                self._progress = (lap_published, msg.log_time_ns)
             now = time.perf_counter_ns()
             if now >= next_progress:
                 next_progress = now + period_ns
-                pct = 100.0 * lap_published / max(self.total, 1)
+                start_ns, end_ns = self.window_ns
+                reached = (self._progress[1] - start_ns) * 1e-9
                 self.get_logger().info(
-                    f"played {lap_published}/{self.total} messages ({pct:.0f} %)"
+                    f"played {lap_published} messages, {reached:.1f}/"
+                    f"{(end_ns - start_ns) * 1e-9:.1f} s of bag time "
+                    f"({100 * self.progress():.0f} %)"
                 )
 
     def destroy_node(self) -> None:

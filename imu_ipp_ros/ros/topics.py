@@ -12,6 +12,7 @@ __all__ = [
     "CAMERA_INFO",
     "CLOCK",
     "COVARIANCE",
+    "DIAGNOSTICS",
     "GROUND_TRUTH",
     "GYRO",
     "IMU",
@@ -62,6 +63,10 @@ PLANNER_PATH = "/planner/path"
 """nav_msgs/Path: the planned IMU path."""
 PLANNER_TREE = "/planner/tree"
 """visualization_msgs/MarkerArray: the tree and the chosen branch."""
+
+# Every node.
+DIAGNOSTICS = "/diagnostics"
+"""diagnostic_msgs/DiagnosticArray: each node's status, once a second."""
 
 # Simulation.
 CLOCK = "/clock"

@@ -260,7 +260,7 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def test_shipped_estimator_yaml_names_only_real_parameters_with_their_defaults() -> None:
     """Every key of config/estimator.yaml (nested noise section included) is a parameter of
     EstimatorNodeConfig and its value equals the dataclass default."""
-    from imu_ipp_ros.ros.estimator_node import EstimatorNodeConfig
+    from imu_ipp_ros.ros.estimator_config import EstimatorNodeConfig
 
     shipped = yaml.safe_load((REPO / "config" / "estimator.yaml").read_text())
     flat = _flatten(shipped["estimator_node"]["ros__parameters"])

@@ -294,3 +294,61 @@ def test_loop_plays_the_bag_again_and_clock_follows_bag_time(
     # time only goes back where a lap wraps: from the end of the bag to its start
     for a, b in itertools.pairwise(snapshot):
         assert b >= a or (a >= 10**9 + 15 * 10**7 and b <= 10**9 + 5 * 10**7), (a, b)
+
+
+def test_progress_covers_the_played_window_not_the_whole_bag(
+    ros: RosHarness, bags_dir: Path
+) -> None:
+    """With start_offset and duration, playback ends at 100 % of that window, and /diagnostics
+    says so (it said '18 %' of the whole bag before)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    statuses: list[Any] = []
+    ros.node("diag_listener").create_subscription(
+        DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), 10
+    )
+    node, received = _play(
+        ros, bags_dir / "sparkfun_razor", {"/imu/data_raw": Imu}, rate=10.0, start_offset=5.0,
+        duration=3.0, progress_period=0.1,
+    )  # fmt: skip
+    assert ros.wait_for(lambda: node.exit_code is not None, 20.0)
+    assert node.exit_code == 0 and node.progress() == pytest.approx(1.0, abs=0.02)
+    assert len(received["/imu/data_raw"]) > 150  # ~69 Hz over 3 s
+    assert ros.wait_for(lambda: any(s.message == "finished" for s in statuses), 5.0)
+    done = next(s for s in statuses if s.message == "finished")
+    values = {kv.key: kv.value for kv in done.values}
+    reached, window = (float(x) for x in values["bag time [s]"].split("/"))
+    assert window == pytest.approx(3.0, abs=1e-6) and reached == pytest.approx(3.0, abs=0.05)
+
+
+def test_a_replay_with_nothing_to_play_is_refused(ros: RosHarness, bags_dir: Path) -> None:
+    """A start_offset past the bag's end, or no topic matching, is a ConfigError at start-up
+    naming the parameter (with loop it used to spin for ever, 1400 log lines a second)."""
+    bag = str(bags_dir / "sparkfun_razor")
+    with pytest.raises(
+        ConfigError, match=r"'start_offset' = 100 s is past the end.*31\.\d+ s long"
+    ):
+        ros.add(
+            ReplayNode, parameter_overrides=_params(bag_path=bag, start_offset=100.0, loop=True)
+        )
+    with pytest.raises(ConfigError, match=r"nothing to play.*topics = \['/imu/nothing'\]"):
+        ros.add(ReplayNode, parameter_overrides=_params(bag_path=bag, topics=["/imu/nothing"]))
+
+
+def test_a_looping_window_without_messages_ends_with_an_error(
+    ros: RosHarness, bags_dir: Path
+) -> None:
+    """A window holding no message of the played topics (1 µs between two IMU samples) ends the
+    replay with exit code 1 and the reason, instead of looping over nothing."""
+    with BagReader(bags_dir / "sparkfun_razor") as reader:
+        first, second = itertools.islice(reader.messages(["/imu/data_raw"]), 2)
+    offset = ((first.log_time_ns + second.log_time_ns) // 2 - reader.start_ns) * 1e-9
+    node = ros.add(
+        ReplayNode,
+        parameter_overrides=_params(
+            bag_path=str(bags_dir / "sparkfun_razor"), topics=["/imu/data_raw"], loop=True,
+            start_offset=offset, duration=1e-6,
+        ),
+    )  # fmt: skip
+    assert ros.wait_for(lambda: node.exit_code is not None, 10.0)
+    assert node.exit_code == 1 and node.published == 0

@@ -144,6 +144,35 @@ def simulate_imu(
     return ImuSamples(times, accel, gyro, accel_bias, gyro_bias)
 
 
+def range_violation(
+    accel: ArrayLike, gyro: ArrayLike, accel_range: float, gyro_range: float
+) -> str | None:
+    """Why one IMU sample lies beyond the sensor's measuring range, or ``None`` if it does not.
+
+    A real accelerometer saturates at its range (the D455's BMI055: ±2..16 g, ±125..2000 °/s), so a
+    reading beyond it on any axis is a corrupted sample, not a motion: integrating one 1e6 m/s²
+    sample puts the estimate kilometres off.
+
+    Args:
+        accel: Specific force [m/s^2], (3,).
+        gyro: Angular velocity [rad/s], (3,).
+        accel_range: Largest magnitude per axis [m/s^2].
+        gyro_range: Largest magnitude per axis [rad/s].
+    """
+    a, w = np.abs(np.asarray(accel, dtype=np.float64)), np.abs(np.asarray(gyro, dtype=np.float64))
+    if np.any(a > accel_range):
+        return (
+            f"linear_acceleration {np.asarray(accel).tolist()} m/s^2 is beyond the sensor's range "
+            f"+-{accel_range:g} m/s^2 (accel_range)"
+        )
+    if np.any(w > gyro_range):
+        return (
+            f"angular_velocity {np.asarray(gyro).tolist()} rad/s is beyond the sensor's range "
+            f"+-{gyro_range:g} rad/s (gyro_range)"
+        )
+    return None
+
+
 def _random_walk(rng: np.random.Generator, n: int, step_std: float) -> Array:
     steps = rng.standard_normal((n, 3)) * step_std
     steps[0] = 0.0
