@@ -136,16 +136,18 @@ class EstimatorNode(Node):
         self.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
 
     def _imu_sample(self, msg: Imu, kind: str) -> msgs.ImuSample | None:
-        """The converted sample, or ``None`` (counted as ``<kind> out of range``) when it lies
-        beyond the sensor's range."""
+        """The converted sample, or ``None`` (counted as ``<kind> <sensor> out of range``, a
+        throttle of its own) when it lies beyond the sensor's range."""
         s = msgs.imu_from_msg(msg, self.config.imu_frames or None)
         cfg = self.config
         gyro = s.gyro if kind != "accel" else np.zeros(3)  # RealSense: only one field is set
         accel = s.accel if kind != "gyro" else np.zeros(3)
-        why = range_violation(accel, gyro, cfg.accel_range, cfg.gyro_range)
-        if why is None:
+        violation = range_violation(accel, gyro, cfg.accel_range, cfg.gyro_range)
+        if violation is None:
             return s
-        self.guard.reject(f"{kind} out of range", InputError(why), f"ignoring an {kind} sample")
+        sensor, why = violation
+        name = kind if kind == sensor else f"{kind} {sensor}"
+        self.guard.reject(f"{name} out of range", InputError(why), f"ignoring an {kind} sample")
         return None
 
     def _on_imu(self, msg: Imu) -> None:

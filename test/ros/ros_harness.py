@@ -8,6 +8,10 @@ call a Trigger service with ``ros.trigger(name)``. Everything is destroyed after
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -29,9 +33,12 @@ class RosHarness:
         self.context = Context()
         # A domain of its own (101..200, apart from conftest's 1..100 that other suites use), so
         # a concurrently running suite or demo on this host cannot feed /clock or /imu into ours.
-        rclpy.init(context=self.context, domain_id=101 + os.getpid() % 100)
+        self.domain_id = 101 + os.getpid() % 100
+        rclpy.init(context=self.context, domain_id=self.domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
+        self.processes: list[subprocess.Popen[str]] = []
+        self._logs: dict[int, Any] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -75,9 +82,40 @@ class RosHarness:
         assert result is not None
         return result
 
+    def process(self, module: str, *ros_args: str) -> subprocess.Popen[str]:
+        """Start ``python -m module --ros-args ...`` (a node's real ``main``: its own executor)
+        on this harness's ROS domain; :meth:`output` gives what it printed so far."""
+        env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain_id), PYTHONUNBUFFERED="1")
+        # A file, not a pipe: it never fills up; closed with the harness.
+        log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
+        proc = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", *ros_args],
+            stdout=log, stderr=subprocess.STDOUT, text=True, env=env,
+        )  # fmt: skip
+        self.processes.append(proc)
+        self._logs[proc.pid] = log
+        return proc
+
+    def output(self, proc: subprocess.Popen[str]) -> str:
+        """Everything ``proc`` (from :meth:`process`) has printed so far."""
+        log = self._logs[proc.pid]
+        log.flush()
+        log.seek(0)
+        return log.read()
+
     def close(self) -> None:
         # Stop spinning before destroying anything: a callback still running on the spin thread
         # would otherwise publish through a destroyed node (InvalidHandle).
+        for proc in self.processes:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=10.0)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+        for log in self._logs.values():
+            log.close()
         self._stop.set()
         self._thread.join(timeout=2.0)
         for node in self.nodes:

@@ -146,8 +146,9 @@ def simulate_imu(
 
 def range_violation(
     accel: ArrayLike, gyro: ArrayLike, accel_range: float, gyro_range: float
-) -> str | None:
-    """Why one IMU sample lies beyond the sensor's measuring range, or ``None`` if it does not.
+) -> tuple[str, str] | None:
+    """Which sensor (``"accel"`` or ``"gyro"``) of one IMU sample reads beyond its measuring
+    range and why, or ``None`` if neither does.
 
     A real accelerometer saturates at its range (the D455's BMI055: ±2..16 g, ±125..2000 °/s), so a
     reading beyond it on any axis is a corrupted sample, not a motion: integrating one 1e6 m/s²
@@ -161,12 +162,12 @@ def range_violation(
     """
     a, w = np.abs(np.asarray(accel, dtype=np.float64)), np.abs(np.asarray(gyro, dtype=np.float64))
     if np.any(a > accel_range):
-        return (
+        return "accel", (
             f"linear_acceleration {np.asarray(accel).tolist()} m/s^2 is beyond the sensor's range "
             f"+-{accel_range:g} m/s^2 (accel_range)"
         )
     if np.any(w > gyro_range):
-        return (
+        return "gyro", (
             f"angular_velocity {np.asarray(gyro).tolist()} rad/s is beyond the sensor's range "
             f"+-{gyro_range:g} rad/s (gyro_range)"
         )
