@@ -70,6 +70,10 @@ from .params import declare_config
 
 __all__ = ["EstimatorNode", "main"]
 
+_DRAIN = 25
+"""Most queued messages one callback handles (0.1 s of a 250 Hz stream): enough to skip most of
+the executor's per-message overhead while catching up, short enough for other callbacks."""
+
 _IMU_QUEUE = 5000
 """IMU subscription depth: 20 s of a 250 Hz stream may queue while the node catches up after a
 stall, instead of being overwritten (KEEP_LAST) and lost."""
@@ -125,15 +129,28 @@ class EstimatorNode(Node):
         stats: StreamStats | None = None,
     ) -> None:
         """Each message is handled in the guard: a bad one (or a bug) is counted under ``kind``,
-        logged and dropped, and the filter keeps its last good state. ``stats`` notes its lag."""
+        logged and dropped, and the filter keeps its last good state. ``stats`` notes its lag.
 
-        def callback(msg: Any, info: Any) -> None:
+        A callback also takes the messages already queued behind its own (up to ``_DRAIN``) from
+        the subscription, as ``rclpy.wait_for_message`` takes one: the executor would otherwise
+        rebuild its wait set for every 250 Hz sample, which costs as much as filtering it."""
+
+        def one(msg: Any, info: Any) -> None:
             self.guard.call(kind, handle, msg)
             if stats is not None:
                 stats.note(info.get("source_timestamp"))
 
+        def callback(msg: Any, info: Any) -> None:
+            one(msg, info)
+            for _ in range(_DRAIN - 1):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    return
+                one(*taken)
+
         # rclpy passes the MessageInfo to a callback of two arguments (its stub says one).
-        self.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
+        sub = self.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
 
     def _imu_sample(self, msg: Imu, kind: str) -> msgs.ImuSample | None:
         """The converted sample, or ``None`` (counted as ``<kind> <sensor> out of range``, a
