@@ -42,7 +42,8 @@ from ..core.estimation.shadow_bias import ShadowBiasFilter
 from ..core.planning.belief import BeliefEdgeModel, NodeData
 from ..core.planning.greedy import plan_greedy
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
-from ..core.planning.rrt_star import PlanResult, plan_rrt_star
+from ..core.planning.result import PlanResult
+from ..core.planning.rrt_star import plan_rrt_star
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.scenario import (
     PlannerSettings,
@@ -384,8 +385,7 @@ def build_receding_planner(
         return plan_rrt_star(start, model, bounds, settings.rrt_star, rng)
 
     def convert(traj: Trajectory, q_start: Array) -> JointMotion:
-        jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
-        return JointMotion(jt.times + traj.t_start, jt.positions, jt.velocities, jt.accelerations)
+        return to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
 
     def propagate(P: Array, traj: Trajectory) -> Array:
         fc = forecaster.forecast(

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from imu_ipp_ros.core.arm.joint_motion import JointMotion, check_motion
 from imu_ipp_ros.core.errors import PlanningError
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
-from imu_ipp_ros.core.planning.rrt_star import PlanResult
+from imu_ipp_ros.core.planning.result import PlanResult
 from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 
 J = 6
