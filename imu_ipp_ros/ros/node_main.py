@@ -29,7 +29,9 @@ A node that finishes on its own (the replay at the end of a bag) sets an integer
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -92,10 +94,17 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
             raise
         # Ctrl-C shut the context down while the node was being built: not an error.
     finally:
+        # A second Ctrl-C while shutting down (joining threads takes a moment) must not kill the
+        # process mid-way or print a traceback: ignore it until the node is gone.
+        main_thread = threading.current_thread() is threading.main_thread()
+        if main_thread:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
-        except KeyboardInterrupt:  # a second Ctrl-C while shutting down: leave now, quietly
+        except KeyboardInterrupt:
             pass
+        if main_thread and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)  # for an in-process caller
     return code
