@@ -6,8 +6,10 @@ raised while building the node (a misspelt or out-of-range parameter, an unreada
 command-line checks of :mod:`.arguments` (an empty ``-p name:=``, a missing params file, a params
 file for other nodes only) are logged as one line and end the process with exit code 2, without a
 traceback.
-A Ctrl-C while the node is still being built, or a second one while it shuts down, ends it quietly
-too.
+SIGINT and SIGTERM are the node's own (rclpy's handlers are not installed): each only asks the spin
+loop to stop, so a Ctrl-C while the node is still being built, or a second one while it shuts down,
+ends it quietly, and the node's threads never publish through a context a signal already shut down
+("publisher's context is invalid").
 
 The executor is a ``SingleThreadedExecutor``, for every node. Jazzy's ``MultiThreadedExecutor``
 hands each callback to a thread pool through a future and rebuilds its wait set for every one: on
@@ -38,6 +40,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from ..core.errors import ImuIppError
 from .arguments import check_params_files_apply, check_ros_arguments
@@ -46,6 +49,17 @@ __all__ = ["EXIT_CONFIG_ERROR", "run_node"]
 
 EXIT_CONFIG_ERROR = 2
 _POLL_S = 0.1  # how often the spin loop checks ``exit_code`` [s]
+
+
+def _catch_stop_signals(stop: threading.Event) -> dict[int, object]:
+    """SIGINT and SIGTERM only set ``stop`` (every one of them: a second Ctrl-C while the node
+    shuts down neither kills it mid-way nor prints a traceback); returns the handlers replaced.
+    Only the main thread can install handlers; elsewhere rclpy's own stay in charge."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {
+        sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
 
 
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
@@ -61,15 +75,19 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
     """
     name = getattr(node_factory, "__name__", "node")
     args = list(argv) if argv is not None else list(sys.argv)
+    stop = threading.Event()
+    previous = _catch_stop_signals(stop)
     try:
         check_ros_arguments(args)
-        rclpy.init(args=args)
+        # With our handlers, the context stays valid until the node is destroyed: its threads
+        # never publish through a context a signal already shut down.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if previous else None)
     except ImuIppError as err:
         get_logger(name).fatal(f"{err}")
-        return EXIT_CONFIG_ERROR
+        return _restore(previous, EXIT_CONFIG_ERROR)
     except Exception as err:  # what rcl rejects otherwise: one line, not a traceback
         get_logger(name).fatal(f"{type(err).__name__}: {err}".splitlines()[0])
-        return EXIT_CONFIG_ERROR
+        return _restore(previous, EXIT_CONFIG_ERROR)
     node: Node | None = None
     code = 0
     try:
@@ -77,7 +95,7 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
         check_params_files_apply(node.get_fully_qualified_name(), args)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop.is_set():
             exit_code = getattr(node, "exit_code", None)
             if exit_code is not None:
                 code = int(exit_code)
@@ -90,21 +108,18 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():
+        if rclpy.ok() and not stop.is_set():
             raise
-        # Ctrl-C shut the context down while the node was being built: not an error.
+        # stopped (Ctrl-C) while the node was being built: not an error
     finally:
-        # A second Ctrl-C while shutting down (joining threads takes a moment) must not kill the
-        # process mid-way or print a traceback: ignore it until the node is gone.
-        main_thread = threading.current_thread() is threading.main_thread()
-        if main_thread:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        except KeyboardInterrupt:
-            pass
-        if main_thread and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-            signal.signal(signal.SIGINT, signal.default_int_handler)  # for an in-process caller
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return _restore(previous, code)
+
+
+def _restore(previous: dict[int, object], code: int) -> int:
+    """Put the replaced signal handlers back (for an in-process caller); returns ``code``."""
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)  # type: ignore[arg-type]
     return code
