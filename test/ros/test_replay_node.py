@@ -309,11 +309,15 @@ def test_progress_covers_the_played_window_not_the_whole_bag(
     )
     node, received = _play(
         ros, bags_dir / "sparkfun_razor", {"/imu/data_raw": Imu}, rate=10.0, start_offset=5.0,
-        duration=3.0, progress_period=0.1,
+        duration=3.0, progress_period=0.1, topics=["/imu/data_raw"],
     )  # fmt: skip
     assert ros.wait_for(lambda: node.exit_code is not None, 20.0)
     assert node.exit_code == 0 and node.progress() == pytest.approx(1.0, abs=0.02)
-    assert len(received["/imu/data_raw"]) > 150  # ~69 Hz over 3 s
+    start, end = node.window_ns
+    assert end - start == 3_000_000_000
+    expected = sum(1 for _ in node.bag.messages(["/imu/data_raw"], start, end))
+    assert ros.wait_for(lambda: len(received["/imu/data_raw"]) == expected, 10.0)
+    assert node.published == expected > 0
     assert ros.wait_for(lambda: any(s.message == "finished" for s in statuses), 5.0)
     done = next(s for s in statuses if s.message == "finished")
     values = {kv.key: kv.value for kv in done.values}
@@ -342,7 +346,7 @@ def test_a_looping_window_without_messages_ends_with_an_error(
     replay with exit code 1 and the reason, instead of looping over nothing."""
     with BagReader(bags_dir / "sparkfun_razor") as reader:
         first, second = itertools.islice(reader.messages(["/imu/data_raw"]), 2)
-    offset = ((first.log_time_ns + second.log_time_ns) // 2 - reader.start_ns) * 1e-9
+        offset = ((first.log_time_ns + second.log_time_ns) // 2 - reader.start_ns) * 1e-9
     node = ros.add(
         ReplayNode,
         parameter_overrides=_params(
