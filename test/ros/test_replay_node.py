@@ -309,7 +309,7 @@ def test_progress_covers_the_played_window_not_the_whole_bag(
     )
     node, received = _play(
         ros, bags_dir / "sparkfun_razor", {"/imu/data_raw": Imu}, rate=10.0, start_offset=5.0,
-        duration=3.0, progress_period=0.1, topics=["/imu/data_raw"],
+        duration=3.0, progress_period=0.1, exclude_topics=["/imu/mag"],
     )  # fmt: skip
     assert ros.wait_for(lambda: node.exit_code is not None, 20.0)
     assert node.exit_code == 0 and node.progress() == pytest.approx(1.0, abs=0.02)
