@@ -30,9 +30,10 @@ How to use it in a node (planner_node, arm_sim_node, ... follow the same pattern
 Supported field types: ``bool``, ``int``, ``float``, ``str``, ``typing.Literal["a", "b", ...]``
 (a string parameter whose choices are the literal's values), ``tuple[bool|int|float|str, ...]``,
 the same with ``| None`` (optional: unset is ``None``), and nested frozen dataclasses (declared as
-dotted names, ``noise.accel_noise_std``). Fields of dataclasses you do not own (e.g. ``core.estimation.imu
-.ImuNoise``) get their descriptors from the ``specs`` mapping of :func:`declare_config` instead of
-``param_field`` metadata. An integer given for a float parameter (``-p rate:=2``) is accepted as
+dotted names, ``noise.accel_noise_std``). A field's description, range and choices are its
+:func:`~imu_ipp_ros.core.config.param_field` metadata (the core dataclasses check themselves against
+the same :class:`~imu_ipp_ros.core.config.ParamSpec`); a dataclass without that metadata gets its
+descriptors from the ``specs`` mapping of :func:`declare_config`. An integer given for a float parameter (``-p rate:=2``) is accepted as
 ``2.0``. :func:`parameter_defaults` lists the dotted names and defaults, so a test can check that a
 shipped YAML file and the dataclass agree.
 """
@@ -41,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import sys
 import types
 import typing
@@ -52,6 +54,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ..core.config import ParamSpec, field_spec, literal_choices, param_field, with_literal_choices
 from ..core.errors import ConfigError
 
 __all__ = [
@@ -83,69 +86,9 @@ _ARRAY_TYPES: dict[type, Parameter.Type] = {
 }
 
 
-@dataclasses.dataclass(frozen=True)
-class ParamSpec:
-    """How one config field appears as a ROS parameter.
-
-    Attributes:
-        description: Text of the descriptor; give the unit, e.g. ``"Playback speed factor [-]"``.
-        low: Smallest allowed value (numbers, or each element of a numeric array); ``None`` = none.
-        high: Largest allowed value; ``None`` = none.
-        choices: Allowed values of a string parameter; empty = any.
-        read_only: True where a change needs a restart (the default): the parameter server then
-            refuses ``ros2 param set``.
-    """
-
-    description: str
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] = ()
-    read_only: bool = True
-
-    def allowed(self) -> str:
-        """Human-readable allowed range, for error messages."""
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        lo = "-inf" if self.low is None else f"{self.low:g}"
-        hi = "inf" if self.high is None else f"{self.high:g}"
-        return f"[{lo}, {hi}]"
-
-
-def param_field(
-    default: Any,
-    description: str,
-    *,
-    low: float | None = None,
-    high: float | None = None,
-    choices: tuple[str, ...] = (),
-    read_only: bool = True,
-) -> Any:
-    """A dataclass field carrying its :class:`ParamSpec`; ``default=None`` on a non-optional field
-    makes the parameter required.
-
-    Args:
-        default: Default value (``None``: required, or unset for ``T | None`` fields).
-        description: Descriptor text with units.
-        low: Lower bound, inclusive.
-        high: Upper bound, inclusive.
-        choices: Allowed strings.
-        read_only: Whether a change needs a restart.
-
-    Returns:
-        A ``dataclasses.field`` to assign in the class body.
-    """
-    spec = ParamSpec(description, low, high, tuple(choices), read_only)
-    return dataclasses.field(default=default, metadata={"param": spec})
-
-
 def _literal_choices(tp: Any) -> tuple[str, ...]:
     """The values of a ``Literal[...]`` of strings (``()`` for any other type)."""
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        tp = args[0] if len(args) == 1 else tp
-    if typing.get_origin(tp) is not typing.Literal:
-        return ()
-    values = typing.get_args(tp)
+    values = literal_choices(tp)
     if not all(isinstance(v, str) for v in values):
         raise TypeError(f"unsupported parameter type {tp}: Literal values must be strings")
     return tuple(values)
@@ -213,12 +156,21 @@ def _descriptor(
     if spec.choices:
         desc.additional_constraints = "one of: " + ", ".join(spec.choices)
     if elem is int and (spec.low is not None or spec.high is not None):
-        lo = -_INT_MAX if spec.low is None else int(spec.low)
-        hi = _INT_MAX if spec.high is None else int(spec.high)
+        # ROS ranges are closed: an open bound becomes the next integer inside it.
+        lo, hi = -_INT_MAX, _INT_MAX
+        if spec.low is not None:
+            lo = math.floor(spec.low) + 1 if spec.low_open else math.ceil(spec.low)
+        if spec.high is not None:
+            hi = math.ceil(spec.high) - 1 if spec.high_open else math.floor(spec.high)
         desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
     elif elem is float and (spec.low is not None or spec.high is not None):
+        # ROS ranges are closed: an open bound becomes the next float inside it.
         lo_f = -_FLOAT_MAX if spec.low is None else float(spec.low)
         hi_f = _FLOAT_MAX if spec.high is None else float(spec.high)
+        if spec.low_open:
+            lo_f = math.nextafter(lo_f, math.inf)
+        if spec.high_open:
+            hi_f = math.nextafter(hi_f, -math.inf)
         desc.floating_point_range = [FloatingPointRange(from_value=lo_f, to_value=hi_f, step=0.0)]
     return desc
 
@@ -235,29 +187,9 @@ def _coerce_int_override(node: Node, name: str, elem: type, is_array: bool) -> N
         overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value])
 
 
-def _check_value(name: str, value: Any, spec: ParamSpec, is_array: bool) -> None:
-    """Range/choice check (for arrays: each element), with a message naming everything."""
-    items = list(value) if is_array else [value]
-    for item in items:
-        bad = (
-            (spec.choices and item not in spec.choices)
-            or (spec.low is not None and not isinstance(item, str) and item < spec.low)
-            or (spec.high is not None and not isinstance(item, str) and item > spec.high)
-        )
-        if bad:
-            raise ConfigError(
-                f"parameter '{name}' = {value!r} is out of range: allowed {spec.allowed()} "
-                f"({spec.description})"
-            )
-
-
 def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec: ParamSpec) -> Any:
     elem, is_array, optional = _resolve(tp)
-    literal = _literal_choices(tp)
-    if literal:
-        if spec.choices and not set(spec.choices) <= set(literal):
-            raise TypeError(f"choices {spec.choices} of '{name}' are not values of {tp}")
-        spec = dataclasses.replace(spec, choices=spec.choices or literal)
+    spec = typing.cast(ParamSpec, with_literal_choices(spec, tp, name))
     ptype = (_ARRAY_TYPES if is_array else _SCALAR_TYPES)[elem]
     default = _default(f)
     _coerce_int_override(node, name, elem, is_array)
@@ -290,7 +222,8 @@ def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec
             f"required parameter '{name}' is not set ({spec.description}); give it in the params "
             f"file or as --ros-args -p {name}:=<value>"
         )
-    _check_value(name, value, spec, is_array)
+    # The descriptor's range does not reach array elements, and its float bounds carry a tolerance.
+    spec.check(f"parameter '{name}'", value)
     return tuple(value) if is_array else value
 
 
@@ -348,7 +281,7 @@ def declare_config(
     values: dict[str, Any] = {}
     first_error: ConfigError | None = None
     for name, f, tp in _fields(cls, ""):
-        spec = specs.get(name) or f.metadata.get("param")
+        spec = specs.get(name) or field_spec(f)
         if spec is None:
             raise TypeError(f"config field '{name}' of {cls.__name__} has no ParamSpec")
         try:
