@@ -302,7 +302,8 @@ def check_fields(obj: Any, section: str = "") -> None:
     Raises:
         ConfigError: naming the field, the value and what is allowed.
     """
-    hints = _type_hints(type(obj))
+    cls: type = type(obj)
+    hints = _type_hints(cls)
     for f in dataclasses.fields(obj):
         tp, value = hints[f.name], getattr(obj, f.name)
         if dataclasses.is_dataclass(_optional(tp)[0]):

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import Array
+from ..config import check_fields, param_field
 from ..errors import ConfigError, CovarianceError, InputError, NonFiniteError
 
 POSITION = slice(0, 3)
@@ -40,40 +41,32 @@ Delta = Literal["max_std", "sqrt_trace", "max_accel_bias_std"]
 
 @dataclass(frozen=True)
 class CostConfig:
-    """How an edge is scored.
+    """How an edge is scored (each field's description and range: its ``param_field``)."""
 
-    Attributes:
-        mode: ``"adaptive"`` (eq. utility_fxn: bias block while ``δ ≥ λ``, position block after),
-            ``"position"`` (the paper's non-adaptive baseline: always the position block) or
-            ``"bias"`` (always the bias block).
-        criterion: ``"A"`` (trace, the paper's A-optimality) or ``"D"`` (log-determinant via
-            Cholesky, D-optimality).
-        delta: definition of the bias uncertainty ``δ``: ``"max_std"`` the largest standard
-            deviation of the six bias components (mixes [m/s^2] and [rad/s]), ``"sqrt_trace"``
-            ``sqrt(tr(P_b))``, ``"max_accel_bias_std"`` the largest accelerometer-bias standard
-            deviation [m/s^2].
-        threshold: ``λ``, the bias convergence threshold, in the unit of ``δ``; > 0.
-    """
-
-    mode: Mode = "adaptive"
-    criterion: Criterion = "A"
-    delta: Delta = "sqrt_trace"
-    threshold: float = 0.02
+    mode: Mode = param_field(
+        "adaptive",
+        "Cost: adaptive (eq. utility_fxn: bias block while delta >= lambda, position block after), "
+        "position (the paper's non-adaptive baseline: always the position block) or bias (always "
+        "the bias block)",
+    )
+    criterion: Criterion = param_field(
+        "A", "A (trace, the paper's A-optimality) or D (log-determinant via Cholesky, D-optimality)"
+    )
+    delta: Delta = param_field(
+        "sqrt_trace",
+        "Bias uncertainty delta: max_std the largest std of the six bias components (mixes "
+        "[m/s^2] and [rad/s]), sqrt_trace sqrt(tr(P_b)), max_accel_bias_std the largest "
+        "accelerometer-bias std [m/s^2]",
+    )
+    threshold: float = param_field(
+        0.02,
+        "lambda, the bias convergence threshold, in the unit of delta",
+        low=1e-12,
+        high=1e6,
+    )
 
     def __post_init__(self) -> None:
-        if self.mode not in ("adaptive", "position", "bias"):
-            raise ConfigError(
-                f"cost.mode must be 'adaptive', 'position' or 'bias', got {self.mode!r}"
-            )
-        if self.criterion not in ("A", "D"):
-            raise ConfigError(f"cost.criterion must be 'A' or 'D', got {self.criterion!r}")
-        if self.delta not in ("max_std", "sqrt_trace", "max_accel_bias_std"):
-            raise ConfigError(
-                "cost.delta must be 'max_std', 'sqrt_trace' or 'max_accel_bias_std', "
-                f"got {self.delta!r}"
-            )
-        if not (np.isfinite(self.threshold) and self.threshold > 0):
-            raise ConfigError(f"cost.threshold (λ) must be finite and > 0, got {self.threshold}")
+        check_fields(self, "cost")
 
 
 def _batch(P: ArrayLike, name: str = "P") -> Array:

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, PlanningError
+from ..config import check_fields, param_field
+from ..errors import PlanningError
 from .belief import Edge, EdgeModel, NodeData
 from .rrt_star import PlanResult, PlanStats, assemble_plan, check_start
 from .sampling import PoseBounds, PoseSampler, mixture_sampler, steer
@@ -23,42 +24,36 @@ from .sampling import PoseBounds, PoseSampler, mixture_sampler, steer
 
 @dataclass(frozen=True)
 class GreedyConfig:
-    """Parameters of the greedy planner.
+    """Parameters of the greedy planner (each field's description and range: its ``param_field``)."""
 
-    Attributes:
-        candidates: ``K``, candidate poses per step (paper: 5); ≥ 1.
-        duration: stop once the plan lasts this long [s] (paper: 600 s = 12000 steps at 20 Hz); > 0.
-        max_step: largest weighted 6-D distance of a candidate from the current pose [m]; > 0.
-        orientation_weight: metres one radian counts for in that distance [m/rad]; ≥ 0.
-        roadmap_probability: probability of drawing a candidate from the roadmap sampler, [0, 1].
-        max_failed_steps: consecutive steps whose candidates are all rejected before the planner
-            gives up with :class:`PlanningError`; ≥ 1.
-    """
-
-    candidates: int = 5
-    duration: float = 600.0
-    max_step: float = 0.15
-    orientation_weight: float = 0.3
-    roadmap_probability: float = 0.0
-    max_failed_steps: int = 20
+    candidates: int = param_field(5, "K, candidate poses per step (paper: 5)", low=1, high=10_000)
+    duration: float = param_field(
+        600.0,
+        "Stop once the plan lasts this long [s] (paper: 600 s = 12000 steps at 20 Hz)",
+        low=1e-3,
+        high=1e6,
+    )
+    max_step: float = param_field(
+        0.15,
+        "Largest weighted 6-D distance of a candidate from the current pose [m]",
+        low=1e-6,
+        high=100.0,
+    )
+    orientation_weight: float = param_field(
+        0.3, "Metres one radian counts for in that distance [m/rad]", low=0.0, high=100.0
+    )
+    roadmap_probability: float = param_field(
+        0.0, "Probability of drawing a candidate from the roadmap sampler [-]", low=0.0, high=1.0
+    )
+    max_failed_steps: int = param_field(
+        20,
+        "Consecutive steps whose candidates are all rejected before the planner gives up",
+        low=1,
+        high=1_000_000,
+    )
 
     def __post_init__(self) -> None:
-        checks: list[tuple[str, object, bool, str]] = [
-            ("candidates", self.candidates, int(self.candidates) >= 1, "an integer ≥ 1"),
-            ("duration", self.duration, self.duration > 0, "> 0 s"),
-            ("max_step", self.max_step, self.max_step > 0, "> 0 m"),
-            ("orientation_weight", self.orientation_weight, self.orientation_weight >= 0, "≥ 0"),
-            (
-                "roadmap_probability",
-                self.roadmap_probability,
-                0.0 <= self.roadmap_probability <= 1.0,
-                "in [0, 1]",
-            ),
-            ("max_failed_steps", self.max_failed_steps, self.max_failed_steps >= 1, "≥ 1"),
-        ]
-        for name, value, ok, allowed in checks:
-            if not ok:
-                raise ConfigError(f"greedy.{name} must be {allowed}, got {value!r}")
+        check_fields(self, "greedy")
 
 
 def plan_greedy(

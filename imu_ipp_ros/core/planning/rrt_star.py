@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..checks import Array
+from ..config import check_fields, param_field
 from ..errors import ConfigError, PlanningError
 from ..trajectories.trajectory import KinematicState, Trajectory
 from .belief import Edge, EdgeModel, NodeData, check_belief_covariance, initial_traces
@@ -47,87 +48,101 @@ Extraction = Literal["info_rate", "lowest_cost_leaf"]
 
 @dataclass(frozen=True)
 class RRTStarConfig:
-    """Parameters of the belief RRT*.
+    """Parameters of the belief RRT* (each field's description and range: its ``param_field``)."""
 
-    Attributes:
-        max_nodes: node budget including the start (paper: 3000); ≥ 2.
-        near: ``"k_nearest"`` or ``"radius"`` (shrinking ``γ (log n / n)^(1/6)``, capped at ``k``).
-        k: near-set cap (the theoretical ``k_rrt log n`` makes every node a neighbour); ≥ 1.
-        radius_gamma: ``γ`` of the shrinking radius [m, weighted metric]; > 0.
-        orientation_weight: metres one radian of orientation counts for in the metric [m/rad]; ≥ 0.
-        max_step: steering distance: samples farther than this from their nearest node are pulled
-            in to it [m, weighted metric]; > 0.
-        min_step: samples closer than this to their nearest node are dropped [m]; ≥ 0.
-        roadmap_probability: probability of drawing a sample from the roadmap sampler, [0, 1].
-        rewire: whether to rewire (False gives a belief RRT with best-parent choice).
-        extraction: ``"info_rate"`` — the branch maximizing information gain per unit time with
-            duration ≤ ``budget`` (paper eq. ipp) — or ``"lowest_cost_leaf"``.
-        budget: the duration budget ``B`` of eq. (ipp) [s]; > 0.
-        min_duration: ``info_rate`` only considers branches lasting at least this long [s] (or
-            the longest within the budget when none does), in [0, budget). The information rate
-            is largest on the first segments (the bias trace falls fastest at first), so without
-            it eq. (ipp) returns a one-edge plan.
-        max_failed_samples: consecutive samples that add no node before planning stops (and, when
-            the tree is still only the start, raises :class:`PlanningError`); ≥ 1.
-        max_samples_factor: at most ``factor × max_nodes`` samples are drawn; ≥ 1.
-        batch: samples evaluated together (one batched forecast for all their candidate parents
-            and the previous batch's rewire offers); their near sets come from the tree before the batch, so a
-            sample cannot take another of its batch as parent. 1 is the sequential RRT*; the batch
-            grows to this size as ``n / 8`` once the tree has a few nodes; ≥ 1.
-    """
-
-    max_nodes: int = 3000
-    near: Literal["k_nearest", "radius"] = "k_nearest"
-    k: int = 6
-    radius_gamma: float = 1.0
-    orientation_weight: float = 0.3
-    max_step: float = 0.15
-    min_step: float = 1e-3
-    roadmap_probability: float = 0.0
-    rewire: bool = True
-    extraction: Extraction = "info_rate"
-    budget: float = 30.0
-    min_duration: float = 10.0
-    max_failed_samples: int = 200
-    max_samples_factor: float = 10.0
-    batch: int = 8
+    max_nodes: int = param_field(
+        3000, "Node budget including the start (paper: 3000)", low=2, high=1_000_000
+    )
+    near: Literal["k_nearest", "radius"] = param_field(
+        "k_nearest",
+        "Near set: k_nearest, or radius (shrinking gamma (log n / n)^(1/6), capped at k)",
+    )
+    k: int = param_field(
+        6,
+        "Near-set cap (the theoretical k_rrt log n makes every node a neighbour)",
+        low=1,
+        high=10_000,
+    )
+    radius_gamma: float = param_field(
+        1.0, "gamma of the shrinking radius [m, weighted metric]", low=1e-9, high=1e6
+    )
+    orientation_weight: float = param_field(
+        0.3,
+        "Metres one radian of orientation counts for in the metric [m/rad]",
+        low=0.0,
+        high=100.0,
+    )
+    max_step: float = param_field(
+        0.15,
+        "Steering distance: samples farther than this from their nearest node are pulled in to "
+        "it [m, weighted metric]",
+        low=1e-6,
+        high=100.0,
+    )
+    min_step: float = param_field(
+        1e-3,
+        "Samples closer than this to their nearest node are dropped [m]; below max_step",
+        low=0.0,
+        high=100.0,
+    )
+    roadmap_probability: float = param_field(
+        0.0, "Probability of drawing a sample from the roadmap sampler [-]", low=0.0, high=1.0
+    )
+    rewire: bool = param_field(True, "Rewire (false gives a belief RRT with best-parent choice)")
+    extraction: Extraction = param_field(
+        "info_rate",
+        "info_rate: the branch maximizing information gain per unit time with duration <= budget "
+        "(paper eq. ipp); or lowest_cost_leaf",
+    )
+    budget: float = param_field(
+        30.0, "The duration budget B of eq. (ipp) [s]", low=1e-3, high=3600.0
+    )
+    min_duration: float = param_field(
+        10.0,
+        "info_rate only considers branches lasting at least this long [s] (or the longest within "
+        "the budget when none does); below budget. The information rate is largest on the first "
+        "segments (the bias trace falls fastest at first), so without it eq. (ipp) returns a "
+        "one-edge plan",
+        low=0.0,
+        high=3600.0,
+    )
+    max_failed_samples: int = param_field(
+        200,
+        "Consecutive samples that add no node before planning stops (and, when the tree is still "
+        "only the start, raises PlanningError)",
+        low=1,
+        high=1_000_000,
+    )
+    max_samples_factor: float = param_field(
+        10.0, "At most factor x max_nodes samples are drawn [-]", low=1.0, high=1e6
+    )
+    batch: int = param_field(
+        8,
+        "Samples evaluated together (one batched forecast for all their candidate parents and the "
+        "previous batch's rewire offers); their near sets come from the tree before the batch, so "
+        "a sample cannot take another of its batch as parent. 1 is the sequential RRT*; the batch "
+        "grows to this size as n / 8 once the tree has a few nodes",
+        low=1,
+        high=10_000,
+    )
 
     def __post_init__(self) -> None:
-        checks: list[tuple[str, object, bool, str]] = [
-            ("max_nodes", self.max_nodes, int(self.max_nodes) >= 2, "an integer ≥ 2"),
-            ("near", self.near, self.near in ("k_nearest", "radius"), "'k_nearest' or 'radius'"),
-            ("k", self.k, int(self.k) >= 1, "an integer ≥ 1"),
-            ("radius_gamma", self.radius_gamma, self.radius_gamma > 0, "> 0"),
-            ("orientation_weight", self.orientation_weight, self.orientation_weight >= 0, "≥ 0"),
-            ("max_step", self.max_step, self.max_step > 0, "> 0"),
-            ("min_step", self.min_step, 0 <= self.min_step < self.max_step, "in [0, max_step)"),
-            (
-                "roadmap_probability",
-                self.roadmap_probability,
-                0.0 <= self.roadmap_probability <= 1.0,
-                "in [0, 1]",
-            ),
-            (
-                "extraction",
-                self.extraction,
-                self.extraction in ("info_rate", "lowest_cost_leaf"),
-                "'info_rate' or 'lowest_cost_leaf'",
-            ),
-            ("budget", self.budget, self.budget > 0, "> 0 s"),
-            (
-                "min_duration",
-                self.min_duration,
-                0 <= self.min_duration < self.budget,
-                "in [0, budget)",
-            ),
-            ("max_failed_samples", self.max_failed_samples, self.max_failed_samples >= 1, "≥ 1"),
-            ("max_samples_factor", self.max_samples_factor, self.max_samples_factor >= 1, "≥ 1"),
-            ("batch", self.batch, int(self.batch) >= 1, "an integer ≥ 1"),
-        ]
-        for name, value, ok, allowed in checks:
-            if not ok:
-                err = PlanningError if name == "max_nodes" else ConfigError
-                raise err(f"rrt_star.{name} must be {allowed}, got {value!r}")
+        # Fewer than two nodes is no plan at all: a planning error, as for an empty tree.
+        if isinstance(self.max_nodes, int) and self.max_nodes < 2:
+            raise PlanningError(
+                f"rrt_star.max_nodes must be an integer ≥ 2, got {self.max_nodes!r}"
+            )
+        check_fields(self, "rrt_star")
+        if self.min_step >= self.max_step:
+            raise ConfigError(
+                f"rrt_star.min_step = {self.min_step!r} must be below rrt_star.max_step = "
+                f"{self.max_step!r}"
+            )
+        if self.min_duration >= self.budget:
+            raise ConfigError(
+                f"rrt_star.min_duration = {self.min_duration!r} must be below rrt_star.budget = "
+                f"{self.budget!r}"
+            )
 
 
 @dataclass

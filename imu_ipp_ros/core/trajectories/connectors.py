@@ -23,16 +23,16 @@ is a matrix product (:meth:`BoundaryConnector.connect_many`).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import dataclass, fields
-from typing import Any, TypeVar
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import so3
 from ..checks import Array
-from ..errors import ConfigError, InputError, NonFiniteError, TrajectoryError
+from ..config import check_fields, param_field
+from ..errors import InputError, NonFiniteError, TrajectoryError
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
 
@@ -40,60 +40,34 @@ from .trajectory import KinematicState, Trajectory
 _END_MERGE_TOL = 1e-9
 _CACHE_SIZE = 256
 
-_C = TypeVar("_C")
-
-
-def _check_positive(name: str, value: float, upper: float = np.inf) -> None:
-    if not (np.isfinite(value) and 0 < value <= upper):
-        raise ConfigError(f"{name} must be in (0, {upper:g}], got {value}")
-
 
 @dataclass(frozen=True)
 class ConnectorConfig:
-    """Sampling and time allocation shared by every connector (``config/trajectory.yaml``).
+    """Sampling and time allocation shared by every connector (``config/trajectory.yaml``);
+    each field's description and range: its ``param_field``."""
 
-    Attributes:
-        rate_hz: sample rate of the produced trajectories [Hz] (paper: 20 Hz).
-        v_max: maximum linear speed for the time allocation [m/s].
-        a_max: maximum linear acceleration for the time allocation [m/s^2].
-        omega_max: maximum angular speed for the time allocation [rad/s].
-        alpha_max: maximum angular acceleration for the time allocation [rad/s^2].
-        min_duration: shortest segment [s].
-    """
-
-    rate_hz: float = 20.0
-    v_max: float = 0.5
-    a_max: float = 1.0
-    omega_max: float = 1.0
-    alpha_max: float = 2.0
-    min_duration: float = 0.5
+    rate_hz: float = param_field(
+        20.0, "Sample rate of the produced trajectories [Hz] (paper: 20 Hz)", low=1e-3, high=1e4
+    )
+    v_max: float = param_field(
+        0.5, "Maximum linear speed for the time allocation [m/s]", low=1e-6, high=10.0
+    )
+    a_max: float = param_field(
+        1.0, "Maximum linear acceleration for the time allocation [m/s^2]", low=1e-6, high=100.0
+    )
+    omega_max: float = param_field(
+        1.0, "Maximum angular speed for the time allocation [rad/s]", low=1e-6, high=20.0
+    )
+    alpha_max: float = param_field(
+        2.0,
+        "Maximum angular acceleration for the time allocation [rad/s^2]",
+        low=1e-6,
+        high=200.0,
+    )
+    min_duration: float = param_field(0.5, "Shortest segment [s]", low=1e-6, high=3600.0)
 
     def __post_init__(self) -> None:
-        _check_positive("rate_hz", self.rate_hz, 10_000.0)
-        _check_positive("v_max", self.v_max, 10.0)
-        _check_positive("a_max", self.a_max, 100.0)
-        _check_positive("omega_max", self.omega_max, 20.0)
-        _check_positive("alpha_max", self.alpha_max, 200.0)
-        _check_positive("min_duration", self.min_duration, 3600.0)
-
-
-def config_from_mapping(cls: type[_C], mapping: Mapping[str, Any] | None, section: str) -> _C:
-    """Build the frozen config dataclass ``cls`` from a YAML section; unknown keys are errors.
-
-    Raises:
-        ConfigError: naming the section and the unknown key, or a bad value (from the dataclass).
-    """
-    if mapping is None:
-        return cls()
-    if not isinstance(mapping, Mapping):
-        raise ConfigError(f"section '{section}' must be a mapping, got {type(mapping).__name__}")
-    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(mapping) - known)
-    if unknown:
-        raise ConfigError(
-            f"unknown key '{section}.{unknown[0]}' (allowed: {', '.join(sorted(known))})"
-        )
-    return cls(**mapping)
+        check_fields(self, "connector")
 
 
 @dataclass(frozen=True)

@@ -17,18 +17,18 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg
-import yaml
 from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import Array
+from ..config import check_fields, load_config, param_field
 from ..errors import ConfigError, InputError, NonFiniteError, TrajectoryError
-from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig, config_from_mapping
+from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig
 
 MAX_ORDER = 2
 """Highest derivative order of an observation or a prediction (acceleration)."""
@@ -317,36 +317,47 @@ def block_form_mean(
 
 @dataclass(frozen=True)
 class GPConfig:
-    """GP hyperparameters of :class:`GPConnector` (``config/trajectory.yaml``, section ``gp``).
+    """GP hyperparameters of :class:`GPConnector` (``config/trajectory.yaml``, section ``gp``);
+    each field's description and range: its ``param_field``."""
 
-    Attributes:
-        length_scale_ratio: ℓ = ratio · T for a segment of duration T (used when
-            ``length_scale`` is None).
-        length_scale: fixed ℓ [s] for every segment, or None to derive it from the duration.
-        position_std: prior standard deviation σ of the displacement per axis [m].
-        rotation_std: prior standard deviation σ of the rotation vector per axis [rad].
-        constraint_noise: noise std of every boundary constraint relative to σ, in normalized
-            time (an order-k constraint's physical noise std is ``constraint_noise · σ / T^k``).
-    """
-
-    length_scale_ratio: float = 0.5
-    length_scale: float | None = None
-    position_std: float = 0.3
-    rotation_std: float = 0.5
-    constraint_noise: float = 1e-8
+    length_scale_ratio: float = param_field(
+        0.5,
+        "Length scale l = ratio * T for a segment of duration T, used when length_scale is unset "
+        "[-]; above 2 the Gram matrix of the boundary constraints is near singular",
+        low=0.05,
+        high=2.0,
+    )
+    length_scale: float | None = param_field(
+        None,
+        "Fixed length scale l for every segment [s]; unset: derived from the duration",
+        low=1e-6,
+        high=3600.0,
+    )
+    position_std: float = param_field(
+        0.3, "Prior std of the displacement per axis [m]", low=1e-9, high=100.0
+    )
+    rotation_std: float = param_field(
+        0.5, "Prior std of the rotation vector per axis [rad]", low=1e-9, high=100.0
+    )
+    constraint_noise: float = param_field(
+        1e-8,
+        "Noise std of every boundary constraint relative to the prior std, in normalized time "
+        "(an order-k constraint's physical noise std is constraint_noise * std / T^k) [-]",
+        low=0.0,
+        high=1e-3,
+        low_open=True,
+    )
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.length_scale_ratio) and 0.05 <= self.length_scale_ratio <= 2.0):
-            raise ConfigError(
-                f"length_scale_ratio must be in [0.05, 2] (ℓ/T; above 2 the Gram matrix of the "
-                f"boundary constraints is near singular), got {self.length_scale_ratio}"
-            )
-        if self.length_scale is not None:
-            _positive("length_scale", self.length_scale)
-        _positive("position_std", self.position_std)
-        _positive("rotation_std", self.rotation_std)
-        if not (np.isfinite(self.constraint_noise) and 0 < self.constraint_noise <= 1e-3):
-            raise ConfigError(f"constraint_noise must be in (0, 1e-3], got {self.constraint_noise}")
+        check_fields(self, "gp")
+
+
+@dataclass(frozen=True)
+class TrajectoryFile:
+    """The sections of ``config/trajectory.yaml``."""
+
+    connector: ConnectorConfig = field(default_factory=ConnectorConfig)
+    gp: GPConfig = field(default_factory=GPConfig)
 
 
 def load_trajectory_config(path: str | Path) -> tuple[ConnectorConfig, GPConfig]:
@@ -355,20 +366,8 @@ def load_trajectory_config(path: str | Path) -> tuple[ConnectorConfig, GPConfig]
     Raises:
         ConfigError: for a missing or unreadable file, an unknown section or key, or a bad value.
     """
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read trajectory config {path}: {err}") from err
-    data = {} if data is None else data
-    if not isinstance(data, dict):
-        raise ConfigError(f"trajectory config {path} must be a mapping, got {type(data).__name__}")
-    unknown = sorted(set(data) - {"connector", "gp"})
-    if unknown:
-        raise ConfigError(f"unknown section '{unknown[0]}' in {path} (allowed: connector, gp)")
-    return (
-        config_from_mapping(ConnectorConfig, data.get("connector"), "connector"),
-        config_from_mapping(GPConfig, data.get("gp"), "gp"),
-    )
+    sections = load_config(TrajectoryFile, path)
+    return sections.connector, sections.gp
 
 
 class GPConnector(BoundaryConnector):

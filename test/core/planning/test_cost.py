@@ -105,9 +105,17 @@ def test_bad_covariances_and_configs_raise_named_errors() -> None:
         cost.block_logdet(notpd, cost.BIAS)
     with pytest.raises(InputError, match="same number of matrices"):
         cost.edge_cost(np.stack([P, P]), np.stack([P, P, P]), CostConfig())
-    with pytest.raises(ConfigError, match=r"threshold \(λ\) must be finite and > 0, got 0"):
+    with pytest.raises(
+        ConfigError,
+        match=r"cost.threshold = 0.0 is out of range: allowed \[1e-12, 1e\+06\] \(lambda",
+    ):
         CostConfig(threshold=0)
-    with pytest.raises(ConfigError, match=r"cost\.mode must be"):
+    with pytest.raises(
+        ConfigError,
+        match=r"cost\.mode = 'entropy' is out of range: allowed one of 'adaptive', 'position', 'bias'",
+    ):
         CostConfig(mode="entropy")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match=r"cost\.criterion must be 'A' or 'D'"):
+    with pytest.raises(
+        ConfigError, match=r"cost\.criterion = 'E' is out of range: allowed one of 'A', 'D'"
+    ):
         CostConfig(criterion="E")  # type: ignore[arg-type]

@@ -119,7 +119,12 @@ def test_greedy_refuses_a_bad_start_and_bad_config() -> None:
             CONFIG,
             np.random.default_rng(0),
         )
-    with pytest.raises(ConfigError, match=r"greedy.candidates must be an integer ≥ 1, got 0"):
+    with pytest.raises(
+        ConfigError, match=r"greedy.candidates = 0 is out of range: allowed \[1, 10000\]"
+    ):
         GreedyConfig(candidates=0)
-    with pytest.raises(ConfigError, match=r"greedy.duration must be > 0 s, got -1"):
+    with pytest.raises(
+        ConfigError,
+        match=r"greedy.duration = -1.0 is out of range: allowed \[0.001, 1e\+06\] \(.*\[s\]",
+    ):
         GreedyConfig(duration=-1)

@@ -158,7 +158,7 @@ def test_bad_bounds_and_node_budget_raise_planning_errors() -> None:
         PoseBounds([0, 0, 0.5], [1, 1, 0.5])
     with pytest.raises(PlanningError, match=r"rrt_star.max_nodes must be an integer ≥ 2, got 1"):
         RRTStarConfig(max_nodes=1)
-    with pytest.raises(ConfigError, match=r"rrt_star.k must be an integer ≥ 1"):
+    with pytest.raises(ConfigError, match=r"rrt_star.k = 0 is out of range: allowed \[1, 10000\]"):
         RRTStarConfig(k=0)
     outside = NodeData(KinematicState.at_rest([2.0, 0.5, 0.01]))
     model = StraightLineModel()

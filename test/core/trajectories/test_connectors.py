@@ -264,19 +264,30 @@ def test_bad_trajectory_config_is_a_config_error_naming_the_key(tmp_path: Path) 
     """Unknown sections or keys, and out-of-range values, are ConfigErrors naming them."""
     path = tmp_path / "t.yaml"
     path.write_text("connector:\n  rate_hz: 20.0\n  vmax: 1.0\n")
-    with pytest.raises(ConfigError, match=r"unknown key 'connector.vmax'"):
+    with pytest.raises(
+        ConfigError, match=r"unknown key 'connector.vmax' \(did you mean 'v_max'\?\)"
+    ):
         load_trajectory_config(path)
     path.write_text("gps: {}\n")
-    with pytest.raises(ConfigError, match=r"unknown section 'gps'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"unknown key 'gps' \(did you mean 'gp'\?\); valid keys: \['connector', 'gp'\]",
+    ):
         load_trajectory_config(path)
     path.write_text("gp:\n  length_scale_ratio: 0.0\n")
-    with pytest.raises(ConfigError, match=r"length_scale_ratio must be in \[0.05, 2\].*got 0.0"):
+    with pytest.raises(
+        ConfigError, match=r"gp.length_scale_ratio = 0.0 is out of range: allowed \[0.05, 2\]"
+    ):
         load_trajectory_config(path)
-    with pytest.raises(ConfigError, match="cannot read trajectory config"):
+    with pytest.raises(ConfigError, match="cannot read config file"):
         load_trajectory_config(tmp_path / "missing.yaml")
-    with pytest.raises(ConfigError, match=r"a_max must be in \(0, 100\], got -1"):
+    with pytest.raises(
+        ConfigError, match=r"connector.a_max = -1.0 is out of range: allowed \[1e-06, 100\]"
+    ):
         ConnectorConfig(a_max=-1)
-    with pytest.raises(ConfigError, match=r"constraint_noise must be in \(0, 1e-3\], got 0"):
+    with pytest.raises(
+        ConfigError, match=r"gp.constraint_noise = 0.0 is out of range: allowed \(0, 0.001\]"
+    ):
         GPConfig(constraint_noise=0)
 
 
