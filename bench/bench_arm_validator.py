@@ -24,12 +24,9 @@ import numpy as np
 
 from imu_ipp_ros.core.arm.config import load_arm_settings
 from imu_ipp_ros.core.arm.validator import ArmEdgeValidator
-from imu_ipp_ros.core.planning.scenario import (
-    config_path,
-    load_planner_settings,
-    load_scenario,
-    read_yaml,
-)
+from imu_ipp_ros.core.config import config_path, read_yaml
+from imu_ipp_ros.core.planning.scenario import load_scenario
+from imu_ipp_ros.core.planning.settings import load_planner_settings
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 from imu_ipp_ros.ros.planner_config import PlannerNodeConfig, build_receding_planner, make_sensor

@@ -24,11 +24,8 @@ import numpy as np
 
 from imu_ipp_ros.core.planning.greedy import plan_greedy
 from imu_ipp_ros.core.planning.rrt_star import PlanResult, plan_rrt_star
-from imu_ipp_ros.core.planning.scenario import (
-    build_edge_model,
-    load_planner_settings,
-    load_scenario,
-)
+from imu_ipp_ros.core.planning.scenario import build_edge_model, load_scenario
+from imu_ipp_ros.core.planning.settings import load_planner_settings
 
 SCENARIO = load_scenario()
 SETTINGS = load_planner_settings()

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from imu_ipp_ros.core.planning.scenario import config_path, read_yaml
+from imu_ipp_ros.core.config import config_path, read_yaml
 from imu_ipp_ros.demo import run_closed_loop
 
 

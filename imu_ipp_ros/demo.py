@@ -31,8 +31,9 @@ import numpy as np
 
 from .core import so3
 from .core.checks import Array
+from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
-from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .core.planning.scenario import load_scenario
 
 __all__ = ["DemoResult", "run_demo"]
 

@@ -129,6 +129,7 @@ class ParamSpec:
     Attributes:
         description: What the field is, with its unit, e.g. ``"Playback speed factor [-]"``.
         low: Smallest allowed value (a number, or each element of a numeric tuple); ``None`` = none.
+            NaN and infinity are never allowed.
         high: Largest allowed value; ``None`` = none.
         choices: Allowed values of a string field; empty = any (a ``Literal`` field's values are
             its choices without being listed here).
@@ -152,7 +153,9 @@ class ParamSpec:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
-        return f"{'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}"
+        opening = "(" if self.low_open or self.low is None else "["
+        closing = ")" if self.high_open or self.high is None else "]"
+        return f"{opening}{lo}, {hi}{closing}"
 
     def admits(self, item: Any) -> bool:
         """Whether one value (not a tuple) lies in the range or among the choices."""
@@ -161,8 +164,8 @@ class ParamSpec:
         if isinstance(item, str | bool) or not isinstance(item, numbers.Real):
             return True  # a range constrains numbers only; the type check is check_fields'
         x = float(item)
-        if math.isnan(x):
-            return False
+        if not math.isfinite(x):
+            return False  # no config value is NaN or infinite
         if self.low is not None and (x < self.low or (self.low_open and x == self.low)):
             return False
         return self.high is None or not (x > self.high or (self.high_open and x == self.high))
@@ -356,6 +359,17 @@ def from_mapping(cls: type[T], data: Any, where: str = "") -> T:
         raise ConfigError(f"{where or cls.__name__} must be a mapping of its keys, got {data!r}")
     fields = {f.name for f in dataclasses.fields(cls) if f.init}
     check_keys(data, fields, where)
+    required = [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.init
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+        and f.name not in data
+    ]
+    if required:
+        names = [f"{where}.{name}" if where else name for name in required]
+        raise ConfigError(f"missing required key(s) {names}")
     hints = _type_hints(cls)
     kwargs = {
         key: _convert(hints[key], value, f"{where}.{key}" if where else key)
@@ -366,8 +380,6 @@ def from_mapping(cls: type[T], data: Any, where: str = "") -> T:
     except ConfigError:
         raise
     except ImuIppError as err:
-        raise ConfigError(f"{where or cls.__name__}: {err}") from err
-    except TypeError as err:  # a required field is missing
         raise ConfigError(f"{where or cls.__name__}: {err}") from err
 
 

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..core.planning.greedy import plan_greedy
-from ..core.planning.rrt_star import PlanResult, plan_rrt_star
-from ..core.planning.scenario import build_edge_model, load_planner_settings, load_scenario
+from ..core.planning.rrt_star import PlanResult
+from ..core.planning.scenario import build_edge_model, load_scenario
+from ..core.planning.settings import load_planner_settings, make_planner
 
 
 def run_plan(planner: str, nodes: int, seed: int, config: str | None = None) -> PlanResult:
@@ -32,16 +32,17 @@ def run_plan(planner: str, nodes: int, seed: int, config: str | None = None) -> 
         raise ConfigError(f"--nodes must be >= 2, got {nodes}")
     scenario = load_scenario(config)
     settings = load_planner_settings()
-    model = build_edge_model(scenario, settings)
-    rng = np.random.default_rng(seed)
-    start = scenario.start_node()
+    # --nodes is the RRT*'s node budget, or the greedy plan's length in forecast steps.
     if planner == "rrt_star":
-        rrt = dataclasses.replace(settings.rrt_star, max_nodes=int(nodes))
-        return plan_rrt_star(start, model, scenario.bounds, rrt, rng)
-    if planner == "greedy":
+        rrt_star = dataclasses.replace(settings.rrt_star, max_nodes=int(nodes))
+        settings = dataclasses.replace(settings, planner="rrt_star", rrt_star=rrt_star)
+    elif planner == "greedy":
         greedy = dataclasses.replace(settings.greedy, duration=nodes / settings.connector.rate_hz)
-        return plan_greedy(start, model, scenario.bounds, greedy, rng)
-    raise ConfigError(f"--planner must be 'rrt_star' or 'greedy', got {planner!r}")
+        settings = dataclasses.replace(settings, planner="greedy", greedy=greedy)
+    else:
+        raise ConfigError(f"--planner must be 'rrt_star' or 'greedy', got {planner!r}")
+    plan = make_planner(settings, build_edge_model(scenario, settings), scenario.bounds)
+    return plan(scenario.start_node(), np.random.default_rng(seed))
 
 
 def summary(planner: str, result: PlanResult) -> dict[str, Any]:

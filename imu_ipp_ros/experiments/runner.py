@@ -24,9 +24,10 @@ from typing import Any
 
 from tqdm import tqdm
 
+from ..core.config import from_mapping
 from ..core.errors import ExperimentError
 from ..core.trajectories.trajectory import Trajectory
-from .config import ExperimentConfig, from_mapping
+from .config import ExperimentConfig
 from .metrics import method_series, method_summary
 
 __all__ = [

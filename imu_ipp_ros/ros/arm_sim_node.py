@@ -37,8 +37,9 @@ from ..core.arm.config import JOINT_NAMES, load_arm_settings
 from ..core.arm.flange_sim import FlangeSimulator, SimStep
 from ..core.arm.joint_motion import JointMotion
 from ..core.arm.ur5 import UR5
+from ..core.config import config_path
 from ..core.errors import ConfigError, ImuIppError, InputError
-from ..core.planning.scenario import config_path, load_scenario
+from ..core.planning.scenario import load_scenario
 from . import conversions as cv
 from .node_main import run_node
 from .params import declare_config, param_field

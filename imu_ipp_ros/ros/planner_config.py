@@ -2,27 +2,23 @@
 
 Two groups of ROS parameters, both in ``config/planner.yaml`` (``planner_node: ros__parameters:``):
 
-* the planner's own settings (:class:`~imu_ipp_ros.core.planning.scenario.PlannerSettings`: ``planner``,
-  ``cost.*``, ``rrt_star.*``, ``greedy.*``, ``connector.*``, ``gp.*``), declared here with
-  descriptors taken from the dataclasses' docstrings, the allowed strings of their ``Literal`` types
-  and the ranges of :data:`SETTINGS_RANGES`; the dataclasses validate the values again;
+* the planner's own settings (:class:`~imu_ipp_ros.core.planning.settings.PlannerSettings`:
+  ``planner``, ``cost.*``, ``rrt_star.*``, ``greedy.*``, ``connector.*``, ``gp.*``), declared with the
+  descriptions and ranges on their dataclass fields (the dataclasses check the same ranges);
 * the node-only keys of :class:`PlannerNodeConfig` (estimator profile, frames, timing, map, camera).
 
 :func:`declare_setup` declares both groups and loads the scenario and the arm
 (:class:`PlannerSetup`); the node-side helpers (:func:`initial_map`, :func:`camera_params`,
 :func:`make_belief_tracker`) keep planner_node to ROS glue. :func:`build_receding_planner`
-assembles the ROS-free pipeline: arm model, edge validator,
-connector + forecaster + cost (the scenario's noise and extrinsics, the node's sensor model), the
-belief RRT* or greedy planner over the pose bounds, and the receding-horizon stitcher.
+assembles the ROS-free pipeline: arm model, edge validator, the edge model and the planner of the
+settings (:mod:`imu_ipp_ros.core.planning.settings`, on the scenario's noise and extrinsics and the
+node's sensor model) over the pose bounds, and the receding-horizon stitcher.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
-import typing
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from rclpy.node import Node
@@ -34,22 +30,14 @@ from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
+from ..core.config import config_path, read_yaml
 from ..core.errors import ConfigError
 from ..core.estimation.forecast import Forecaster
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
-from ..core.planning.belief import BeliefEdgeModel, NodeData
-from ..core.planning.greedy import plan_greedy
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
-from ..core.planning.rrt_star import PlanResult, plan_rrt_star
 from ..core.planning.sampling import PoseBounds
-from ..core.planning.scenario import (
-    PlannerSettings,
-    Scenario,
-    config_path,
-    load_scenario,
-    read_yaml,
-)
-from ..core.trajectories.gp import GPConnector
+from ..core.planning.scenario import Scenario, load_scenario
+from ..core.planning.settings import PlannerSettings, make_edge_model, make_planner
 from ..core.trajectories.trajectory import Trajectory
 from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
 from .conversions import CameraIntrinsics
@@ -57,7 +45,6 @@ from .params import ParamSpec, check_no_unknown_overrides, declare_config, param
 
 __all__ = [
     "PRIOR_SPECS",
-    "SETTINGS_RANGES",
     "CameraParams",
     "PlannerNodeConfig",
     "PlannerSetup",
@@ -70,7 +57,6 @@ __all__ = [
     "load_landmarks",
     "make_belief_tracker",
     "make_sensor",
-    "planner_settings_specs",
     "uses_shadow_filter",
 ]
 
@@ -172,78 +158,6 @@ class PlannerNodeConfig:
     prior: BeliefPrior = dataclasses.field(default_factory=BeliefPrior)
 
 
-SETTINGS_RANGES: dict[str, tuple[float | None, float | None]] = {
-    "update_every": (1, 1000),
-    "cost.threshold": (1e-12, 1e6),
-    "rrt_star.max_nodes": (2, 1_000_000),
-    "rrt_star.k": (1, 10_000),
-    "rrt_star.radius_gamma": (1e-9, 1e6),
-    "rrt_star.orientation_weight": (0.0, 100.0),
-    "rrt_star.max_step": (1e-6, 100.0),
-    "rrt_star.min_step": (0.0, 100.0),
-    "rrt_star.roadmap_probability": (0.0, 1.0),
-    "rrt_star.budget": (1e-3, 3600.0),
-    "rrt_star.min_duration": (0.0, 3600.0),
-    "rrt_star.max_failed_samples": (1, 1_000_000),
-    "rrt_star.max_samples_factor": (1.0, 1e6),
-    "rrt_star.batch": (1, 10_000),
-    "greedy.candidates": (1, 10_000),
-    "greedy.duration": (1e-3, 1e6),
-    "greedy.max_step": (1e-6, 100.0),
-    "greedy.orientation_weight": (0.0, 100.0),
-    "greedy.roadmap_probability": (0.0, 1.0),
-    "greedy.max_failed_steps": (1, 1_000_000),
-    "connector.rate_hz": (1e-3, 10_000.0),
-    "connector.v_max": (1e-6, 10.0),
-    "connector.a_max": (1e-6, 100.0),
-    "connector.omega_max": (1e-6, 20.0),
-    "connector.alpha_max": (1e-6, 200.0),
-    "connector.min_duration": (1e-6, 3600.0),
-    "gp.length_scale_ratio": (0.05, 3.0),
-    "gp.length_scale": (1e-6, 3600.0),
-    "gp.position_std": (1e-9, 100.0),
-    "gp.rotation_std": (1e-9, 100.0),
-    "gp.constraint_noise": (0.0, 1.0),
-}
-"""Allowed ranges of the numeric planner settings (the dataclasses check finer conditions)."""
-
-
-def _attribute_docs(cls: type) -> dict[str, str]:
-    """``name -> description`` from the ``Attributes:`` section of a Google-style docstring."""
-    doc = cls.__doc__ or ""
-    out: dict[str, str] = {}
-    section = doc.split("Attributes:", 1)[-1] if "Attributes:" in doc else ""
-    for match in re.finditer(r"^\s{4,8}([\w, ]+):\s*(.+(?:\n\s{12,}.+)*)", section, re.M):
-        text = " ".join(match.group(2).split())
-        for name in match.group(1).split(","):
-            out.setdefault(name.strip(), text)
-    return out
-
-
-def _leaves(cls: type, prefix: str = "") -> list[tuple[str, type]]:
-    """(dotted name, owning dataclass) of every leaf field of ``cls``."""
-    hints = typing.get_type_hints(cls)
-    out: list[tuple[str, type]] = []
-    for f in dataclasses.fields(cls):
-        tp = hints[f.name]
-        if dataclasses.is_dataclass(tp):
-            out.extend(_leaves(typing.cast(type, tp), f"{prefix}{f.name}."))
-        else:
-            out.append((f"{prefix}{f.name}", cls))
-    return out
-
-
-def planner_settings_specs() -> dict[str, ParamSpec]:
-    """Descriptors of the :class:`PlannerSettings` leaves: the dataclasses' docstrings and the
-    ranges of :data:`SETTINGS_RANGES` (``Literal`` fields get their values as choices)."""
-    specs: dict[str, ParamSpec] = {}
-    for name, owner in _leaves(PlannerSettings):
-        low, high = SETTINGS_RANGES.get(name, (None, None))
-        doc = _attribute_docs(owner).get(name.rsplit(".", 1)[-1], name)
-        specs[name] = ParamSpec(doc, low, high)
-    return specs
-
-
 def declare_planner_settings(node: Node) -> PlannerSettings:
     """Declare every :class:`PlannerSettings` leaf as a parameter (with a descriptor) and build it.
 
@@ -253,9 +167,7 @@ def declare_planner_settings(node: Node) -> PlannerSettings:
     Raises:
         ConfigError: a wrong type, an out-of-range value or a value the dataclasses reject.
     """
-    return declare_config(
-        node, PlannerSettings, specs=planner_settings_specs(), check_unknown=False
-    )
+    return declare_config(node, PlannerSettings, check_unknown=False)
 
 
 def load_landmarks(path: str) -> Array:
@@ -358,28 +270,12 @@ def build_receding_planner(
     arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
     validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
     forecaster = Forecaster(scenario.imu, [sensor])
-    connector: Any = GPConnector(settings.connector, settings.gp)
-    if settings.connector_kind == "minsnap":
-        from ..core.trajectories.minsnap import MinSnapConnector
-
-        connector = MinSnapConnector(settings.connector)
-    model = BeliefEdgeModel(
-        connector,
-        forecaster,
-        settings.cost,
-        validator=validator,
-        extrinsics=scenario.extrinsics,
-        update_every=settings.update_every,
-    )
+    model = make_edge_model(settings, forecaster, scenario.extrinsics, validator)
     b = scenario.bounds
     bounds = PoseBounds(
         b.lower, b.upper, b.R_ref if R_ref is None else so3.normalize_rotation(R_ref), b.max_angle
     )
-
-    def plan(start: NodeData, rng: np.random.Generator) -> PlanResult:
-        if settings.planner == "greedy":
-            return plan_greedy(start, model, bounds, settings.greedy, rng)
-        return plan_rrt_star(start, model, bounds, settings.rrt_star, rng)
+    plan = make_planner(settings, model, bounds)
 
     def convert(traj: Trajectory, q_start: Array) -> JointMotion:
         jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)

@@ -6,14 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from imu_ipp_ros.core.config import config_path, from_mapping
 from imu_ipp_ros.core.errors import ConfigError
-from imu_ipp_ros.experiments.config import (
-    STUDY_FILES,
-    ExperimentConfig,
-    config_dir,
-    from_mapping,
-    load_study_config,
-)
+from imu_ipp_ros.experiments.config import STUDY_FILES, ExperimentConfig, load_study_config
 
 
 @pytest.mark.parametrize("study", sorted(STUDY_FILES))
@@ -34,7 +29,7 @@ def test_every_study_loads_with_the_papers_defaults(study: str) -> None:
 def test_every_scalar_in_the_yaml_files_carries_a_reason() -> None:
     """Every ``key: value`` line of the experiment YAML files has a comment (the value's reason)."""
     missing = []
-    for path in sorted(config_dir().glob("*.yaml")):
+    for path in sorted(config_path("experiments/common.yaml").parent.glob("*.yaml")):
         for number, line in enumerate(path.read_text().splitlines(), 1):
             stripped = line.strip()
             if not stripped or stripped.startswith(("#", "- ")):
@@ -56,7 +51,8 @@ def test_unknown_top_level_key_is_named_with_the_valid_keys(tmp_path: Path) -> N
     bad = tmp_path / "bad.yaml"
     bad.write_text("sensor:\n  imu_rate_hz: 20\n")
     with pytest.raises(
-        ConfigError, match=r"unknown config key 'sensor'; valid keys: \[.*'sensors'"
+        ConfigError,
+        match=r"unknown key 'sensor' \(did you mean 'sensors'\?\); valid keys: \[.*'sensors'",
     ):
         load_study_config("gp-vs-minsnap", override_file=bad)
 
@@ -65,7 +61,9 @@ def test_unknown_nested_key_is_named_with_its_path(tmp_path: Path) -> None:
     """A misspelt key inside a section (also another module's config) is named with its path."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("rrt_star:\n  max_node: 10\n")
-    with pytest.raises(ConfigError, match=r"unknown config key 'rrt_star.max_node'.*'max_nodes'"):
+    with pytest.raises(
+        ConfigError, match=r"unknown key 'rrt_star.max_node' \(did you mean 'max_nodes'\?\)"
+    ):
         load_study_config("rrt-vs-greedy", override_file=bad)
 
 
@@ -85,7 +83,9 @@ def test_unknown_method_is_rejected(tmp_path: Path) -> None:
 
 def test_runs_below_one_is_rejected() -> None:
     """``--runs 0`` is an error naming the parameter and the bad value."""
-    with pytest.raises(ConfigError, match=r"study.runs \(--runs\) must be an integer >= 1, got 0"):
+    with pytest.raises(
+        ConfigError, match=r"study.runs = 0 is out of range: allowed \[1, inf\) \(.*--runs"
+    ):
         load_study_config("gp-vs-minsnap", runs=0)
 
 

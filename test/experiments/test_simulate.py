@@ -169,5 +169,8 @@ def test_per_run_rrt_star_replans_from_each_runs_filter(small_config: SmallConfi
 
 def test_unknown_rrt_star_path_mode_is_rejected(small_config: SmallConfig) -> None:
     cfg = small_config("rrt-vs-greedy")
-    with pytest.raises(ConfigError, match=r"study.rrt_star_path must be 'shared' or 'per_run'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"study.rrt_star_path = 'once' is out of range: allowed one of 'shared', 'per_run'",
+    ):
         dataclasses.replace(cfg.study, rrt_star_path="once")

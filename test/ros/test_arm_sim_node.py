@@ -13,10 +13,11 @@ from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.flange_sim import FlangeSimulator
 from imu_ipp_ros.core.arm.joint_motion import JointMotion, imu_motion
 from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.config import config_path
 from imu_ipp_ros.core.errors import ConfigError, InputError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.imu import ImuNoise, integrate_imu
-from imu_ipp_ros.core.planning.scenario import config_path, load_scenario
+from imu_ipp_ros.core.planning.scenario import load_scenario
 from imu_ipp_ros.ros import conversions as cv
 from imu_ipp_ros.ros.arm_sim_node import TRAJECTORY_TOPIC, ArmSimNode
 

@@ -176,7 +176,7 @@ def test_read_only_parameters_refuse_changes_at_run_time(ros: RosHarness) -> Non
         ({"count": 11}, r"parameter 'count' = 11 is out of range: allowed \[1, 10\]"),
         (
             {"weights": [1.0, -2.0]},
-            r"parameter 'weights' = .*-2.0.* is out of range: allowed \[0, inf\]",
+            r"parameter 'weights' = .*-2.0.* is out of range: allowed \[0, inf\)",
         ),
         ({"mode": "c"}, r"parameter 'mode' = 'c' is out of range: allowed one of 'a', 'b'"),
         ({"rate": "fast"}, r"parameter 'rate' = 'fast' has the wrong type: expected double"),

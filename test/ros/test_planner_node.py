@@ -18,10 +18,10 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.joint_motion import JointMotion
 from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.config import config_path, read_yaml
 from imu_ipp_ros.core.errors import ConfigError, PlanningError
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, SafetyLimits, Stretch, StretchStart
 from imu_ipp_ros.core.planning.rrt_star import PlanResult
-from imu_ipp_ros.core.planning.scenario import config_path, read_yaml
 from imu_ipp_ros.core.trajectories.trajectory import KinematicState
 from imu_ipp_ros.ros import conversions as cv
 from imu_ipp_ros.ros.belief_input import (

@@ -1,166 +1,71 @@
-"""A planning problem from configuration: the simulation scenario and the planner's parameters.
+"""The default simulation scenario of the planner, from ``config/scenario.yaml``.
 
-``config/scenario.yaml`` holds the default simulation scenario (landmark map, sampled bounds, sensor
-noise, prior belief, start pose); ``config/planner.yaml`` the planner's parameters as a ROS parameter
-file (``planner_node: ros__parameters: {...}``). Both load into frozen, validated dataclasses; an
-unknown key is a :class:`ConfigError` that lists the valid ones. :func:`config_path` finds a config
-file in the source tree (development install) or in the installed package's ``share`` folder.
+The file holds the landmark map, the range sensor, the IMU noise, the extrinsics, the sampled pose
+bounds, the start pose and the prior belief; it loads (:func:`load_scenario`, through the one
+loader of :mod:`imu_ipp_ros.core.config`) into the frozen, validated :class:`Scenario`. An unknown
+key is a :class:`ConfigError` naming it and the valid ones. The planner's own parameters are
+:mod:`.settings`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import sys
-from collections.abc import Mapping
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
 
 import numpy as np
-import yaml
+from numpy.typing import ArrayLike
 
 from .. import so3
-from ..checks import Array
-from ..errors import ConfigError, ImuIppError
+from ..checks import Array, check_array
+from ..config import check_fields, config_path, load_config, param_field
+from ..errors import ConfigError, ImuIppError, InputError
 from ..estimation.forecast import Forecaster
 from ..estimation.imu import ImuNoise
 from ..estimation.sensors import RangeSensor
-from ..trajectories.connectors import ConnectorConfig
-from ..trajectories.gp import GPConfig, GPConnector
 from ..trajectories.trajectory import KinematicState
 from .belief import BeliefEdgeModel, NodeData
-from .cost import CostConfig
-from .greedy import GreedyConfig
-from .rrt_star import RRTStarConfig
 from .sampling import PoseBounds
+from .settings import PlannerSettings, make_edge_model
 from .validity import EdgeValidator
 
-T = TypeVar("T")
-PACKAGE = "imu_ipp_ros"
+Vector3 = tuple[float, float, float]
 
 
-def config_path(name: str) -> Path:
-    """The path of ``config/<name>``: the source tree's first, else the installed share folder.
-
-    Looks in ``<repo>/config`` (a development or editable install), then in
-    ``share/imu_ipp_ros/config`` of the ament index (an installed ROS package), then of
-    ``sys.prefix`` (a pip install).
-
-    Raises:
-        ConfigError: when no candidate exists (the message lists where it looked).
-    """
-    candidates = [Path(__file__).resolve().parents[3] / "config" / name]
-    if not candidates[0].is_file():
-        try:
-            from ament_index_python.packages import get_package_share_directory
-
-            candidates.append(Path(get_package_share_directory(PACKAGE)) / "config" / name)
-        except (ImportError, LookupError, OSError):
-            # No ament index (plain pip install) or the package is not in it.
-            pass
-        candidates.append(Path(sys.prefix) / "share" / PACKAGE / "config" / name)
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    raise ConfigError(f"config file {name!r} not found; looked in {[str(c) for c in candidates]}")
+def _rotation(rpy: Vector3) -> Array:
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` from ``[roll, pitch, yaw]`` [rad]."""
+    r, p, y = rpy
+    return so3.exp([0.0, 0.0, y]) @ so3.exp([0.0, p, 0.0]) @ so3.exp([r, 0.0, 0.0])
 
 
-def read_yaml(path: str | Path) -> dict[str, Any]:
-    """A YAML file's top-level mapping.
-
-    Raises:
-        ConfigError: when the file cannot be read, is not YAML, or is not a mapping.
-    """
+def _read_only(name: str, value: ArrayLike) -> Array:
+    """``value`` as a read-only finite float64 array (NaN or inf is a ConfigError naming it)."""
     try:
-        with Path(path).open() as stream:
-            data = yaml.safe_load(stream)
-    except OSError as err:
-        raise ConfigError(f"cannot read config file {str(path)!r}: {err}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"config file {str(path)!r} must hold a mapping, got {type(data).__name__}"
-        )
-    return data
-
-
-def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` with ``override`` laid over it; nested mappings are merged key by key."""
-    out = dict(base)
-    for key, value in override.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = deep_merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def from_mapping(cls: type[T], data: Any, where: str) -> T:
-    """Build the frozen dataclass ``cls`` from a mapping; unknown keys are errors.
-
-    Raises:
-        ConfigError: on a non-mapping, an unknown key (listing the valid ones), or a value the
-            dataclass's own validation rejects (re-raised with ``where`` as context).
-    """
-    if data is None:
-        data = {}
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{where} must be a mapping, got {type(data).__name__}")
-    valid = {f.name for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - valid)
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown} in {where}; valid keys: {sorted(valid)}")
-    try:
-        return cls(**data)
-    except ImuIppError as err:
-        raise ConfigError(f"{where}: {err}") from err
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"{where}: invalid value: {err}") from err
-
-
-def _vector(value: Any, n: int, name: str) -> Array:
-    try:
-        arr = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"{name} must be {n} numbers, got {value!r}") from err
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name} must be {n} finite numbers, got {value!r}")
+        arr = check_array(name, value)
+    except InputError as err:
+        raise ConfigError(str(err)) from err
     arr.setflags(write=False)
     return arr
 
 
-def _rotation(rpy: Any, name: str) -> Array:
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` from ``[roll, pitch, yaw]`` [rad]."""
-    r, p, y = _vector(rpy, 3, name)
-    return so3.exp([0.0, 0.0, y]) @ so3.exp([0.0, p, 0.0]) @ so3.exp([r, 0.0, 0.0])
-
-
 @dataclass(frozen=True)
 class PriorBelief:
-    """Standard deviations of the start belief per error-state block (a diagonal covariance).
+    """Standard deviations of the start belief per error-state block (a diagonal covariance)."""
 
-    Attributes:
-        position, velocity, attitude: [m], [m/s], [rad].
-        accel_bias, gyro_bias: [m/s^2], [rad/s].
-        extrinsic_position, extrinsic_rotation: [m], [rad].
-    """
-
-    position: float = 0.01
-    velocity: float = 0.01
-    attitude: float = 0.02
-    accel_bias: float = 0.1
-    gyro_bias: float = 0.01
-    extrinsic_position: float = 1e-3
-    extrinsic_rotation: float = 1e-3
+    position: float = param_field(0.01, "Position std [m]", low=0.0, low_open=True)
+    velocity: float = param_field(0.01, "Velocity std [m/s]", low=0.0, low_open=True)
+    attitude: float = param_field(0.02, "Attitude std [rad]", low=0.0, low_open=True)
+    accel_bias: float = param_field(0.1, "Accelerometer bias std [m/s^2]", low=0.0, low_open=True)
+    gyro_bias: float = param_field(0.01, "Gyroscope bias std [rad/s]", low=0.0, low_open=True)
+    extrinsic_position: float = param_field(
+        1e-3, "Extrinsic lever arm std [m]", low=0.0, low_open=True
+    )
+    extrinsic_rotation: float = param_field(
+        1e-3, "Extrinsic rotation std [rad]", low=0.0, low_open=True
+    )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise ConfigError(f"prior.{f.name} must be a finite std > 0, got {value!r}")
+        check_fields(self, "prior")
 
     def covariance(self) -> Array:
         """The diagonal (21, 21) covariance in the order ``δr, δv, δθ, δb_f, δb_w, δc, δz``."""
@@ -224,151 +129,89 @@ class Scenario:
         )
 
 
+@dataclass(frozen=True)
+class _Landmarks:
+    positions: tuple[Vector3, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.positions:
+            raise ConfigError("landmarks.positions must list at least one [x, y, z], got none")
+
+
+@dataclass(frozen=True)
+class _RangeSensor:
+    noise_std: float = 0.02
+    max_range: float = 3.0
+
+
+@dataclass(frozen=True)
+class _Extrinsics:
+    c: Vector3 = (0.0, 0.0, 0.0)
+    rpy: Vector3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    lower: Vector3
+    upper: Vector3
+    reference_rpy: Vector3 = (0.0, 0.0, 0.0)
+    max_angle: float = math.pi
+
+
+@dataclass(frozen=True)
+class _Start:
+    p: Vector3
+    rpy: Vector3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class _ScenarioFile:
+    """The sections of ``config/scenario.yaml`` as written (rotations as roll-pitch-yaw)."""
+
+    landmarks: _Landmarks
+    bounds: _Bounds
+    start: _Start
+    range_sensor: _RangeSensor = field(default_factory=_RangeSensor)
+    imu: ImuNoise = field(default_factory=ImuNoise)
+    extrinsics: _Extrinsics = field(default_factory=_Extrinsics)
+    prior: PriorBelief = field(default_factory=PriorBelief)
+
+
 def load_scenario(path: str | Path | None = None) -> Scenario:
     """Load ``config/scenario.yaml`` (or ``path``) into a validated :class:`Scenario`.
 
     Raises:
-        ConfigError: for a missing file, an unknown key, or a value out of range.
+        ConfigError: for a missing file, an unknown or missing key, or a value out of range.
     """
-    where = str(path) if path is not None else "config/scenario.yaml"
-    data = read_yaml(config_path("scenario.yaml") if path is None else path)
-    sections = {"landmarks", "range_sensor", "imu", "extrinsics", "bounds", "start", "prior"}
-    unknown = sorted(set(data) - sections)
-    if unknown:
-        raise ConfigError(f"unknown section(s) {unknown} in {where}; valid: {sorted(sections)}")
-    positions = np.array(data.get("landmarks", {}).get("positions", []), dtype=np.float64)
-    if positions.ndim != 2 or positions.shape[1] != 3 or positions.shape[0] < 1:
-        raise ConfigError(
-            f"landmarks.positions in {where} must list at least one [x, y, z], got {positions.shape}"
-        )
-    rs = data.get("range_sensor", {}) or {}
-    extra = sorted(set(rs) - {"noise_std", "max_range"})
-    if extra:
-        raise ConfigError(
-            f"unknown key(s) {extra} in range_sensor; valid: ['max_range', 'noise_std']"
-        )
-    ext = data.get("extrinsics", {}) or {}
-    bounds = data.get("bounds", {}) or {}
-    extra = sorted(set(bounds) - {"lower", "upper", "reference_rpy", "max_angle"})
-    if extra:
-        raise ConfigError(
-            f"unknown key(s) {extra} in bounds; valid: ['lower', 'max_angle', 'reference_rpy', 'upper']"
-        )
-    start = data.get("start", {}) or {}
+    file = config_path("scenario.yaml") if path is None else Path(path)
+    f = load_config(_ScenarioFile, file)
     try:
         scenario = Scenario(
-            landmarks=positions,
-            range_noise_std=float(rs.get("noise_std", 0.02)),
-            max_range=float(rs.get("max_range", 3.0)),
-            imu=from_mapping(ImuNoise, data.get("imu"), "imu"),
-            extrinsics_position=_vector(ext.get("c", [0.0, 0.0, 0.0]), 3, "extrinsics.c"),
-            extrinsics_rotation=_rotation(ext.get("rpy", [0.0, 0.0, 0.0]), "extrinsics.rpy"),
+            landmarks=_read_only("landmarks.positions", f.landmarks.positions),
+            range_noise_std=f.range_sensor.noise_std,
+            max_range=f.range_sensor.max_range,
+            imu=f.imu,
+            extrinsics_position=_read_only("extrinsics.c", f.extrinsics.c),
+            extrinsics_rotation=_rotation(f.extrinsics.rpy),
             bounds=PoseBounds(
-                _vector(bounds.get("lower"), 3, "bounds.lower"),
-                _vector(bounds.get("upper"), 3, "bounds.upper"),
-                _rotation(bounds.get("reference_rpy", [0.0, 0.0, 0.0]), "bounds.reference_rpy"),
-                float(bounds.get("max_angle", np.pi)),
+                _read_only("bounds.lower", f.bounds.lower),
+                _read_only("bounds.upper", f.bounds.upper),
+                _rotation(f.bounds.reference_rpy),
+                f.bounds.max_angle,
             ),
-            start_position=_vector(start.get("p"), 3, "start.p"),
-            start_rotation=_rotation(start.get("rpy", [0.0, 0.0, 0.0]), "start.rpy"),
-            prior=from_mapping(PriorBelief, data.get("prior"), "prior"),
+            start_position=_read_only("start.p", f.start.p),
+            start_rotation=_rotation(f.start.rpy),
+            prior=f.prior,
         )
         scenario.sensors()
-    except ConfigError:
-        raise
     except ImuIppError as err:
-        raise ConfigError(f"{where}: {err}") from err
+        raise ConfigError(f"{file}: {err}") from err
     return scenario
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """The planner's parameters (``config/planner.yaml``, ``planner_node.ros__parameters``).
-
-    Attributes:
-        planner: ``"rrt_star"`` or ``"greedy"``.
-        connector_kind: ``"gp"`` (the paper's Connect) or ``"minsnap"`` (the baseline).
-        update_every: exteroceptive update every this many forecast steps (≥ 1).
-        cost, rrt_star, greedy, connector, gp: the component configs.
-    """
-
-    planner: Literal["rrt_star", "greedy"] = "rrt_star"
-    connector_kind: Literal["gp", "minsnap"] = "gp"
-    update_every: int = 1
-    cost: CostConfig = field(default_factory=CostConfig)
-    rrt_star: RRTStarConfig = field(default_factory=RRTStarConfig)
-    greedy: GreedyConfig = field(default_factory=GreedyConfig)
-    connector: ConnectorConfig = field(default_factory=ConnectorConfig)
-    gp: GPConfig = field(default_factory=GPConfig)
-
-    def __post_init__(self) -> None:
-        if self.planner not in ("rrt_star", "greedy"):
-            raise ConfigError(f"planner must be 'rrt_star' or 'greedy', got {self.planner!r}")
-        if self.connector_kind not in ("gp", "minsnap"):
-            raise ConfigError(
-                f"connector_kind must be 'gp' or 'minsnap', got {self.connector_kind!r}"
-            )
-        if not (isinstance(self.update_every, int) and self.update_every >= 1):
-            raise ConfigError(f"update_every must be an integer >= 1, got {self.update_every!r}")
-
-
-_SECTIONS: dict[str, type] = {
-    "cost": CostConfig,
-    "rrt_star": RRTStarConfig,
-    "greedy": GreedyConfig,
-    "connector": ConnectorConfig,
-    "gp": GPConfig,
-}
-_SCALARS = ("planner", "connector_kind", "update_every")
-
-
-def planner_settings_from_parameters(params: Mapping[str, Any], where: str) -> PlannerSettings:
-    """Build :class:`PlannerSettings` from a ``ros__parameters`` mapping.
-
-    Only the keys this function knows are read (the ROS node adds its own node-only keys next to
-    them); inside a known section an unknown key is an error.
-    """
-    kwargs: dict[str, Any] = {k: params[k] for k in _SCALARS if k in params}
-    for name, cls in _SECTIONS.items():
-        kwargs[name] = from_mapping(cls, params.get(name), f"{where}: {name}")
-    try:
-        return PlannerSettings(**kwargs)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from err
-
-
-def load_planner_settings(path: str | Path | None = None) -> PlannerSettings:
-    """Load ``config/planner.yaml`` (or ``path``) into :class:`PlannerSettings`.
-
-    Raises:
-        ConfigError: for a missing file, a missing ``planner_node.ros__parameters`` mapping, an
-            unknown key inside a section, or a value out of range.
-    """
-    file = config_path("planner.yaml") if path is None else Path(path)
-    data = read_yaml(file)
-    params = (data.get("planner_node") or {}).get("ros__parameters")
-    if not isinstance(params, Mapping):
-        raise ConfigError(f"{str(file)!r} must hold planner_node: ros__parameters: {{...}}")
-    return planner_settings_from_parameters(params, str(file))
 
 
 def build_edge_model(
     scenario: Scenario, settings: PlannerSettings, validator: EdgeValidator | None = None
 ) -> BeliefEdgeModel:
-    """The planner's edge model for a scenario: connector + forecaster + cost (+ validity hook)."""
-    connector: Any
-    if settings.connector_kind == "gp":
-        connector = GPConnector(settings.connector, settings.gp)
-    else:
-        from ..trajectories.minsnap import MinSnapConnector
-
-        connector = MinSnapConnector(settings.connector)
+    """The planner's edge model on the scenario's IMU noise, range sensor and extrinsics."""
     forecaster = Forecaster(scenario.imu, scenario.sensors())
-    return BeliefEdgeModel(
-        connector,
-        forecaster,
-        settings.cost,
-        validator=validator,
-        extrinsics=scenario.extrinsics,
-        update_every=settings.update_every,
-    )
+    return make_edge_model(settings, forecaster, scenario.extrinsics, validator)

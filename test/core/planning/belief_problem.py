@@ -8,13 +8,8 @@ import numpy as np
 
 from imu_ipp_ros.core.planning.belief import BeliefEdgeModel, Edge, NodeData
 from imu_ipp_ros.core.planning.sampling import PoseBounds, steer
-from imu_ipp_ros.core.planning.scenario import (
-    PlannerSettings,
-    Scenario,
-    build_edge_model,
-    load_planner_settings,
-    load_scenario,
-)
+from imu_ipp_ros.core.planning.scenario import Scenario, build_edge_model, load_scenario
+from imu_ipp_ros.core.planning.settings import PlannerSettings, load_planner_settings
 from imu_ipp_ros.core.planning.validity import EdgeValidator
 
 SCENARIO: Scenario = load_scenario()
