@@ -26,6 +26,7 @@ import functools
 import math
 import numbers
 import os
+import re
 import sys
 import types
 import typing
@@ -61,6 +62,9 @@ T = TypeVar("T")
 
 # The metadata key under which param_field stores a field's ParamSpec.
 _SPEC_KEY = "param"
+# PyYAML reads YAML 1.1, where an exponent needs a sign and a dot ("1.0e+6"): "1.0e6" or "1e-3"
+# arrive as strings. A float field takes such a decimal string as its number (never "nan" or "inf").
+_DECIMAL = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
 # -- files ----------------------------------------------------------------------------------------
@@ -258,7 +262,8 @@ def with_literal_choices(spec: ParamSpec | None, tp: Any, name: str) -> ParamSpe
 
 def _convert(tp: Any, value: Any, path: str) -> Any:
     """``value`` as the annotated type ``tp``: nested dataclasses from mappings, tuples from
-    lists, ``float`` from any real number, ``int`` from integers; other types pass unchanged."""
+    lists, ``float`` from any real number (or a decimal string, see ``_DECIMAL``), ``int`` from
+    integers; other types pass unchanged."""
     tp, optional = _optional(tp)
     if value is None and optional:
         return None
@@ -277,6 +282,8 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
             _convert(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
         )
     if tp is float:
+        if isinstance(value, str) and _DECIMAL.fullmatch(value.strip()):
+            return float(value)
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise ConfigError(f"{path} must be a number, got {value!r}")
         return float(value)

@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from imu_ipp_ros.core.errors import ConfigError, RotationError
 
 from ..checks import Array
+from ..config import check_keys, from_mapping, read_yaml
 from .obstacles import Box, Obstacle, _vector, obstacle_from_dict
 
 JOINT_NAMES = (
@@ -298,58 +298,50 @@ class ArmSettings:
 
 
 def _section(data: Mapping[str, Any], key: str, allowed: set[str]) -> dict[str, Any]:
-    section = data.get(key, {}) or {}
+    section = data.get(key) or {}
     if not isinstance(section, Mapping):
         raise ConfigError(f"{key} must be a mapping, got {section!r}")
-    unknown = sorted(set(section) - allowed)
-    if unknown:
-        raise ConfigError(f"{key} has unknown keys {unknown}; allowed: {sorted(allowed)}")
+    check_keys(section, allowed, key)
     return dict(section)
 
 
-def _names(cls: type) -> set[str]:
-    return {f.name for f in fields(cls)}
+_SECTIONS = {"mount", "camera", "payload", "limits", "collision_margin", "home", "obstacles",
+             "joint_trajectory", "roadmap"}  # fmt: skip
 
 
 def settings_from_dict(data: Mapping[str, Any]) -> ArmSettings:
-    """Build the settings from the parsed YAML mapping (see ``config/arm.yaml``)."""
-    top = {"mount", "camera", "payload", "limits", "collision_margin", "home", "obstacles",
-           "joint_trajectory", "roadmap"}  # fmt: skip
-    unknown = sorted(set(data) - top)
-    if unknown:
-        raise ConfigError(f"arm config has unknown keys {unknown}; allowed: {sorted(top)}")
+    """Build the settings from the parsed YAML mapping (see ``config/arm.yaml``).
+
+    Raises:
+        ConfigError: an unknown key (named with its section, the closest valid key and the valid
+            ones), or an invalid value.
+    """
+    check_keys(data, _SECTIONS)
     mount = _section(data, "mount", {"T_tool0_imu"})
     camera = _section(data, "camera", {"T_imu_camera"})
-    payload_spec = data.get("payload")
     payload = None
-    if payload_spec is not None:
-        if not isinstance(payload_spec, Mapping):
-            raise ConfigError(f"payload must be a mapping, got {payload_spec!r}")
-        try:
-            payload = Box(name="payload", **payload_spec)
-        except TypeError as err:
-            raise ConfigError(f"payload: {err}") from err
-    obstacles_spec = data.get("obstacles", {}) or {}
-    if not isinstance(obstacles_spec, Mapping):
-        raise ConfigError(f"obstacles must be a mapping name -> spec, got {obstacles_spec!r}")
+    if data.get("payload") is not None:
+        spec = _section(data, "payload", {f.name for f in fields(Box)} - {"name"})
+        payload = from_mapping(Box, {**spec, "name": "payload"}, "payload")
+    obstacles = data.get("obstacles") or {}
+    if not isinstance(obstacles, Mapping):
+        raise ConfigError(f"obstacles must be a mapping name -> spec, got {obstacles!r}")
     arm_kwargs: dict[str, Any] = {
-        "limits": JointLimits(**_section(data, "limits", _names(JointLimits))),
+        "limits": from_mapping(JointLimits, data.get("limits"), "limits"),
         "payload": payload,
-        "obstacles": tuple(obstacle_from_dict(str(k), v) for k, v in obstacles_spec.items()),
+        "obstacles": tuple(obstacle_from_dict(str(k), v) for k, v in obstacles.items()),
+        **mount,
+        **camera,
     }
-    if "T_tool0_imu" in mount:
-        arm_kwargs["T_tool0_imu"] = mount["T_tool0_imu"]
-    if "T_imu_camera" in camera:
-        arm_kwargs["T_imu_camera"] = camera["T_imu_camera"]
     for key in ("collision_margin", "home"):
         if key in data:
             arm_kwargs[key] = data[key]
     return ArmSettings(
         arm=ArmConfig(**arm_kwargs),
-        joint_trajectory=JointTrajectoryConfig(
-            **_section(data, "joint_trajectory", _names(JointTrajectoryConfig))
+        joint_trajectory=from_mapping(
+            JointTrajectoryConfig, data.get("joint_trajectory"), "joint_trajectory"
         ),
-        roadmap=RoadmapConfig(**_section(data, "roadmap", _names(RoadmapConfig))),
+        roadmap=from_mapping(RoadmapConfig, data.get("roadmap"), "roadmap"),
     )
 
 
@@ -359,13 +351,8 @@ def load_arm_settings(path: str | Path) -> ArmSettings:
     Raises:
         ConfigError: the file is missing, not YAML, or holds an invalid or unknown value.
     """
-    file = Path(path)
+    data = read_yaml(path)
     try:
-        data = yaml.safe_load(file.read_text())
-    except OSError as err:
-        raise ConfigError(f"arm config {file} cannot be read: {err}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"arm config {file} is not valid YAML: {err}") from err
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"arm config {file} must hold a mapping, got {type(data).__name__}")
-    return settings_from_dict(data)
+        return settings_from_dict(data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from err

@@ -245,7 +245,9 @@ def test_obstacles_with_negative_sizes_are_rejected() -> None:
 def test_arm_yaml_loads_and_rejects_misspelt_keys(settings: ArmSettings, tmp_path: Path) -> None:
     """config/arm.yaml loads into validated settings; an unknown key is an error, not a default."""
     assert {o.name for o in settings.arm.obstacles} >= {"table", "camera_cable"}
-    with pytest.raises(ConfigError, match=r"roadmap has unknown keys \['n_vertex'\]"):
+    with pytest.raises(
+        ConfigError, match=r"unknown key 'roadmap.n_vertex' \(did you mean 'n_vertices'\?\)"
+    ):
         settings_from_dict({"roadmap": {"n_vertex": 10}})
     path = tmp_path / "arm.yaml"
     path.write_text("mount: [1, 2\n")

@@ -42,7 +42,10 @@ def test_misspelt_or_bad_config_values_raise_config_errors(tmp_path: Path) -> No
     """An unknown key names the valid ones; inverted bounds and a bad std are refused."""
     data = yaml.safe_load((REPO / "config" / "scenario.yaml").read_text())
     data["prior"]["gyro_bais"] = 0.1
-    with pytest.raises(ConfigError, match=r"unknown key 'prior.gyro_bais' \(did you mean 'gyro_bias'\?\); valid keys"):
+    with pytest.raises(
+        ConfigError,
+        match=r"unknown key 'prior.gyro_bais' \(did you mean 'gyro_bias'\?\); valid keys",
+    ):
         load_scenario(_write(tmp_path, yaml.safe_dump(data)))
     data = yaml.safe_load((REPO / "config" / "scenario.yaml").read_text())
     data["bounds"]["upper"][0] = 0.1
@@ -50,11 +53,15 @@ def test_misspelt_or_bad_config_values_raise_config_errors(tmp_path: Path) -> No
         load_scenario(_write(tmp_path, yaml.safe_dump(data)))
     data = yaml.safe_load((REPO / "config" / "scenario.yaml").read_text())
     data["prior"]["position"] = -1
-    with pytest.raises(ConfigError, match=r"prior\.position = -1.0 is out of range: allowed \(0, inf\)"):
+    with pytest.raises(
+        ConfigError, match=r"prior\.position = -1.0 is out of range: allowed \(0, inf\)"
+    ):
         load_scenario(_write(tmp_path, yaml.safe_dump(data)))
     planner = yaml.safe_load((REPO / "config" / "planner.yaml").read_text())
     planner["planner_node"]["ros__parameters"]["rrt_star"]["nodes"] = 5
-    with pytest.raises(ConfigError, match=r"unknown key 'rrt_star.nodes' \(did you mean 'max_nodes'\?\)"):
+    with pytest.raises(
+        ConfigError, match=r"unknown key 'rrt_star.nodes' \(did you mean 'max_nodes'\?\)"
+    ):
         load_planner_settings(_write(tmp_path, yaml.safe_dump(planner)))
     with pytest.raises(ConfigError, match="must hold planner_node: ros__parameters"):
         load_planner_settings(_write(tmp_path, "planner: {}\n"))
