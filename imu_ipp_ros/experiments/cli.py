@@ -22,16 +22,12 @@ from pathlib import Path
 
 from ..core.errors import ExperimentError
 from .config import STUDY_FILES, ExperimentConfig, load_study_config
+from .executors import connect_scheduler, local_executor
 from .metrics import method_series
 from .plots import write_figures
-from .runner import (
-    StudyResult,
-    check_out_dir,
-    connect_scheduler,
-    local_executor,
-    run_study,
-)
+from .runner import StudyResult, run_study
 from .studies import STUDIES
+from .study_files import check_out_dir
 from .table import study_table
 
 __all__ = ["run_experiment_command", "write_study_outputs"]

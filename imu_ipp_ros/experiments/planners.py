@@ -1,4 +1,4 @@
-"""The informative planners of the studies: greedy and belief RRT* on the filter's belief.
+"""The planners of the studies: greedy and belief RRT* on the filter's belief, and waypoints.
 
 Greedy plans a ``greedy.duration`` long horizon from the executed kinematic state and the ESKF's
 current covariance ``P_k^+`` (paper §Covariance Propagation: "the posterior covariance is initially
@@ -11,54 +11,61 @@ from the forecast covariance at the end of the prior exploration (identical for 
 resulting path is flown in every run: the paper compares "the optimal RRT* path" with greedy, and
 one 3000-node tree costs as much as a whole greedy run. ``per_run`` replans from each run's filter.
 
-Edges are GP-connected and forecast by :class:`~imu_ipp_ros.core.estimation.forecast.Forecaster` with the
-run's range sensor, the filter's noise model and the same update schedule as the filter.
+Edges are connected and forecast by the core's edge model and planner
+(:mod:`imu_ipp_ros.core.planning.settings`) with the run's range sensor, the filter's noise model
+and the same update schedule as the filter. The GP-vs-min-snap study connects a random waypoint
+sequence instead (:func:`waypoint_planner`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..core import so3
+from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.forecast import Forecaster
 from ..core.planning.belief import BeliefEdgeModel, NodeData
-from ..core.planning.greedy import plan_greedy
-from ..core.planning.rrt_star import plan_rrt_star
-from ..core.planning.sampling import PoseBounds
+from ..core.planning.settings import PlanFunction, make_edge_model, make_planner
 from ..core.trajectories.trajectory import KinematicState, Trajectory
-from .config import ExperimentConfig
+from .config import ExperimentConfig, PlanningConfig
+from .methods import (
+    METHOD_SPECS,
+    MethodSpec,
+    Planner,
+    filter_noise,
+    initial_covariance,
+    method_spec,
+    planner_settings,
+    pose_bounds,
+    prior_trajectory,
+    range_sensor,
+    study_connector,
+)
 from .streams import run_generator
 
-if TYPE_CHECKING:
-    from .simulate import MethodSpec, Planner, RunSimulator
+__all__ = [
+    "information_planner",
+    "method_planner",
+    "next_waypoint",
+    "shared_rrt_star_path",
+    "uses_shared_path",
+    "waypoint_planner",
+]
 
-__all__ = ["information_planner", "shared_rrt_star_path", "uses_shared_path"]
 
-
-def _edge_model(config: ExperimentConfig, spec: MethodSpec) -> BeliefEdgeModel:
-    from .simulate import filter_noise, make_connector, range_sensor
-
-    if spec.cost_mode is None:
-        raise ExperimentError(f"an informative planner needs a cost mode, got {spec}")
-    return BeliefEdgeModel(
-        make_connector(spec.connector, config),
+def _edge_model(config: ExperimentConfig, spec: MethodSpec) -> tuple[BeliefEdgeModel, PlanFunction]:
+    """The edge model and the planner of an informative method (built by the core)."""
+    settings = planner_settings(config, spec)
+    model = make_edge_model(
+        settings,
         Forecaster(filter_noise(config), [range_sensor(config)]),
-        dataclasses.replace(config.cost, mode=spec.cost_mode),
-        extrinsics=(np.asarray(config.sensors.lever_arm_m), np.eye(3)),
-        update_every=config.sensors.range_every,
+        (np.asarray(config.sensors.lever_arm_m), np.eye(3)),
+        connector=study_connector(spec.connector, config),
     )
-
-
-def _bounds(config: ExperimentConfig) -> PoseBounds:
-    return PoseBounds(
-        np.asarray(config.planning.bounds_min),
-        np.asarray(config.planning.bounds_max),
-        max_angle=config.planning.max_angle_rad,
-    )
+    return model, make_planner(settings, model, pose_bounds(config))
 
 
 @functools.lru_cache(maxsize=4)
@@ -72,9 +79,7 @@ def shared_rrt_star_path(config: ExperimentConfig, spec: MethodSpec, seed: int) 
     grows it once, as one task on its executor, and hands it to every run; a direct
     :func:`.simulate.simulate_run` grows it here (cached per process).
     """
-    from .simulate import initial_covariance, prior_trajectory
-
-    model = _edge_model(config, spec)
+    model, plan = _edge_model(config, spec)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
     P0 = model.forecaster.forecast(
         initial_covariance(config),
@@ -83,10 +88,10 @@ def shared_rrt_star_path(config: ExperimentConfig, spec: MethodSpec, seed: int) 
         extrinsics=model.extrinsics,
     ).P[0]
     node = NodeData(prior.final_state, P0)
-    bounds, rng = _bounds(config), run_generator(seed, 0, "planner")
+    rng = run_generator(seed, 0, "planner")
     parts: list[Trajectory] = []
     while node.state.t < config.study.duration_s - 1e-9:
-        result = plan_rrt_star(node, model, bounds, config.rrt_star, rng)
+        result = plan(node, rng)
         parts.append(result.trajectory)
         node = result.end
     return Trajectory.concatenate(parts)
@@ -98,8 +103,6 @@ def _flies_shared_path(config: ExperimentConfig, spec: MethodSpec) -> bool:
 
 def uses_shared_path(config: ExperimentConfig, method: str) -> bool:
     """Whether runs of ``method`` fly the study's shared RRT* path."""
-    from .simulate import METHOD_SPECS
-
     spec = METHOD_SPECS.get(method)
     return spec is not None and _flies_shared_path(config, spec)
 
@@ -116,7 +119,7 @@ def information_planner(
     if _flies_shared_path(config, spec):
         path = shared_path if shared_path is not None else shared_rrt_star_path(config, spec, seed)
 
-        def fly_shared(start: KinematicState, sim: RunSimulator) -> Trajectory:
+        def fly_shared(start: KinematicState, P: Array) -> Trajectory:
             if abs(start.t - path.t_start) > 1e-6:
                 raise ExperimentError(
                     f"the shared RRT* path starts at {path.t_start:.3f} s and covers the run; "
@@ -126,15 +129,73 @@ def information_planner(
 
         return fly_shared
 
-    model, bounds = _edge_model(config, spec), _bounds(config)
+    _, plan_once = _edge_model(config, spec)
     rng = run_generator(seed, run_index, "planner")
 
-    def plan(start: KinematicState, sim: RunSimulator) -> Trajectory:
-        node = NodeData(start, sim.filter.P)
-        if spec.planner == "rrt_star":
-            result = plan_rrt_star(node, model, bounds, config.rrt_star, rng)
-        else:
-            result = plan_greedy(node, model, bounds, config.greedy, rng)
-        return result.trajectory
+    def plan(start: KinematicState, P: Array) -> Trajectory:
+        return plan_once(NodeData(start, P), rng).trajectory
 
     return plan
+
+
+def next_waypoint(
+    rng: np.random.Generator, p: Array, R: Array, cfg: PlanningConfig
+) -> tuple[Array, Array]:
+    """A pose within ``step_radius_m`` and ``rotation_step_rad`` of ``(p, R)``, inside the bounds."""
+    direction = rng.standard_normal(3)
+    direction /= np.linalg.norm(direction)
+    step = direction * cfg.step_radius_m * rng.uniform(0.5, 1.0)
+    goal_p = np.clip(p + step, cfg.bounds_min, cfg.bounds_max)
+    goal_R = R @ _random_rotations(rng, 1, cfg.rotation_step_rad)[0]
+    return goal_p, goal_R
+
+
+def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
+    """``n`` rotations with uniformly random axes and angles uniform in [0, max_angle], (n, 3, 3)."""
+    axis = rng.standard_normal((n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    return so3.exp(axis * rng.uniform(0.0, max_angle, (n, 1)))
+
+
+def waypoint_planner(
+    config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
+) -> Planner:
+    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for both)."""
+    connector = study_connector(spec.connector, config)
+    rng = run_generator(seed, run_index, "waypoints")
+    pose: list[Array] = []
+
+    def plan(start: KinematicState, P: Array) -> Trajectory:
+        # Waypoints follow the previous waypoint, not the flown state, so they are identical for
+        # every connector; the first leaves from the prior's end.
+        p, R = (start.p, start.R) if not pose else (pose[0], pose[1])
+        parts = []
+        state = start
+        for _ in range(config.planning.waypoint_segments):
+            p, R = next_waypoint(rng, p, R, config.planning)
+            seg = connector.connect(state, p, R)
+            parts.append(seg)
+            state = seg.final_state
+        pose[:] = [p, R]
+        return Trajectory.concatenate(parts)
+
+    return plan
+
+
+def method_planner(
+    config: ExperimentConfig,
+    method: str,
+    seed: int,
+    run_index: int,
+    shared_path: Trajectory | None = None,
+) -> Planner:
+    """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
+    (:func:`shared_rrt_star_path`, which grows it otherwise).
+
+    Raises:
+        ExperimentError: for an unknown method name.
+    """
+    spec = method_spec(method)
+    if spec.planner == "waypoints":
+        return waypoint_planner(config, spec, seed, run_index)
+    return information_planner(config, spec, seed, run_index, shared_path)

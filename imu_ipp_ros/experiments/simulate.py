@@ -5,7 +5,7 @@ A run of method ``m`` with index ``i``:
 1. draws its truth from the per-run streams (:mod:`.streams`, shared by every method): the initial
    biases and their random walk (eqs. 8–9) on the whole IMU time grid, the IMU white noise, the
    range noise and the filter's initial estimation error;
-2. flies the identical prior exploration trajectory (:func:`prior_trajectory`) with the ESKF running
+2. flies the identical prior exploration trajectory (:func:`.methods.prior_trajectory`) with the ESKF running
    on the simulated IMU (eqs. 3–4) and range measurements to the known landmarks (the map);
 3. from the prior's end, plans with method ``m`` from the filter's covariance, executes the plan
    (perfect tracking: the executed motion is the planned one), keeps the ESKF running on the
@@ -19,12 +19,9 @@ sees the same biases and the same noise samples at the same instants, whatever i
 
 from __future__ import annotations
 
-import functools
-import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,74 +30,14 @@ from ..core import so3
 from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
-from ..core.estimation.imu import ImuNoise
-from ..core.estimation.sensors import Measurement, RangeSensor
-from ..core.trajectories.connectors import BoundaryConnector, ConnectorConfig
-from ..core.trajectories.gp import GPConfig, GPConnector
-from ..core.trajectories.trajectory import KinematicState, Trajectory
-from .config import ExperimentConfig, PlanningConfig, PriorConfig
+from ..core.estimation.sensors import Measurement
+from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
+from .config import ExperimentConfig
+from .methods import filter_noise, initial_covariance, prior_trajectory, range_sensor
+from .planners import method_planner
 from .streams import run_generator
 
-__all__ = [
-    "METHOD_SPECS",
-    "MethodSpec",
-    "RunNoise",
-    "RunSimulator",
-    "draw_run_noise",
-    "make_connector",
-    "prior_trajectory",
-    "simulate_run",
-]
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """How a method chooses its motion.
-
-    Attributes:
-        planner: ``"greedy"``, ``"rrt_star"`` or ``"waypoints"`` (a fixed random waypoint sequence,
-            the same for every method of the run: the GP-vs-min-snap study).
-        cost_mode: the planner's cost (``"adaptive"`` trace or ``"position"`` trace); ``None`` for
-            waypoints.
-        connector: ``"gp"`` or ``"minsnap"``.
-    """
-
-    planner: Literal["greedy", "rrt_star", "waypoints"]
-    cost_mode: Literal["adaptive", "position"] | None
-    connector: Literal["gp", "minsnap"]
-
-
-METHOD_SPECS = {
-    "adaptive": MethodSpec("greedy", "adaptive", "gp"),
-    "position_trace": MethodSpec("greedy", "position", "gp"),
-    "rrt_star": MethodSpec("rrt_star", "adaptive", "gp"),
-    "greedy": MethodSpec("greedy", "adaptive", "gp"),
-    "gp": MethodSpec("waypoints", None, "gp"),
-    "minsnap": MethodSpec("waypoints", None, "minsnap"),
-}
-"""Every method name of :data:`.config.METHODS` and what it runs."""
-
-
-def prior_trajectory(cfg: PriorConfig, rate_hz: float) -> Trajectory:
-    """The prior exploration: a Lissajous loop with a sinusoidal attitude wobble, in closed form.
-
-    ``p(t) = c + A ⊙ sin(w t)``, ``v``, ``a`` its derivatives; ``R(t) = Exp(φ(t))`` with
-    ``φ(t) = B ⊙ sin(w t)`` and body rate ``ω = J_r(φ) φ̇`` (Solà et al. 2018, eq. 143); ``w`` =
-    2π / period per axis. Sampled at ``rate_hz`` over ``duration_s`` rounded to the grid.
-    """
-    n = round(cfg.duration_s * rate_hz)
-    t = np.arange(n + 1) / rate_hz
-    w = 2 * np.pi / np.asarray(cfg.period_s)
-    amp = np.asarray(cfg.amplitude_m)
-    att = np.asarray(cfg.attitude_amplitude_rad)
-    s, c = np.sin(t[:, None] * w), np.cos(t[:, None] * w)
-    p = np.asarray(cfg.center) + amp * s
-    v = amp * w * c
-    a = -amp * w**2 * s
-    phi = att * s
-    dphi = att * w * c
-    omega = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
-    return Trajectory(t, p, v, a, so3.exp(phi), omega)
+__all__ = ["RunNoise", "RunSimulator", "draw_run_noise", "simulate_run"]
 
 
 @dataclass(frozen=True)
@@ -163,44 +100,6 @@ def draw_run_noise(config: ExperimentConfig, seed: int, run_index: int) -> RunNo
     )
 
 
-def filter_noise(config: ExperimentConfig) -> ImuNoise:
-    """The filter's (and the forecast's) IMU noise model: the true one (a consistent filter)."""
-    return ImuNoise(
-        accel_noise_std=config.sensors.accel_noise_std,
-        gyro_noise_std=config.sensors.gyro_noise_std,
-        accel_bias_rw_std=config.truth.accel_bias_rw_std,
-        gyro_bias_rw_std=config.truth.gyro_bias_rw_std,
-        rate_hz=config.sensors.imu_rate_hz,
-    )
-
-
-def range_sensor(config: ExperimentConfig) -> RangeSensor:
-    """The range sensor over the configured landmark map."""
-    return RangeSensor(
-        np.asarray(config.landmarks.positions),
-        noise_std=config.sensors.range_noise_std,
-        max_range=config.sensors.max_range_m,
-    )
-
-
-def initial_covariance(config: ExperimentConfig) -> Array:
-    """The filter's initial covariance (21, 21): diagonal, matching how the truth is drawn."""
-    pc, tc = config.prior, config.truth
-    std = np.repeat(
-        [
-            pc.position_std,
-            pc.velocity_std,
-            pc.attitude_std,
-            tc.accel_bias_std,
-            tc.gyro_bias_std,
-            pc.extrinsic_position_std,
-            pc.extrinsic_rotation_std,
-        ],
-        3,
-    )
-    return np.diag(std**2)
-
-
 class RunSimulator:
     """Executes trajectories on the truth of one run, with the ESKF following on the measurements.
 
@@ -250,8 +149,6 @@ class RunSimulator:
 
     def _imu(self, ks: NDArray[np.int_], R: Array, a: Array, omega: Array) -> tuple[Array, Array]:
         """Accelerometer and gyroscope readings at grid indices ``ks`` (eqs. 3–4)."""
-        from ..core.trajectories.trajectory import GRAVITY_W
-
         f = np.einsum("nji,nj->ni", R, a - GRAVITY_W)
         nz = self.noise
         return f + nz.accel_bias[ks] + nz.accel_noise[ks], omega + nz.gyro_bias[ks] + nz.gyro_noise[
@@ -308,100 +205,6 @@ class RunSimulator:
         }
 
 
-def make_connector(name: str, config: ExperimentConfig) -> BoundaryConnector:
-    """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits.
-
-    Connectors are stateless apart from their cache of weight matrices, so one instance per
-    configuration and thread is shared by all the runs a worker executes (per thread: the cache is
-    a plain dict, and a Dask worker may run several threads).
-    """
-    if name not in ("gp", "minsnap"):
-        raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
-    return _connector(name, config.connector, config.gp, threading.get_ident())
-
-
-@functools.lru_cache(maxsize=16)
-def _connector(
-    name: str, connector: ConnectorConfig, gp: GPConfig, thread: int
-) -> BoundaryConnector:
-    if name == "gp":
-        return GPConnector(connector, gp)
-    from ..core.trajectories.minsnap import MinSnapConnector
-
-    return MinSnapConnector(connector)
-
-
-def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
-    """``n`` rotations with uniformly random axes and angles uniform in [0, max_angle], (n, 3, 3)."""
-    axis = rng.standard_normal((n, 3))
-    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    return so3.exp(axis * rng.uniform(0.0, max_angle, (n, 1)))
-
-
-def next_waypoint(
-    rng: np.random.Generator, p: Array, R: Array, cfg: PlanningConfig
-) -> tuple[Array, Array]:
-    """A pose within ``step_radius_m`` and ``rotation_step_rad`` of ``(p, R)``, inside the bounds."""
-    direction = rng.standard_normal(3)
-    direction /= np.linalg.norm(direction)
-    step = direction * cfg.step_radius_m * rng.uniform(0.5, 1.0)
-    goal_p = np.clip(p + step, cfg.bounds_min, cfg.bounds_max)
-    goal_R = R @ _random_rotations(rng, 1, cfg.rotation_step_rad)[0]
-    return goal_p, goal_R
-
-
-Planner = Callable[[KinematicState, RunSimulator], Trajectory]
-"""Plans the next stretch from the executed state and the filter: returns a trajectory to fly."""
-
-
-def waypoint_planner(
-    config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
-) -> Planner:
-    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for both)."""
-    connector = make_connector(spec.connector, config)
-    rng = run_generator(seed, run_index, "waypoints")
-    pose: list[Array] = []
-
-    def plan(start: KinematicState, sim: RunSimulator) -> Trajectory:
-        # Waypoints follow the previous waypoint, not the flown state, so they are identical for
-        # every connector; the first leaves from the prior's end.
-        p, R = (start.p, start.R) if not pose else (pose[0], pose[1])
-        parts = []
-        state = start
-        for _ in range(config.planning.waypoint_segments):
-            p, R = next_waypoint(rng, p, R, config.planning)
-            seg = connector.connect(state, p, R)
-            parts.append(seg)
-            state = seg.final_state
-        pose[:] = [p, R]
-        return Trajectory.concatenate(parts)
-
-    return plan
-
-
-def make_planner(
-    config: ExperimentConfig,
-    method: str,
-    seed: int,
-    run_index: int,
-    shared_path: Trajectory | None = None,
-) -> Planner:
-    """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
-    (:func:`.planners.shared_rrt_star_path`, which grows it otherwise).
-
-    Raises:
-        ExperimentError: for an unknown method name.
-    """
-    if method not in METHOD_SPECS:
-        raise ExperimentError(f"unknown method {method!r}; valid methods: {list(METHOD_SPECS)}")
-    spec = METHOD_SPECS[method]
-    if spec.planner == "waypoints":
-        return waypoint_planner(config, spec, seed, run_index)
-    from .planners import information_planner
-
-    return information_planner(config, spec, seed, run_index, shared_path)
-
-
 def simulate_run(
     config: ExperimentConfig,
     method: str,
@@ -415,7 +218,7 @@ def simulate_run(
         ExperimentError: for an unknown method; estimation errors of the filter propagate.
     """
     started, cpu_started = time.perf_counter(), time.process_time()
-    plan = make_planner(config, method, seed, run_index, shared_path)
+    plan = method_planner(config, method, seed, run_index, shared_path)
     noise = draw_run_noise(config, seed, run_index)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
     sim = RunSimulator(config, noise, prior.state_at(0))
@@ -425,7 +228,7 @@ def simulate_run(
     executed: list[Trajectory] = []
     calls = 0
     while not sim.done:
-        traj = plan(state, sim)
+        traj = plan(state, sim.filter.P)
         calls += 1
         sim.execute(traj)
         executed.append(traj)

@@ -17,19 +17,16 @@ import pytest
 from imu_ipp_ros.core.errors import ExperimentError
 from imu_ipp_ros.experiments.cli import run_experiment_command
 from imu_ipp_ros.experiments.config import ExperimentConfig
+from imu_ipp_ros.experiments.executors import SerialExecutor, connect_scheduler, local_executor
 from imu_ipp_ros.experiments.metrics import method_series, method_summary, paired_wilcoxon
 from imu_ipp_ros.experiments.runner import (
-    RUNS_FILE,
-    SUMMARY_FILE,
     RunTask,
-    SerialExecutor,
     StudyResult,
     build_summary,
-    connect_scheduler,
     execute_task,
-    local_executor,
     run_study,
 )
+from imu_ipp_ros.experiments.study_files import RUNS_FILE, SUMMARY_FILE
 
 SmallConfig = Callable[..., ExperimentConfig]
 STUDY = "gp-vs-minsnap"
@@ -265,7 +262,7 @@ def test_scheduler_address_without_scheme_is_rejected(small_yaml: Path, tmp_path
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"runs": 0}, r"study.runs \(--runs\) must be an integer >= 1, got 0"),
+        ({"runs": 0}, r"study.runs = 0 is out of range: allowed \[1, inf\) \(.*--runs"),
         ({"duration": 3.0}, r"must exceed the prior exploration trajectory"),
         ({"name": "gp-vs-spline"}, r"unknown experiment 'gp-vs-spline'"),
         ({"seed": -1}, r"--seed must be >= 0, got -1"),
@@ -290,7 +287,10 @@ def test_main_reports_bad_input_in_one_line(
 
     code = main(["experiment", STUDY, "--runs", "0", "--out", str(tmp_path / "x")])
     assert code == 2
-    assert "study.runs (--runs) must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert (
+        "study.runs = 0 is out of range: allowed [1, inf) (Monte Carlo runs per method (--runs"
+        in (capsys.readouterr().err)
+    )
 
 
 def test_wilcoxon_detects_a_consistent_paired_shift() -> None:

@@ -12,14 +12,9 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, ExperimentError
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
 from imu_ipp_ros.experiments.config import ExperimentConfig
+from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
 from imu_ipp_ros.experiments.planners import shared_rrt_star_path
-from imu_ipp_ros.experiments.simulate import (
-    METHOD_SPECS,
-    RunSimulator,
-    draw_run_noise,
-    prior_trajectory,
-    simulate_run,
-)
+from imu_ipp_ros.experiments.simulate import RunSimulator, draw_run_noise, simulate_run
 from imu_ipp_ros.experiments.streams import run_generator
 
 SmallConfig = Callable[..., ExperimentConfig]
