@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -268,3 +269,31 @@ def test_shipped_estimator_yaml_names_only_real_parameters_with_their_defaults()
     assert set(flat) <= set(defaults), set(flat) - set(defaults)
     for name, value in flat.items():
         assert value == pytest.approx(defaults[name]), name
+
+
+@dataclass(frozen=True)
+class OpenBounds:
+    """Fields whose bounds exclude the bound itself."""
+
+    rate: float = param_field(1.0, "Rate [Hz]", low=0.0, low_open=True)
+    n: int = param_field(2, "Count [-]", low=0, high=10, low_open=True, high_open=True)
+
+
+def test_open_bounds_become_the_nearest_closed_ros_range_and_exclude_the_bound(
+    ros: RosHarness,
+) -> None:
+    """``> 0`` is declared from the next float above 0, ``(0, 10)`` for an integer as [1, 9]; the
+    bound itself is refused at start-up, naming the open range."""
+    node = ros.add(Node, node_name="open_node")
+    declare_config(node, OpenBounds)
+    rate, n = node.describe_parameters(["rate", "n"])
+    assert rate.floating_point_range[0].from_value == math.nextafter(0.0, math.inf) > 0.0
+    assert (n.integer_range[0].from_value, n.integer_range[0].to_value) == (1, 9)
+    for name, value, allowed in (("rate", 0.0, r"\(0, inf\)"), ("n", 10, r"\(0, 10\)")):
+        bad = ros.add(
+            Node, node_name=f"open_{name}", parameter_overrides=[Parameter(name, value=value)]
+        )
+        with pytest.raises(
+            ConfigError, match=rf"'{name}' = {value} is out of range: allowed {allowed}"
+        ):
+            declare_config(bad, OpenBounds)
