@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..core.planning.rrt_star import PlanResult
+from ..core.planning.result import PlanResult
 from ..core.planning.scenario import build_edge_model, load_scenario
 from ..core.planning.settings import load_planner_settings, make_planner
 

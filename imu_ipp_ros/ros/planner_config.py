@@ -33,14 +33,16 @@ from ..core.checks import Array
 from ..core.config import config_path, read_yaml
 from ..core.errors import ConfigError
 from ..core.estimation.forecast import Forecaster
+from ..core.estimation.odometry_belief import BeliefPrior
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
+from ..core.estimation.shadow_bias import ShadowBiasFilter
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.scenario import Scenario, load_scenario
 from ..core.planning.settings import PlannerSettings, make_edge_model, make_planner
 from ..core.trajectories.trajectory import Trajectory
-from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
-from .conversions import CameraIntrinsics
+from .belief_input import BeliefTracker
+from .msgs import CameraIntrinsics
 from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
 
 __all__ = [
@@ -278,8 +280,7 @@ def build_receding_planner(
     plan = make_planner(settings, model, bounds)
 
     def convert(traj: Trajectory, q_start: Array) -> JointMotion:
-        jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
-        return JointMotion(jt.times + traj.t_start, jt.positions, jt.velocities, jt.accelerations)
+        return to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
 
     def propagate(P: Array, traj: Trajectory) -> Array:
         fc = forecaster.forecast(

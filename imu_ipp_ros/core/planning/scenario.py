@@ -32,12 +32,6 @@ from .validity import EdgeValidator
 Vector3 = tuple[float, float, float]
 
 
-def _rotation(rpy: Vector3) -> Array:
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` from ``[roll, pitch, yaw]`` [rad]."""
-    r, p, y = rpy
-    return so3.exp([0.0, 0.0, y]) @ so3.exp([0.0, p, 0.0]) @ so3.exp([r, 0.0, 0.0])
-
-
 def _read_only(name: str, value: ArrayLike) -> Array:
     """``value`` as a read-only finite float64 array (NaN or inf is a ConfigError naming it)."""
     try:
@@ -192,15 +186,15 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
             max_range=f.range_sensor.max_range,
             imu=f.imu,
             extrinsics_position=_read_only("extrinsics.c", f.extrinsics.c),
-            extrinsics_rotation=_rotation(f.extrinsics.rpy),
+            extrinsics_rotation=so3.matrix_from_rpy(f.extrinsics.rpy),
             bounds=PoseBounds(
                 _read_only("bounds.lower", f.bounds.lower),
                 _read_only("bounds.upper", f.bounds.upper),
-                _rotation(f.bounds.reference_rpy),
+                so3.matrix_from_rpy(f.bounds.reference_rpy),
                 f.bounds.max_angle,
             ),
             start_position=_read_only("start.p", f.start.p),
-            start_rotation=_rotation(f.start.rpy),
+            start_rotation=so3.matrix_from_rpy(f.start.rpy),
             prior=f.prior,
         )
         scenario.sensors()
