@@ -31,9 +31,10 @@ import numpy as np
 
 from .core import so3
 from .core.checks import Array
+from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.estimation.state import ACCEL_BIAS, BIAS, GYRO_BIAS, POSITION, STATE_DIM
-from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .core.planning.scenario import load_scenario
 from .ros import topics
 
 __all__ = ["DemoResult", "run_demo"]

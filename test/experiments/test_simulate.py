@@ -12,14 +12,9 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, ExperimentError
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
 from imu_ipp_ros.experiments.config import ExperimentConfig
+from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
 from imu_ipp_ros.experiments.planners import shared_rrt_star_path
-from imu_ipp_ros.experiments.simulate import (
-    METHOD_SPECS,
-    RunSimulator,
-    draw_run_noise,
-    prior_trajectory,
-    simulate_run,
-)
+from imu_ipp_ros.experiments.simulate import RunSimulator, draw_run_noise, simulate_run
 from imu_ipp_ros.experiments.streams import run_generator
 
 SmallConfig = Callable[..., ExperimentConfig]
@@ -169,5 +164,8 @@ def test_per_run_rrt_star_replans_from_each_runs_filter(small_config: SmallConfi
 
 def test_unknown_rrt_star_path_mode_is_rejected(small_config: SmallConfig) -> None:
     cfg = small_config("rrt-vs-greedy")
-    with pytest.raises(ConfigError, match=r"study.rrt_star_path must be 'shared' or 'per_run'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"study.rrt_star_path = 'once' is out of range: allowed one of 'shared', 'per_run'",
+    ):
         dataclasses.replace(cfg.study, rrt_star_path="once")

@@ -228,8 +228,8 @@ class ESKF:
         Raises:
             NonFiniteError, TimestampError: a bad reading or a time not after the filter's.
         """
-        f1 = _finite_vector(accel, "accel")
-        w1 = _finite_vector(gyro, "gyro")
+        f1 = check_array("accel", accel, (3,))
+        w1 = check_array("gyro", gyro, (3,))
         if not np.isfinite(t):
             raise NonFiniteError(f"IMU timestamp t = {t} (expected finite)")
         dt = float(t) - self.t

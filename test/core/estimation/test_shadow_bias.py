@@ -12,11 +12,12 @@ from imu_ipp_ros.core.arm.config import load_arm_settings
 from imu_ipp_ros.core.arm.flange_sim import FlangeSimulator
 from imu_ipp_ros.core.arm.joint_motion import JointMotion
 from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.config import config_path
 from imu_ipp_ros.core.errors import ConfigError, InputError
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
 from imu_ipp_ros.core.estimation.shadow_bias import PositionFix, ShadowBiasFilter
-from imu_ipp_ros.core.planning.scenario import config_path, load_scenario
+from imu_ipp_ros.core.planning.scenario import load_scenario
 
 
 @dataclass(frozen=True)
