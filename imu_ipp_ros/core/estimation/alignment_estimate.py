@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike
 
 from .. import so3
 from ..checks import Array, check_array
+from ..config import check_fields, param_field
 from ..errors import AlignmentError, ConfigError
 from .alignment import FrameAlignment
 
@@ -49,36 +50,63 @@ __all__ = [
 
 @dataclass(frozen=True)
 class AlignmentConfig:
-    """How a joint-state alignment is estimated and when it is refused.
+    """How the estimator's frame is aligned with the world frame (``alignment.*`` parameters):
+    the configured transform of ``frame_alignment: static``, and how a ``joint_state`` alignment
+    is estimated and when it is refused; each field's description and range: its ``param_field``."""
 
-    Attributes:
-        window: Length of the still window [s]; > 0.
-        dof: 4 (yaw and translation, for a gravity-aligned estimator) or 6 (the full pose).
-        min_samples: Fewest joint states and estimates the window must hold.
-        max_joint_spread: Largest range of any joint over the window [rad] (the arm is still).
-        max_position_spread: Largest distance of an estimated position from the window's mean [m].
-        max_rotation_spread: Largest angle of an estimated orientation from the window's mean [rad].
-        max_tilt: ``dof = 4``: largest angle between the gravity directions of the two frames [rad].
-    """
-
-    window: float = 2.0
-    dof: int = 4
-    min_samples: int = 3
-    max_joint_spread: float = 2e-3
-    max_position_spread: float = 0.01
-    max_rotation_spread: float = 0.01
-    max_tilt: float = 0.05
+    translation: tuple[float, ...] = param_field(
+        (0.0, 0.0, 0.0), "static: origin of the estimator frame in the world frame [m]"
+    )
+    rpy: tuple[float, ...] = param_field(
+        (0.0, 0.0, 0.0),
+        "static: orientation of the estimator frame in the world frame, roll pitch yaw [rad]",
+        low=-2 * math.pi,
+        high=2 * math.pi,
+    )
+    window: float = param_field(
+        2.0, "joint_state: length of the still window [s]", low=0.1, high=60.0
+    )
+    dof: int = param_field(
+        4,
+        "joint_state: 4 = yaw and translation (a gravity-aligned estimator: ROVIO, OpenVINS), "
+        "6 = the full pose",
+        low=4,
+        high=6,
+    )
+    min_samples: int = param_field(
+        3, "joint_state: fewest joint states and estimates in the window", low=1, high=100000
+    )
+    max_joint_spread: float = param_field(
+        2e-3, "joint_state: largest range of any joint over the window [rad]", low=1e-6, high=1.0
+    )
+    max_position_spread: float = param_field(
+        0.01,
+        "joint_state: largest distance of an estimated position from the window's mean [m]",
+        low=1e-6,
+        high=10.0,
+    )
+    max_rotation_spread: float = param_field(
+        0.01,
+        "joint_state: largest angle of an estimated orientation from the window's mean [rad]",
+        low=1e-6,
+        high=3.2,
+    )
+    max_tilt: float = param_field(
+        0.05,
+        "joint_state, dof 4: largest angle between the two frames' vertical axes [rad]",
+        low=1e-6,
+        high=3.2,
+    )
 
     def __post_init__(self) -> None:
+        check_fields(self, "alignment")
         if self.dof not in (4, 6):
             raise ConfigError(f"alignment.dof = {self.dof!r} must be 4 or 6")
-        if not (isinstance(self.min_samples, int) and self.min_samples >= 1):
-            raise ConfigError(f"alignment.min_samples = {self.min_samples!r} must be an int >= 1")
-        for name in ("window", "max_joint_spread", "max_position_spread", "max_rotation_spread",
-                     "max_tilt"):  # fmt: skip
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"alignment.{name} = {value!r} must be a finite number > 0")
+        for name in ("translation", "rpy"):
+            if len(getattr(self, name)) != 3:
+                raise ConfigError(
+                    f"alignment.{name} = {list(getattr(self, name))} must have 3 values"
+                )
 
 
 def _mean_rotation(R: Array) -> tuple[Array, float]:
