@@ -39,8 +39,9 @@ import numpy as np
 
 from .core import so3
 from .core.checks import Array
+from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
-from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .core.planning.scenario import load_scenario
 from .demo_figure import plot_demo, position_error, read_series
 
 __all__ = ["DemoResult", "run_demo"]

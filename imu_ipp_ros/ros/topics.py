@@ -13,6 +13,7 @@ __all__ = [
     "CAMERA_INFO",
     "CLOCK",
     "COVARIANCE",
+    "DIAGNOSTICS",
     "GROUND_TRUTH",
     "GYRO",
     "IMU",
@@ -82,6 +83,10 @@ BIAS_TRACE = "/demo/bias_trace"
 """std_msgs/Float64: ``tr(P_b)`` of each covariance [(m/s^2)^2 + (rad/s)^2]."""
 POSITION_STD = "/demo/position_std"
 """geometry_msgs/Vector3: the position standard deviation per axis of each covariance [m]."""
+
+# Every node.
+DIAGNOSTICS = "/diagnostics"
+"""diagnostic_msgs/DiagnosticArray: each node's status, once a second."""
 
 # Simulation.
 CLOCK = "/clock"

@@ -19,12 +19,12 @@ from trajectory_msgs.msg import JointTrajectory
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.config import config_path, read_yaml
 from imu_ipp_ros.core.errors import ConfigError
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
 from imu_ipp_ros.core.estimation.shadow_bias import ShadowBiasFilter
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, Stretch
-from imu_ipp_ros.core.planning.scenario import config_path, read_yaml
 from imu_ipp_ros.ros import msgs, topics
 from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
 from imu_ipp_ros.ros.planner_node import PlannerNode
