@@ -303,7 +303,8 @@ def check_fields(obj: Any, section: str = "") -> None:
     against its :class:`ParamSpec` and, for a ``Literal`` field, against the literal's values.
 
     Call it first in ``__post_init__`` (frozen dataclasses too: converted values are set with
-    ``object.__setattr__``); nested dataclass fields have checked themselves.
+    ``object.__setattr__``); nested dataclass fields have checked themselves, and ``None`` is
+    "unset" (an optional field, or a required ROS parameter that ``ros/params.py`` reports).
 
     Args:
         obj: The dataclass instance.
@@ -316,7 +317,7 @@ def check_fields(obj: Any, section: str = "") -> None:
     hints = _type_hints(cls)
     for f in dataclasses.fields(obj):
         tp, value = hints[f.name], getattr(obj, f.name)
-        if dataclasses.is_dataclass(_optional(tp)[0]):
+        if value is None or dataclasses.is_dataclass(_optional(tp)[0]):
             continue
         name = f"{section}.{f.name}" if section else f.name
         converted = _convert(tp, value, name)

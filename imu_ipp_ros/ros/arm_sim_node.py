@@ -39,13 +39,13 @@ from ..core.arm.config import JOINT_NAMES, load_arm_settings
 from ..core.arm.flange_sim import FlangeSimulator, SimStep
 from ..core.arm.joint_motion import JointMotion
 from ..core.arm.ur5 import UR5
-from ..core.config import config_path
+from ..core.config import check_fields, config_path, param_field
 from ..core.errors import ConfigError, InputError
 from ..core.planning.scenario import load_scenario
 from . import msgs, topics
 from .callback_guard import CallbackGuard
 from .node_main import run_node
-from .params import declare_config, param_field
+from .params import declare_config
 
 __all__ = ["ArmSimConfig", "ArmSimNode", "main"]
 
@@ -90,6 +90,7 @@ class ArmSimConfig:
     seed: int = param_field(0, "Seed of the sensor noise", low=0, high=2**31 - 1)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         for name, n in (("initial_q", 6), ("accel_bias", 3), ("gyro_bias", 3)):
             value = getattr(self, name)
             if len(value) not in ((0, n) if name == "initial_q" else (n,)):

@@ -45,6 +45,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core import so3
 from ..core.checks import Array
+from ..core.config import check_fields, param_field
 from ..core.errors import ConfigError, EstimationError, TimestampError
 from ..core.estimation.eskf import ESKF, EskfConfig, NominalState
 from ..core.estimation.imu import ImuNoise
@@ -56,19 +57,9 @@ from ..core.estimation.static_init import static_initialization
 from . import msgs, topics
 from .callback_guard import CallbackGuard
 from .node_main import run_node
-from .params import ParamSpec, declare_config, param_field
+from .params import declare_config
 
 __all__ = ["EstimatorNode", "EstimatorNodeConfig", "main"]
-
-NOISE_SPECS = {
-    "noise.accel_noise_std": ParamSpec(
-        "Accelerometer white noise, std per sample [m/s^2]", low=0.0
-    ),
-    "noise.gyro_noise_std": ParamSpec("Gyroscope white noise, std per sample [rad/s]", low=0.0),
-    "noise.accel_bias_rw_std": ParamSpec("Accel bias random-walk density [m/s^2/sqrt(s)]", low=0.0),
-    "noise.gyro_bias_rw_std": ParamSpec("Gyro bias random-walk density [rad/s/sqrt(s)]", low=0.0),
-    "noise.rate_hz": ParamSpec("IMU rate the per-sample stds refer to [Hz]", low=1e-3),
-}
 
 
 @dataclass(frozen=True)
@@ -137,6 +128,7 @@ class EstimatorNodeConfig:
     noise: ImuNoise = field(default_factory=ImuNoise)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         for name in ("extrinsic_c", "extrinsic_rotvec", "initial_position"):
             value = getattr(self, name)
             if len(value) != 3 or not np.all(np.isfinite(value)):
@@ -162,7 +154,7 @@ class EstimatorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("estimator_node", allow_undeclared_parameters=False, **kwargs)
-        self.config = declare_config(self, EstimatorNodeConfig, specs=NOISE_SPECS)
+        self.config = declare_config(self, EstimatorNodeConfig)
         cfg = self.config
         self.filter: ESKF | None = None
         self.guard = CallbackGuard(self.get_logger())

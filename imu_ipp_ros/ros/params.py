@@ -19,8 +19,8 @@ How to use it in a node (planner_node, arm_sim_node, ... follow the same pattern
         mode: str = param_field("a", "Mode", choices=("a", "b"))
         gain: float = param_field(0.5, "Gain you may change at run time", read_only=False)
 
-        def __post_init__(self) -> None:  # the dataclass still validates itself
-            ...
+        def __post_init__(self) -> None:  # the dataclass checks itself against the same specs
+            check_fields(self)
 
     class MyNode(Node):
         def __init__(self, **kwargs):
@@ -31,9 +31,10 @@ Supported field types: ``bool``, ``int``, ``float``, ``str``, ``typing.Literal["
 (a string parameter whose choices are the literal's values), ``tuple[bool|int|float|str, ...]``,
 the same with ``| None`` (optional: unset is ``None``), and nested frozen dataclasses (declared as
 dotted names, ``noise.accel_noise_std``). A field's description, range and choices are its
-:func:`~imu_ipp_ros.core.config.param_field` metadata (the core dataclasses check themselves against
-the same :class:`~imu_ipp_ros.core.config.ParamSpec`); a dataclass without that metadata gets its
-descriptors from the ``specs`` mapping of :func:`declare_config`. An integer given for a float parameter (``-p rate:=2``) is accepted as
+:func:`~imu_ipp_ros.core.config.param_field` metadata, the same
+:class:`~imu_ipp_ros.core.config.ParamSpec` the dataclass checks itself against in
+``__post_init__`` (:func:`~imu_ipp_ros.core.config.check_fields`); a field without it is a
+``TypeError``. An integer given for a float parameter (``-p rate:=2``) is accepted as
 ``2.0``. :func:`parameter_defaults` lists the dotted names and defaults, so a test can check that a
 shipped YAML file and the dataclass agree.
 """
@@ -54,14 +55,12 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..core.config import ParamSpec, field_spec, literal_choices, param_field, with_literal_choices
+from ..core.config import ParamSpec, field_spec, literal_choices, with_literal_choices
 from ..core.errors import ConfigError
 
 __all__ = [
-    "ParamSpec",
     "check_no_unknown_overrides",
     "declare_config",
-    "param_field",
     "parameter_defaults",
 ]
 
@@ -255,7 +254,6 @@ def declare_config(
     cls: type[T],
     *,
     prefix: str = "",
-    specs: Mapping[str, ParamSpec] | None = None,
     check_unknown: bool = True,
 ) -> T:
     """Declare every field of ``cls`` as a parameter of ``node`` and build the config.
@@ -264,9 +262,6 @@ def declare_config(
         node: The node, created with ``allow_undeclared_parameters=False`` (the default).
         cls: A frozen config dataclass.
         prefix: Namespace of the parameters, e.g. ``"estimator."`` (empty: top level).
-        specs: Descriptors by dotted name (without ``prefix``) for fields without ``param_field``
-            metadata; they also override metadata. A ``Literal[...]`` field's choices are its
-            values (a spec may narrow them to a subset).
         check_unknown: Run :func:`check_no_unknown_overrides` afterwards; pass False when the node
             declares more configs and calls it itself at the end.
 
@@ -277,11 +272,10 @@ def declare_config(
         ConfigError: Unknown, missing, mistyped or out-of-range parameter, or the dataclass's own
             validation failed.
     """
-    specs = specs or {}
     values: dict[str, Any] = {}
     first_error: ConfigError | None = None
     for name, f, tp in _fields(cls, ""):
-        spec = specs.get(name) or field_spec(f)
+        spec = field_spec(f)
         if spec is None:
             raise TypeError(f"config field '{name}' of {cls.__name__} has no ParamSpec")
         try:

@@ -30,7 +30,7 @@ from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
-from ..core.config import config_path, read_yaml
+from ..core.config import check_fields, config_path, param_field, read_yaml
 from ..core.errors import ConfigError
 from ..core.estimation.forecast import Forecaster
 from ..core.estimation.odometry_belief import BeliefPrior
@@ -43,10 +43,9 @@ from ..core.planning.settings import PlannerSettings, make_edge_model, make_plan
 from ..core.trajectories.trajectory import Trajectory
 from .belief_input import BeliefTracker
 from .msgs import CameraIntrinsics
-from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
+from .params import check_no_unknown_overrides, declare_config
 
 __all__ = [
-    "PRIOR_SPECS",
     "CameraParams",
     "PlannerNodeConfig",
     "PlannerSetup",
@@ -75,23 +74,8 @@ class CameraParams:
     height: int = param_field(480, "Image height [px]", low=1, high=100000)
     noise_std: float = param_field(1.0, "Feature pixel noise std [px]", low=1e-6, high=100.0)
 
-
-PRIOR_SPECS = {
-    "prior.velocity_std": ParamSpec(
-        "Velocity std when the twist covariance is unknown [m/s]", 1e-9, 10.0
-    ),
-    "prior.accel_bias_std": ParamSpec(
-        "Accelerometer bias prior std (openvins prior) [m/s^2]", 1e-9, 10.0
-    ),
-    "prior.gyro_bias_std": ParamSpec(
-        "Gyroscope bias prior std (openvins prior) [rad/s]", 1e-9, 10.0
-    ),
-    "prior.extrinsic_position_std": ParamSpec("Extrinsic lever arm std [m]", 1e-9, 10.0),
-    "prior.extrinsic_rotation_std": ParamSpec("Extrinsic rotation std [rad]", 1e-9, 10.0),
-    "prior.variance_floor": ParamSpec(
-        "Added to the assembled covariance's diagonal [unit^2]", 0.0, 1.0
-    ),
-}
+    def __post_init__(self) -> None:
+        check_fields(self, "camera")
 
 
 @dataclass(frozen=True)
@@ -158,6 +142,9 @@ class PlannerNodeConfig:
     )
     seed: int = param_field(0, "Seed of the planner's random generator", low=0, high=2**31 - 1)
     prior: BeliefPrior = dataclasses.field(default_factory=BeliefPrior)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 def declare_planner_settings(node: Node) -> PlannerSettings:
@@ -345,7 +332,7 @@ def declare_setup(node: Node) -> PlannerSetup:
     Raises:
         ConfigError: a missing, misspelt, mistyped or out-of-range parameter, or a bad file.
     """
-    cfg = declare_config(node, PlannerNodeConfig, specs=PRIOR_SPECS, check_unknown=False)
+    cfg = declare_config(node, PlannerNodeConfig, check_unknown=False)
     settings = declare_planner_settings(node)
     check_no_unknown_overrides(node)
     scenario, arm_settings = load_inputs(cfg)

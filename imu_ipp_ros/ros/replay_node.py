@@ -34,12 +34,13 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from ..core.config import check_fields, param_field
 from ..core.errors import BagError, ConfigError
 from . import topics
 from .bag import BagMessage, BagReader, message_class
 from .msgs import time_from_ns
 from .node_main import run_node
-from .params import declare_config, param_field
+from .params import declare_config
 
 __all__ = ["ReplayConfig", "ReplayNode", "main"]
 
@@ -88,10 +89,9 @@ class ReplayConfig:
     qos_depth: int = param_field(100, "History depth of every publisher [-]", low=1, high=100000)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if not self.bag_path:
             raise ConfigError("required parameter 'bag_path' is empty (a rosbag2 folder or .mcap)")
-        if self.rate <= 0.0:
-            raise ConfigError(f"parameter 'rate' = {self.rate} must be > 0")
 
 
 class ReplayNode(Node):

@@ -16,8 +16,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
+from imu_ipp_ros.core.config import param_field
 from imu_ipp_ros.core.errors import ConfigError
-from imu_ipp_ros.ros.params import ParamSpec, declare_config, param_field, parameter_defaults
+from imu_ipp_ros.ros.params import declare_config, parameter_defaults
 from imu_ipp_ros.ros.replay_node import ReplayConfig
 
 REPO = Path(__file__).resolve().parents[2]
@@ -25,10 +26,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 @dataclass(frozen=True)
 class Inner:
-    """A nested dataclass without param metadata (descriptors come from ``specs``)."""
+    """A nested dataclass: its parameters are declared with dotted names."""
 
-    gain: float = 0.5
-    label: str = "x"
+    gain: float = param_field(0.5, "Inner gain [-]", low=0.0, high=1.0)
+    label: str = param_field("x", "Label")
 
 
 @dataclass(frozen=True)
@@ -50,19 +51,13 @@ class Sample:
             raise ConfigError("parameter 'count' = 7 is unlucky (allowed: anything else)")
 
 
-SPECS = {
-    "inner.gain": ParamSpec("Inner gain [-]", low=0.0, high=1.0),
-    "inner.label": ParamSpec("Label"),
-}
-
-
 def _declare(ros: RosHarness, **overrides: Any) -> tuple[Node, Sample]:
     node = ros.add(
         Node,
         node_name="sample_node",
         parameter_overrides=[Parameter(k, value=v) for k, v in {"path": "/p", **overrides}.items()],
     )
-    return node, declare_config(node, Sample, specs=SPECS)
+    return node, declare_config(node, Sample)
 
 
 def test_defaults_and_overrides_build_the_config(ros: RosHarness) -> None:
@@ -95,10 +90,10 @@ def test_every_parameter_has_a_descriptor_with_description_range_and_read_only(
 
 @dataclass(frozen=True)
 class WithLiterals:
-    """``Literal`` fields: with metadata, without (descriptor from ``specs``) and optional."""
+    """``Literal`` fields: with a description only, with narrowed choices, and optional."""
 
     kind: Literal["rrt_star", "greedy"] = param_field("rrt_star", "Planner kind")
-    near: Literal["knn", "radius"] = "knn"
+    near: Literal["knn", "radius"] = param_field("knn", "Neighbours")
     style: Literal["a", "b"] | None = param_field(None, "Optional style")
 
 
@@ -108,7 +103,7 @@ def _declare_literals(ros: RosHarness, **overrides: Any) -> tuple[Node, WithLite
         node_name="literal_node",
         parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
     )
-    return node, declare_config(node, WithLiterals, specs={"near": ParamSpec("Neighbours")})
+    return node, declare_config(node, WithLiterals)
 
 
 def test_literal_fields_are_string_parameters_whose_choices_are_the_literal_values(
@@ -160,6 +155,18 @@ def test_a_literal_of_non_strings_or_foreign_choices_is_a_type_error(ros: RosHar
         declare_config(node, Wider)
 
 
+def test_a_field_without_a_param_spec_is_a_type_error(ros: RosHarness) -> None:
+    """Every declared field needs its description: a plain default is refused by name."""
+
+    @dataclass(frozen=True)
+    class Bare:
+        gain: float = 0.5
+
+    node = ros.add(Node, node_name="bare_node")
+    with pytest.raises(TypeError, match=r"config field 'gain' of Bare has no ParamSpec"):
+        declare_config(node, Bare)
+
+
 def test_read_only_parameters_refuse_changes_at_run_time(ros: RosHarness) -> None:
     """Setting a read-only parameter after start-up fails; a dynamic one succeeds."""
     node, _ = _declare(ros)
@@ -204,7 +211,7 @@ def test_missing_required_parameter_says_how_to_set_it(ros: RosHarness) -> None:
     with pytest.raises(
         ConfigError, match=r"required parameter 'path' is not set \(Required path\).*-p path:="
     ):
-        declare_config(node, Sample, specs=SPECS)
+        declare_config(node, Sample)
 
 
 def test_params_file_with_nested_section_and_misspelt_key(tmp_path: Path) -> None:
@@ -225,11 +232,11 @@ def test_params_file_with_nested_section_and_misspelt_key(tmp_path: Path) -> Non
         try:
             node = Node("sample_node", context=context)
             if expect is None:
-                cfg = declare_config(node, Sample, specs=SPECS)
+                cfg = declare_config(node, Sample)
                 assert cfg.inner.gain == 0.75 and cfg.names == ()
             else:
                 with pytest.raises(ConfigError, match=expect):
-                    declare_config(node, Sample, specs=SPECS)
+                    declare_config(node, Sample)
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)

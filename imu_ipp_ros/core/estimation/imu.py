@@ -24,38 +24,34 @@ from numpy.typing import ArrayLike
 
 from .. import so3
 from ..checks import Array
+from ..config import check_fields, param_field
 from ..errors import ConfigError, NonFiniteError, TrajectoryError
 from ..trajectories.trajectory import GRAVITY_W, ContinuousTrajectory
 
 
 @dataclass(frozen=True)
 class ImuNoise:
-    """IMU noise parameters.
+    """IMU noise parameters (each field's description and range: its ``param_field``).
 
-    Attributes:
-        accel_noise_std: accelerometer white noise, std per sample [m/s^2] (paper: 0.0196).
-        gyro_noise_std: gyroscope white noise, std per sample [rad/s] (paper: 0.0017).
-        accel_bias_rw_std: accelerometer bias random-walk density [m/s^2/√s] (eq. 8).
-        gyro_bias_rw_std: gyroscope bias random-walk density [rad/s/√s] (eq. 9).
-        rate_hz: sample rate the per-sample stds refer to [Hz]; the white-noise densities are
-            ``std / √rate_hz``.
+    The per-sample stds refer to ``rate_hz``; the white-noise densities are ``std / √rate_hz``.
     """
 
-    accel_noise_std: float = 0.0196
-    gyro_noise_std: float = 0.0017
-    accel_bias_rw_std: float = 1e-4
-    gyro_bias_rw_std: float = 1e-5
-    rate_hz: float = 200.0
+    accel_noise_std: float = param_field(
+        0.0196, "Accelerometer white noise, std per sample [m/s^2] (paper: 0.0196)", low=0.0
+    )
+    gyro_noise_std: float = param_field(
+        0.0017, "Gyroscope white noise, std per sample [rad/s] (paper: 0.0017)", low=0.0
+    )
+    accel_bias_rw_std: float = param_field(
+        1e-4, "Accelerometer bias random-walk density [m/s^2/sqrt(s)] (eq. 8)", low=0.0
+    )
+    gyro_bias_rw_std: float = param_field(
+        1e-5, "Gyroscope bias random-walk density [rad/s/sqrt(s)] (eq. 9)", low=0.0
+    )
+    rate_hz: float = param_field(200.0, "IMU rate the per-sample stds refer to [Hz]", low=1e-3)
 
     def __post_init__(self) -> None:
-        for name in ("accel_noise_std", "gyro_noise_std", "accel_bias_rw_std", "gyro_bias_rw_std"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0.0):
-            raise ConfigError(f"rate_hz must be a finite number > 0 [Hz], got {self.rate_hz!r}")
-        object.__setattr__(self, "rate_hz", float(self.rate_hz))
+        check_fields(self)
 
     @property
     def accel_density(self) -> float:

@@ -13,12 +13,12 @@ they come from a bias message, a prior, or :class:`~.shadow_bias.ShadowBiasFilte
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from ..checks import Array
-from ..errors import ConfigError
+from ..config import check_fields, param_field
 from .state import (
     ATTITUDE,
     EXTRINSIC_POSITION,
@@ -57,40 +57,30 @@ class OdometryLike(Protocol):
     def P_twist(self) -> Array: ...
 
 
+def _std(default: float, description: str) -> Any:
+    return param_field(default, description, low=1e-9, high=10.0)
+
+
 @dataclass(frozen=True)
 class BeliefPrior:
-    """Standard deviations for the blocks an estimator does not publish.
+    """Standard deviations for the blocks an estimator does not publish (each field's
+    description and range: its ``param_field``)."""
 
-    Attributes:
-        velocity_std: Used when the odometry's twist covariance is all zero ("unknown") [m/s].
-        accel_bias_std: Accelerometer bias prior (openvins without the shadow filter) [m/s^2].
-        gyro_bias_std: Gyroscope bias prior (openvins without the shadow filter) [rad/s].
-        extrinsic_position_std: Extrinsic lever arm ``δc`` [m].
-        extrinsic_rotation_std: Extrinsic rotation ``δz`` [rad].
-        variance_floor: Added to every diagonal entry, so that blocks published as exactly zero
-            keep the matrix positive definite [unit^2].
-    """
-
-    velocity_std: float = 0.01
-    accel_bias_std: float = 0.1
-    gyro_bias_std: float = 0.01
-    extrinsic_position_std: float = 1e-3
-    extrinsic_rotation_std: float = 1e-3
-    variance_floor: float = 1e-12
+    velocity_std: float = _std(0.01, "Velocity std when the twist covariance is unknown [m/s]")
+    accel_bias_std: float = _std(0.1, "Accelerometer bias prior std (openvins prior) [m/s^2]")
+    gyro_bias_std: float = _std(0.01, "Gyroscope bias prior std (openvins prior) [rad/s]")
+    extrinsic_position_std: float = _std(1e-3, "Extrinsic lever arm std [m]")
+    extrinsic_rotation_std: float = _std(1e-3, "Extrinsic rotation std [rad]")
+    variance_floor: float = param_field(
+        1e-12,
+        "Added to the assembled covariance's diagonal, so that blocks published as exactly zero "
+        "keep the matrix positive definite [unit^2]",
+        low=0.0,
+        high=1.0,
+    )
 
     def __post_init__(self) -> None:
-        for name in (
-            "velocity_std",
-            "accel_bias_std",
-            "gyro_bias_std",
-            "extrinsic_position_std",
-            "extrinsic_rotation_std",
-        ):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"prior.{name} must be a finite std > 0, got {value!r}")
-        if not (np.isfinite(self.variance_floor) and self.variance_floor >= 0):
-            raise ConfigError(f"prior.variance_floor must be >= 0, got {self.variance_floor!r}")
+        check_fields(self, "prior")
 
 
 def odometry_blocks(odom: OdometryLike, prior: BeliefPrior) -> Array:

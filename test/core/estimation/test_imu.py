@@ -66,11 +66,15 @@ def test_strapdown_recovers_the_trajectory_with_second_order_convergence() -> No
 
 def test_noise_parameters_are_validated_by_name() -> None:
     """Negative or non-finite noise and a zero rate raise ConfigError naming the field."""
-    with pytest.raises(ConfigError, match=r"accel_noise_std must be a finite number >= 0, got -1"):
+    with pytest.raises(
+        ConfigError, match=r"accel_noise_std = -1.0 is out of range: allowed \[0, inf\)"
+    ):
         ImuNoise(accel_noise_std=-1.0)
-    with pytest.raises(ConfigError, match=r"gyro_bias_rw_std .* got nan"):
+    with pytest.raises(ConfigError, match=r"gyro_bias_rw_std = nan is out of range"):
         ImuNoise(gyro_bias_rw_std=float("nan"))
-    with pytest.raises(ConfigError, match=r"rate_hz must be a finite number > 0 \[Hz\], got 0"):
+    with pytest.raises(
+        ConfigError, match=r"rate_hz = 0.0 is out of range: allowed \[0.001, inf\) \(.*\[Hz\]\)"
+    ):
         ImuNoise(rate_hz=0.0)
 
 
