@@ -1,6 +1,9 @@
-# Planner parameters (imu_ipp_ros.core.planning.scenario.load_planner_settings), as a ROS 2 parameter file for
-# planner_node. The ROS node adds its own node-only keys next to these sections; inside a section an
-# unknown key is an error. "paper" marks values from the paper; every other value gives its reason.
+# Planner parameters (imu_ipp_ros.core.planning.settings.PlannerSettings, loaded by
+# load_planner_settings), as a ROS 2 parameter file for planner_node. The ROS node adds its own
+# node-only keys next to these sections; inside a section an unknown key is an error. Each key's
+# description and allowed range are on its dataclass field (ros2 param describe shows them; the
+# dataclass checks the same range). "paper" marks values from the paper; every other value gives
+# its reason.
 planner_node:
   ros__parameters:
     planner: rrt_star        # paper: the RRT* variant (greedy is the baseline)
@@ -59,7 +62,7 @@ planner_node:
       rotation_std: 0.5        # [rad] prior std of the rotation vector, about a segment's turn
 
     # ---- planner_node's node-only keys (imu_ipp_ros.ros.planner_config.PlannerNodeConfig) ---------
-    # Topics are the DESIGN.md defaults; remap them with --ros-args -r old:=new.
+    # Topics are those of imu_ipp_ros.ros.topics; remap them with --ros-args -r old:=new.
     estimator_profile: imu_ipp    # imu_ipp (full covariance topic), rovio (odometry + biases),
                                   # openvins (odometry only)
     openvins_bias_source: shadow_filter  # openvins: bias covariance from a shadow ESKF on /imu

@@ -1,7 +1,8 @@
-# Connector parameters for imu_ipp_ros (read by imu_ipp_ros.core.trajectories.gp.load_trajectory_config).
-# A plain YAML file (not a ROS parameter file): nodes and experiments take its path as a parameter.
+# Connector parameters for imu_ipp_ros (read by imu_ipp_ros.core.trajectories.gp.load_trajectory_config,
+# e.g. in bench/plot_gp_vs_minsnap.py). A plain YAML file (not a ROS parameter file): the planner
+# and the studies carry the same sections in config/planner.yaml and config/experiments/common.yaml.
 # Every key is required to be known: a misspelt key is a ConfigError, not a silent default, and the
-# values below equal the dataclass defaults (a test checks it).
+# values below equal the dataclass defaults (a test checks it); each key's range is on its field.
 
 connector:
   # ConnectorConfig: sampling and time allocation, shared by the GP and the min-snap connectors so

@@ -207,11 +207,13 @@ def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec
             f"({spec.description})"
         ) from err
     except InvalidParameterValueException as err:
+        # The descriptor's range refused the value: the spec it came from says so in its words.
         given = node._parameter_overrides[name].value
-        raise ConfigError(
-            f"parameter '{name}' = {given!r} is out of range: allowed {spec.allowed()} "
-            f"({spec.description})"
-        ) from err
+        try:
+            spec.check(f"parameter '{name}'", given)
+        except ConfigError as refused:
+            raise refused from err
+        raise ConfigError(f"parameter '{name}' = {given!r} was refused: {err}") from err
     if value is None:
         if is_array and default is not None:
             return ()
