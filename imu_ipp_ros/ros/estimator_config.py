@@ -7,22 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.checks import Array
+from ..core.config import check_fields, param_field
 from ..core.errors import ConfigError
 from ..core.estimation.imu import ImuNoise
 from . import topics
-from .params import ParamSpec, param_field
 
-__all__ = ["NOISE_SPECS", "EstimatorNodeConfig"]
-
-NOISE_SPECS = {
-    "noise.accel_noise_std": ParamSpec(
-        "Accelerometer white noise, std per sample [m/s^2]", low=0.0
-    ),
-    "noise.gyro_noise_std": ParamSpec("Gyroscope white noise, std per sample [rad/s]", low=0.0),
-    "noise.accel_bias_rw_std": ParamSpec("Accel bias random-walk density [m/s^2/sqrt(s)]", low=0.0),
-    "noise.gyro_bias_rw_std": ParamSpec("Gyro bias random-walk density [rad/s/sqrt(s)]", low=0.0),
-    "noise.rate_hz": ParamSpec("IMU rate the per-sample stds refer to [Hz]", low=1e-3),
-}
+__all__ = ["EstimatorNodeConfig"]
 
 
 @dataclass(frozen=True)
@@ -108,6 +98,7 @@ class EstimatorNodeConfig:
     noise: ImuNoise = field(default_factory=ImuNoise)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         for name in ("extrinsic_c", "extrinsic_rotvec", "initial_position"):
             value = getattr(self, name)
             if len(value) != 3 or not np.all(np.isfinite(value)):

@@ -63,7 +63,7 @@ from ..core.estimation.static_init import static_initialization
 from . import msgs, topics
 from .callback_guard import CallbackGuard
 from .diagnostics import OK, WARN, DiagnosticsPublisher, Status
-from .estimator_config import NOISE_SPECS, EstimatorNodeConfig
+from .estimator_config import EstimatorNodeConfig
 from .input_stats import StreamStats
 from .node_main import run_node
 from .params import declare_config
@@ -85,7 +85,7 @@ class EstimatorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("estimator_node", allow_undeclared_parameters=False, **kwargs)
-        self.config = declare_config(self, EstimatorNodeConfig, specs=NOISE_SPECS)
+        self.config = declare_config(self, EstimatorNodeConfig)
         cfg = self.config
         self.filter: ESKF | None = None
         self.guard = CallbackGuard(self.get_logger())
