@@ -59,6 +59,10 @@ def launch(threads: int, steps: int, *args: object) -> None:
     :func:`~.forecast_kernel.forecast_slot`'s arguments after ``slot, slots``."""
     serial: Any = forecast_slot  # numba's dispatchers check the argument types
     parallel: Any = forecast_parallel
+    # A read-only or non-contiguous array is another numba type: another 30 s compilation.
+    args = tuple(
+        np.require(a, requirements=("C", "W")) if isinstance(a, np.ndarray) else a for a in args
+    )
     if threads == 1 or steps < PARALLEL_MIN_STEPS:
         serial(0, 1, *args)
         return

@@ -17,6 +17,7 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.forecast_kernel import forecast_slot
 from imu_ipp_ros.core.estimation.forecast_threads import (
     PARALLEL_MIN_STEPS,
     available_threads,
@@ -199,6 +200,7 @@ import numpy as np
 sys.path.insert(0, {test_dir!r})
 from test_forecast import LANDMARKS, NOISE, P0, C, R_IS, _trajectory
 from imu_ipp_ros.core.estimation.forecast import Forecaster
+from imu_ipp_ros.core.estimation.forecast_kernel import forecast_slot
 from imu_ipp_ros.core.estimation.forecast_threads import PARALLEL_MIN_STEPS
 from imu_ipp_ros.core.estimation.sensors import RangeSensor
 import numba
@@ -242,3 +244,19 @@ def test_concurrent_forecasts_from_python_threads_neither_crash_nor_differ(layer
     assert mismatches == "0"
     if layer == "workqueue":
         assert used == "workqueue"
+
+
+def test_read_only_inputs_reuse_the_one_compiled_kernel() -> None:
+    """Read-only extrinsics and covariances (as the planner's nodes hold them) run the same
+    compiled specialization as fresh arrays: numba types a read-only array differently, and each
+    new specialization would cost a full compilation."""
+    c, R = C.copy(), R_IS.copy()
+    P = P0.copy()
+    for a in (c, R, P):
+        a.setflags(write=False)
+    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)], threads=1)
+    traj = [_trajectory(0.5, 0.0)]
+    forecaster.forecast(P0, traj, extrinsics=(C, R_IS))
+    before = len(forecast_slot.signatures)
+    forecaster.forecast(P, traj, extrinsics=(c, R))
+    assert len(forecast_slot.signatures) == before
