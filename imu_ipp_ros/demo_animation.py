@@ -52,7 +52,8 @@ ARM_CHAIN = (
 DEMO_FRAMES_PER_S = 2.0
 DEMO_MAX_FRAMES = 150
 DEMO_FPS = 12.0
-_COLOURS = 192  # GIF palette: the plots' flat colours and enough shades for their anti-aliased edges
+# GIF palette: the plots' flat colours and enough shades for their anti-aliased edges.
+_COLOURS = 192
 
 
 @dataclasses.dataclass(frozen=True)

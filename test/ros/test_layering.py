@@ -14,6 +14,10 @@ LIGHT = (
     "imu_ipp_ros.ros.callback_guard",
     "imu_ipp_ros.ros.bag",
     "imu_ipp_ros.demo",
+    "imu_ipp_ros.demo_figure",
+    "imu_ipp_ros.demo_animation",
+    "imu_ipp_ros.demo_progress",
+    "imu_ipp_ros.ros.tf_tree",
 )
 
 
