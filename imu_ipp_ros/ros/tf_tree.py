@@ -196,7 +196,8 @@ def encode_tf(
 
     Written field by field (``geometry_msgs/TransformStamped[] transforms``: header stamp, frame
     ids, translation, rotation), since one JointState makes one message at 125 Hz and building
-    rosbags message objects for it costs ~10x more. Read back by the reference decoders in the tests.
+    rosbags message objects for it costs several times more (``bench/bench_tf.py``). Read back by
+    the reference decoders in the tests.
 
     Args:
         edges: ``(parent, child)`` frame ids per transform.
