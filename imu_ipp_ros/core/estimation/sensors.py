@@ -143,15 +143,6 @@ class LandmarkSensor:
         B, L = visible.shape
         return H.reshape(B, L * self.dim, STATE_DIM), self.noise_var, _rows(visible, self.dim)
 
-    def linearize_columns(
-        self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike
-    ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """As :meth:`linearize` with ``H`` restricted to ``state_columns``: ``(B, M, k)`` (the
-        forecast's fast path; the other columns are zero)."""
-        _, Hc, visible = self._compact(*_pose_args(r, R, c, R_IS))
-        B, L = visible.shape
-        return Hc.reshape(B, L * self.dim, -1), self.noise_var, _rows(visible, self.dim)
-
     def measure(
         self, r: ArrayLike, R: ArrayLike, c: ArrayLike, R_IS: ArrayLike, rng: np.random.Generator
     ) -> Measurement:
