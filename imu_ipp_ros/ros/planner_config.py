@@ -258,7 +258,7 @@ def build_receding_planner(
     """
     arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
     validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
-    forecaster = Forecaster(scenario.imu, [sensor])
+    forecaster = Forecaster(scenario.imu, [sensor], threads=settings.forecast_threads)
     model = make_edge_model(settings, forecaster, scenario.extrinsics, validator)
     b = scenario.bounds
     bounds = PoseBounds(

@@ -207,5 +207,5 @@ def build_edge_model(
     scenario: Scenario, settings: PlannerSettings, validator: EdgeValidator | None = None
 ) -> BeliefEdgeModel:
     """The planner's edge model on the scenario's IMU noise, range sensor and extrinsics."""
-    forecaster = Forecaster(scenario.imu, scenario.sensors())
+    forecaster = Forecaster(scenario.imu, scenario.sensors(), threads=settings.forecast_threads)
     return make_edge_model(settings, forecaster, scenario.extrinsics, validator)
