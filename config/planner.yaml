@@ -65,7 +65,28 @@ planner_node:
     openvins_bias_source: shadow_filter  # openvins: bias covariance from a shadow ESKF on /imu
                                   # updated with the odometry positions, or "prior"
     shadow_position_std: 0.005    # [m] floor of the shadow filter's position update noise
-    world_frame: base_link        # frame of the estimate, the map and the plan (the UR5 base)
+    world_frame: base_link        # the planning frame: the UR5 base the trajectories are meant in
+    estimator_frame: ""           # frame of the estimator's odometry and landmarks; "" = the
+                                  # profile's: imu_ipp base_link, rovio world, openvins global
+    frame_alignment: auto         # pose of estimator_frame in world_frame: identity, static
+                                  # (alignment.translation/rpy) or joint_state (estimated from FK
+                                  # while the arm is still); auto = the profile's: imu_ipp identity,
+                                  # rovio and openvins joint_state
+    alignment:
+      translation: [0.0, 0.0, 0.0]  # static: origin of estimator_frame in world_frame [m]
+      rpy: [0.0, 0.0, 0.0]        # static: its roll, pitch, yaw in world_frame [rad]
+      window: 2.0                 # [s] joint_state: the arm holds still this long at start
+      dof: 4                      # joint_state: ROVIO and OpenVINS are gravity-aligned: yaw and
+                                  # translation only (6 = the full pose)
+      min_samples: 3              # fewest joint states and estimates in the window
+      max_joint_spread: 0.002     # [rad] "still": no joint ranges over more than this
+      max_position_spread: 0.01   # [m] a steady estimate of a still arm stays within 1 cm
+      max_rotation_spread: 0.01   # [rad]
+      max_tilt: 0.05              # [rad] dof 4: the two frames' vertical axes agree to 3 deg,
+                                  # else the mount in arm.yaml or the frame is wrong
+    max_pose_disagreement:        # before every plan: aligned estimate vs FK at the joint state
+      position: 0.05              # [m] a wrong mount or transform is off by more; drift too
+      rotation: 0.1               # [rad]
     max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
     lead_time: 8.0                # [s] plan the next stretch when the current one has 8 s left:
                                   # more than a 200-node plan takes in closed loop, and below the

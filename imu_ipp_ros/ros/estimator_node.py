@@ -67,6 +67,7 @@ from .estimator_config import NOISE_SPECS, EstimatorNodeConfig
 from .input_stats import StreamStats
 from .node_main import run_node
 from .params import declare_config
+from .subscriptions import subscribe_draining
 
 __all__ = ["EstimatorNode", "main"]
 
@@ -130,27 +131,14 @@ class EstimatorNode(Node):
     ) -> None:
         """Each message is handled in the guard: a bad one (or a bug) is counted under ``kind``,
         logged and dropped, and the filter keeps its last good state. ``stats`` notes its lag.
-
-        A callback also takes the messages already queued behind its own (up to ``_DRAIN``) from
-        the subscription, as ``rclpy.wait_for_message`` takes one: the executor would otherwise
-        rebuild its wait set for every 250 Hz sample, which costs as much as filtering it."""
+        Queued messages are drained by one callback (:func:`.subscriptions.subscribe_draining`)."""
 
         def one(msg: Any, info: Any) -> None:
             self.guard.call(kind, handle, msg)
             if stats is not None:
                 stats.note(info.get("source_timestamp"))
 
-        def callback(msg: Any, info: Any) -> None:
-            one(msg, info)
-            for _ in range(_DRAIN - 1):
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    return
-                one(*taken)
-
-        # rclpy passes the MessageInfo to a callback of two arguments (its stub says one).
-        sub = self.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
+        subscribe_draining(self, msg_type, topic, one, depth, _DRAIN)
 
     def _imu_sample(self, msg: Imu, kind: str) -> msgs.ImuSample | None:
         """The converted sample, or ``None`` (counted as ``<kind> <sensor> out of range``, a

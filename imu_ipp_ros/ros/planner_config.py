@@ -32,6 +32,7 @@ from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
 from ..core.config import config_path, read_yaml
 from ..core.errors import ConfigError
+from ..core.estimation.alignment_estimate import AlignmentConfig
 from ..core.estimation.forecast import Forecaster
 from ..core.estimation.odometry_belief import BeliefPrior
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
@@ -42,6 +43,7 @@ from ..core.planning.scenario import Scenario, load_scenario
 from ..core.planning.settings import PlannerSettings, make_edge_model, make_planner
 from ..core.trajectories.trajectory import Trajectory
 from .belief_input import BeliefTracker
+from .frame_aligner import ALIGNMENT_MODES
 from .msgs import CameraIntrinsics
 from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
 
@@ -50,6 +52,7 @@ __all__ = [
     "CameraParams",
     "PlannerNodeConfig",
     "PlannerSetup",
+    "PoseTolerance",
     "build_receding_planner",
     "camera_params",
     "declare_planner_settings",
@@ -74,6 +77,21 @@ class CameraParams:
     width: int = param_field(640, "Image width [px]", low=1, high=100000)
     height: int = param_field(480, "Image height [px]", low=1, high=100000)
     noise_std: float = param_field(1.0, "Feature pixel noise std [px]", low=1e-6, high=100.0)
+
+
+@dataclass(frozen=True)
+class PoseTolerance:
+    """How far the aligned estimate of the IMU pose may be from FK's before the planner refuses
+    to plan (``max_pose_disagreement.*``): a wrong mount, a wrong static transform, drift."""
+
+    position: float = param_field(
+        0.05, "Largest distance between the estimated and the FK IMU position [m]", low=1e-4,
+        high=10.0,
+    )  # fmt: skip
+    rotation: float = param_field(
+        0.1, "Largest angle between the estimated and the FK IMU orientation [rad]", low=1e-4,
+        high=3.2,
+    )  # fmt: skip
 
 
 PRIOR_SPECS = {
@@ -113,7 +131,23 @@ class PlannerNodeConfig:
     shadow_position_std: float = param_field(
         0.005, "Shadow filter: floor of the position update noise [m]", low=1e-6, high=1.0
     )
-    world_frame: str = param_field("base_link", "Frame of the estimate, the map and the plan")
+    world_frame: str = param_field(
+        "base_link", "Planning frame: the UR5 base frame the joint trajectories are meant in"
+    )
+    estimator_frame: str = param_field(
+        "",
+        "Frame of the estimator's odometry and landmarks; empty: the profile's (imu_ipp "
+        "base_link, rovio world, openvins global)",
+    )
+    frame_alignment: str = param_field(
+        "auto",
+        "Pose of estimator_frame in world_frame: identity, static (alignment.translation, "
+        "alignment.rpy), joint_state (estimated while the arm is still); auto: the profile's "
+        "(imu_ipp identity, rovio and openvins joint_state)",
+        choices=ALIGNMENT_MODES,
+    )
+    alignment: AlignmentConfig = dataclasses.field(default_factory=AlignmentConfig)
+    max_pose_disagreement: PoseTolerance = dataclasses.field(default_factory=PoseTolerance)
     max_estimate_age: float = param_field(
         1.0, "An estimate older than this is stale and not planned from [s]", low=1e-3, high=3600.0
     )

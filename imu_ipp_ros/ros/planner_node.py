@@ -1,101 +1,110 @@
 """planner_node: receding-horizon informative planning for the UR5 from the estimator's belief.
 
-Subscribes ``/estimator/odometry``, ``/estimator/imu_biases``, ``/estimator/covariance`` (profile
-``imu_ipp``), ``/imu`` (profile ``openvins`` with the shadow filter), ``/joint_states``,
-``/estimator/landmarks`` (``map_source = topic``) and ``/camera/camera/color/camera_info``
-(``sensor_model = camera``, ``camera_info_source = topic``). Publishes
-``/scaled_joint_trajectory_controller/joint_trajectory``, ``/planner/path`` and ``/planner/tree``.
-Services ``~/plan_now``, ``~/pause``, ``~/resume`` (std_srvs/Trigger).
+Reads ``/joint_states``, ``/estimator/odometry``, ``/estimator/imu_biases`` and
+``/estimator/covariance`` (profile ``imu_ipp``) once per tick (:mod:`.planner_inputs`), ``/imu``
+(profile ``openvins`` with the shadow filter), ``/estimator/landmarks`` (``map_source = topic``)
+and ``/camera/camera/color/camera_info`` (``sensor_model = camera``, ``camera_info_source =
+topic``). Publishes ``/scaled_joint_trajectory_controller/joint_trajectory``, ``/planner/path``,
+``/planner/tree`` and ``/diagnostics``. Services (std_srvs/Trigger): ``~/plan_now``, ``~/pause``
+(cancels a plan in progress; the executing stretch finishes), ``~/stop`` (cancels it too and brings
+the arm to rest within its acceleration limits, :mod:`imu_ipp_ros.core.arm.braking`; nothing is
+published after it until ``~/resume``) and ``~/resume``.
 
-Planning runs in a worker thread (:class:`~imu_ipp_ros.core.planning.receding.RecedingPlanner`),
-so callbacks keep flowing while a stretch is planned. Bad input (NaN or non-PSD covariance, an
-unknown frame, a joint state missing a joint, a stale estimate) is logged as a warning naming the
-problem, throttled per cause (:class:`~imu_ipp_ros.ros.callback_guard.CallbackGuard`); the node
-keeps the last good state and never plans from invalid data. Every trajectory
-passes the stitcher's independent safety check right before it is published.
+Estimates are carried from ``estimator_frame`` into ``world_frame`` (:mod:`.frame_aligner`);
+before every plan the aligned IMU pose must agree with FK at the joint state within
+``max_pose_disagreement``. Planning runs in a worker thread
+(:class:`~imu_ipp_ros.core.planning.receding.RecedingPlanner`); its result is collected on the
+executor's thread when the worker signals a guard condition. Bad input, a stale estimate, a
+disagreement, a second publisher on the trajectory topic (another commander) or ``/clock`` going
+back are warned about, throttled per cause (:class:`~imu_ipp_ros.ros.callback_guard.
+CallbackGuard`), and nothing is planned from them. Every trajectory passes the stitcher's
+independent safety check right before it is published.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from functools import partial
 from typing import Any
 
 import numpy as np
-from nav_msgs.msg import Odometry, Path
-from rclpy.clock import Clock, ClockType
+from nav_msgs.msg import Path
+from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Imu, JointState, PointCloud2
-from std_msgs.msg import Float64MultiArray
+from sensor_msgs.msg import CameraInfo, Imu, PointCloud2
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from ..core.arm.braking import braking_motion
 from ..core.arm.config import JOINT_NAMES
-from ..core.checks import Array
+from ..core.arm.joint_motion import JointMotion
+from ..core.errors import ImuIppError
 from ..core.planning.receding import RecedingPlanner, Stretch
 from . import msgs, topics
 from . import planner_config as pc
 from .callback_guard import CallbackGuard
+from .diagnostics import DiagnosticsPublisher
+from .frame_aligner import FrameAligner, resolve_alignment
 from .node_main import run_node
+from .planner_inputs import PlannerInputs
+from .planner_status import PlannerStatus
+from .subscriptions import subscribe_draining
 
 __all__ = ["PlannerNode", "main"]
 
-_POLL_S = 0.005  # how often a finished plan is collected [s, steady clock]
-
 
 class PlannerNode(Node):
-    """The planner node (module docstring); ``stretches`` and ``warnings`` are kept for tests."""
+    """The planner node (module docstring); ``stretches``, ``latencies``, ``published`` and
+    ``warnings`` are kept for tests and the demo."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("planner_node", **kwargs)
         self.setup = pc.declare_setup(self)
         cfg = self.config = self.setup.config
-        self.landmarks = pc.initial_map(cfg, self.setup.scenario)
-        self.intrinsics = cfg.camera if cfg.camera_info_source == "parameters" else None
-        self.tracker = tr = pc.make_belief_tracker(cfg, self.setup.scenario)
-        self.receding: RecedingPlanner | None = None
-        self.rng = np.random.default_rng(cfg.seed)
         self.guard = CallbackGuard(self.get_logger())
         self.warnings = self.guard.warnings
+        frame, mode = resolve_alignment(
+            cfg.estimator_profile, cfg.estimator_frame, cfg.frame_alignment, cfg.world_frame
+        )
+        self.estimator_frame = frame
+        self.aligner = FrameAligner(mode, cfg.world_frame, cfg.alignment)
+        self.tracker = pc.make_belief_tracker(cfg, self.setup.scenario)
+        self.inputs = PlannerInputs(
+            self, self.tracker, self.aligner, frame, self.setup.ur5.fk, self.guard
+        )
+        self.landmarks = pc.initial_map(cfg, self.setup.scenario)
+        self.intrinsics = cfg.camera if cfg.camera_info_source == "parameters" else None
+        self.receding: RecedingPlanner | None = None
+        self.rng = np.random.default_rng(cfg.seed)
+        self.status = PlannerStatus(self)
         self.stretches: list[Stretch] = []
         self.latencies: list[float] = []
-        self.paused = self._force = False
-        self._joints: msgs.JointStateSample | None = None
-        self._belief: tuple[float, Array, float] | None = None  # (stamp, P, wall time received)
+        self.published: list[JointMotion] = []  # every trajectory sent to the arm, stop included
+        self.paused = self.stopped = self._force = False
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self._job: Future[tuple[Stretch, float]] | None = None
         self.pub_traj = self.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
         self.pub_path = self.create_publisher(Path, topics.PLANNER_PATH, 1)
         self.pub_tree = self.create_publisher(MarkerArray, topics.PLANNER_TREE, 1)
-        joints = partial(msgs.joint_state_from_msg, names=JOINT_NAMES)
-        odometry = partial(msgs.odometry_from_msg, frames=[cfg.world_frame])
-        inputs: list[tuple[Any, str, Callable[[Any], Any], Callable[[Any], None]]] = [
-            (JointState, topics.JOINT_STATES, joints, lambda j: setattr(self, "_joints", j)),
-            (Odometry, topics.ODOMETRY, odometry, tr.on_odometry),
-            (Imu, topics.IMU_BIASES, msgs.biases_from_msg, lambda b: tr.on_biases(b.P_bf, b.P_bw)),
-            (Float64MultiArray, topics.COVARIANCE, msgs.covariance_from_msg, tr.on_covariance),
-        ]
         if pc.uses_shadow_filter(cfg):
-            shadow = (Imu, topics.IMU, msgs.imu_from_msg, lambda s: tr.on_imu(s.t, s.accel, s.gyro))
-            inputs.append(shadow)
-        for msg_type, topic, parse, feed in inputs:
-            depth = 500 if topic == topics.IMU else 50
-            self.create_subscription(msg_type, topic, self._input(topic, parse, feed), depth)
+            subscribe_draining(self, Imu, topics.IMU, self._on_imu, 500)
         if cfg.map_source == "topic":
             self.create_subscription(PointCloud2, topics.LANDMARKS, self._on_landmarks, 1)
         if cfg.sensor_model == "camera" and cfg.camera_info_source == "topic":
             self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_camera_info, 1)
-        self.create_service(Trigger, "~/plan_now", self._srv_plan_now)
-        self.create_service(Trigger, "~/pause", self._srv_pause)
-        self.create_service(Trigger, "~/resume", self._srv_resume)
+        for name, handler in (("plan_now", self._srv_plan_now), ("pause", self._srv_pause),
+                              ("stop", self._srv_stop), ("resume", self._srv_resume)):  # fmt: skip
+            self.create_service(Trigger, f"~/{name}", handler)
         self.create_timer(cfg.tick_period, self._tick)
-        # Results are collected (published, logged) on the executor's thread, never the worker's.
-        self.create_timer(_POLL_S, self._collect, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # The worker signals this when a plan is done; it is collected on the executor's thread.
+        self._done = self.create_guard_condition(self._collect)
+        backwards = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1))
+        self._jump = self.get_clock().create_jump_callback(backwards, post_callback=self._on_jump)
+        self.diagnostics = DiagnosticsPublisher(self, "planning", self.status.report)
 
-    # -- helpers ------------------------------------------------------------------------------
     def now(self) -> float:
         """The node clock [s] (simulated with use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
@@ -105,29 +114,24 @@ class PlannerNode(Node):
         """Whether a stretch is being planned (or planned and not yet published)."""
         return self._job is not None
 
-    # -- inputs -------------------------------------------------------------------------------
-    def _input(
-        self, topic: str, parse: Callable[[Any], Any], feed: Callable[[Any], None]
-    ) -> Callable[[Any], None]:
-        """A callback: parse (warn and drop on bad input), feed (the joint state, or the belief
-        tracker), and note when the tracker assembled a new belief."""
+    def _cancel(self) -> None:
+        """Drop the plan in progress: the worker finishes it, its result is never published."""
+        self._job = None
 
-        def callback(msg: Any) -> None:
-            value = self.guard.call(topic, parse, msg)
-            if value is None:
-                return
-            before = self.tracker.belief
-            self.guard.call(topic, feed, value)
-            if self.tracker.belief is not before and self.tracker.belief is not None:
-                self._belief = (*self.tracker.belief, time.perf_counter())
-
-        return callback
+    # -- inputs read by callbacks ----------------------------------------------------------------
+    def _on_imu(self, msg: Imu, _info: Any) -> None:
+        sample = self.guard.call(topics.IMU, msgs.imu_from_msg, msg)
+        if sample is not None:
+            self.guard.call(topics.IMU, self.tracker.on_imu, sample.t, sample.accel, sample.gyro)
 
     def _on_landmarks(self, msg: PointCloud2) -> None:
-        frames = [self.config.world_frame]
+        frames = [self.estimator_frame]
         pts = self.guard.call(topics.LANDMARKS, msgs.cloud_to_points, msg, frames)
         if pts is None:
             return
+        pts = self.aligner.points(pts)
+        if pts is None:
+            return  # not aligned yet: the map waits with the estimate
         changed = self.landmarks is None or len(pts) != len(self.landmarks)
         if len(pts) and changed and not self.busy:
             self.landmarks, self.receding = pts, None  # rebuilt with the new map at the next tick
@@ -137,57 +141,90 @@ class PlannerNode(Node):
         if cam is not None and self.intrinsics is None:
             self.intrinsics = pc.camera_params(cam, self.config.camera.noise_std)
 
+    def _on_jump(self, jump: TimeJump) -> None:
+        """``/clock`` went back: plans against the old clock are void."""
+        if jump.delta.nanoseconds >= 0:
+            return
+        self._cancel()
+        if self.receding is not None:
+            self.receding.stop()
+        self.inputs.clear_belief()
+        self.guard.warn(
+            f"the clock went back by {-jump.delta.nanoseconds * 1e-9:.3f} s (now {self.now():.3f}"
+            " s): the receding-horizon state is reset and any plan in progress dropped",
+            cause="clock jump",
+        )
+
     # -- planning -----------------------------------------------------------------------------
     def _pipeline(self) -> RecedingPlanner | None:
-        if self.receding is None and self.landmarks is not None and self._joints is not None:
-            self.receding = self.setup.pipeline(self.landmarks, self.intrinsics, self._joints.q)
+        joints = self.inputs.joints
+        if self.receding is None and self.landmarks is not None and joints is not None:
+            self.receding = self.setup.pipeline(self.landmarks, self.intrinsics, joints.q)
         return self.receding
 
     def _tick(self) -> None:
-        if self.paused or self.busy or self._joints is None or self._belief is None:
+        self.inputs.poll()
+        reason = self.status.blocker()
+        if reason is not None or self.busy:
             return
         receding = self.guard.call("the planning pipeline", self._pipeline)
         if receding is None or not (self._force or receding.due(self.now())):
             return
-        t_est, P, received = self._belief
-        age, max_age = self.now() - t_est, self.config.max_estimate_age
-        if age > max_age:
-            self.guard.warn(
-                f"estimate is stale: age {age:.3f} s > max_estimate_age {max_age:g} s; not planning",
-                cause="stale estimate",
-            )
+        if not self.status.estimate_usable(receding):
             return
+        assert self.inputs.belief is not None and self.inputs.joints is not None
+        t_est, P, received = self.inputs.belief
         self._force = False
-        now, q, t_q, rng = self.now(), self._joints.q.copy(), self._joints.t, self.rng
-        # The worker makes no ROS call at all (not even the clock: with an events executor that
-        # deadlocks); _collect publishes on the executor's thread.
-        self._job = self._worker.submit(
+        now, rng = self.now(), self.rng
+        q, t_q = self.inputs.joints.q.copy(), self.inputs.joints.t
+        # The worker makes no ROS call but the guard condition's trigger; _collect publishes on
+        # the executor's thread.
+        job = self._worker.submit(
             lambda: (
                 receding.next_stretch(lambda: now, lambda: q, t_est, P, rng, lambda: t_q),
                 received,
             )
         )
+        self._job = job
+        job.add_done_callback(lambda _: self._done.trigger())
 
     def _collect(self) -> None:
         job = self._job
         if job is None or not job.done():
-            return
+            return  # cancelled (pause, stop, clock jump): its result is dropped
         self._job = None
         try:
             stretch, received = job.result()
-            if self.receding is not None:
+            if self.receding is not None and not (self.paused or self.stopped):
                 self.publish(self.receding, stretch, received)
         except Exception as err:  # as in CallbackGuard.call: nothing is published, the node runs on
             self.guard.reject("plan", err, action="no trajectory published")
 
+    def _send(self, m: JointMotion) -> bool:
+        """Publish a checked motion to the arm unless another node commands it too."""
+        other = self.status.other_commanders()
+        if other:
+            self.guard.warn(
+                f"not commanding the arm: {', '.join(other)} also publish(es) on "
+                f"{self.pub_traj.topic_name}; only one planner may command it",
+                cause="another commander",
+            )
+            return False
+        traj = msgs.joint_trajectory_to_msg(
+            JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0]
+        )
+        self.pub_traj.publish(traj)
+        self.published.append(m)
+        return True
+
     def publish(self, receding: RecedingPlanner, stretch: Stretch, received: float) -> None:
         """Gate once more (:meth:`RecedingPlanner.release`: re-timed to start now, at the joint
         state), publish trajectory, path and tree, and commit the motion."""
-        assert self._joints is not None
-        m = receding.release(stretch, self.now(), self._joints.q, self._joints.t)
-        self.pub_traj.publish(
-            msgs.joint_trajectory_to_msg(JOINT_NAMES, m.t - m.t[0], m.q, m.qd, m.qdd, stamp=m.t[0])
-        )
+        joints = self.inputs.joints
+        assert joints is not None
+        m = receding.release(stretch, self.now(), joints.q, joints.t)
+        if not self._send(m):
+            return
         receding.commit(m)
         self.latencies.append(time.perf_counter() - received)
         self.stretches.append(stretch)
@@ -200,19 +237,61 @@ class PlannerNode(Node):
                 msgs.tree_to_markers(tree.p, tree.parent, waypoints, frame, m.t[0])
             )
 
+    def _stop_motion(self) -> JointMotion:
+        """The committed motion brought to rest from now, or a hold at the joint state.
+
+        Raises:
+            ImuIppError: no joint state yet, or the braking motion fails the safety check.
+        """
+        now, receding, joints = self.now(), self.receding, self.inputs.joints
+        if joints is None:
+            raise ImuIppError("no joint state received yet: nothing to stop")
+        limits = self.setup.arm_settings.arm.limits
+        if receding is not None and receding.executing(now):
+            assert receding.committed is not None
+            q, qd, qdd = (x[0] for x in receding.committed.evaluate([now]))
+        else:
+            q, qd, qdd = joints.q, np.zeros_like(joints.q), np.zeros_like(joints.q)
+        m = braking_motion(now, q, qd, qdd, limits.acceleration)
+        if receding is not None:
+            receding.check(m, joints.q, joints.t)
+        return m
+
     # -- services -----------------------------------------------------------------------------
     def _srv_plan_now(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        self._force = not self.paused
-        res.success, res.message = self._force, "planning requested" if self._force else "paused"
+        self._force = not (self.paused or self.stopped)
+        res.success = self._force
+        res.message = (
+            "planning requested" if self._force else "stopped" if self.stopped else "paused"
+        )
         return res
 
     def _srv_pause(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         self.paused = True
+        self._cancel()
         res.success, res.message = True, "paused: the current stretch finishes, none follows"
         return res
 
+    def _srv_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.stopped = True
+        self._cancel()
+        try:
+            m = self._stop_motion()
+        except ImuIppError as err:
+            res.success, res.message = False, f"stopped planning, but no stop trajectory: {err}"
+            self.guard.warn(res.message, cause="stop")
+            return res
+        if not self._send(m):
+            res.success, res.message = False, "stopped planning; another node commands the arm"
+            return res
+        if self.receding is not None:
+            self.receding.commit(m)  # the next stretch (after ~/resume) starts where this ends
+        res.success = True
+        res.message = f"stopping: at rest in {m.t[-1] - m.t[0]:.3f} s; ~/resume to plan again"
+        return res
+
     def _srv_resume(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        self.paused = False
+        self.paused = self.stopped = False
         res.success, res.message = True, "resumed"
         return res
 

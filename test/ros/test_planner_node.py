@@ -29,10 +29,13 @@ from imu_ipp_ros.ros import msgs, topics
 from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
 from imu_ipp_ros.ros.planner_node import PlannerNode
 
-# A small tree so that one plan takes about a second.
+# A small tree so that one plan takes about a second; the Feeder publishes its estimates in
+# base_link, the planning frame (a ROVIO-frame estimate is test_planner_frames.py's).
 FAST = {
     "rrt_star": {"max_nodes": 4, "k": 3, "budget": 6.0, "min_duration": 1.0},
     "lead_time": 1.0,
+    "estimator_frame": "base_link",
+    "frame_alignment": "identity",
 }
 
 
@@ -188,7 +191,7 @@ def test_pause_stops_planning_and_plan_now_answers(ros: RosHarness, arm: UR5) ->
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     assert ros.trigger("/planner_node/pause").success
     feeder = Feeder(ros, arm)
-    assert ros.wait_for(lambda: planner._belief is not None, 10.0)
+    assert ros.wait_for(lambda: planner.inputs.belief is not None, 10.0)
     res = ros.trigger("/planner_node/plan_now")
     assert not res.success and res.message == "paused"
     time.sleep(1.0)

@@ -1,0 +1,141 @@
+"""What planner_node is doing and why not: the checks before a plan, and its ``/diagnostics``.
+
+:meth:`PlannerStatus.blocker` names the first thing that keeps the node from planning (stopped,
+paused, waiting for ``/clock``, another commander, waiting for joint states / an estimate / the
+alignment / the map); :meth:`PlannerStatus.estimate_usable` gates the estimate itself (stale, from
+the future, or disagreeing with FK at the joint state). Each reason is warned about once per cause
+and second (the guard's throttle) and kept for :meth:`PlannerStatus.report`, which also gives the
+rejection counts by kind, the last warning, the alignment and the latest planning latency.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..core.planning.receding import RecedingPlanner
+from .diagnostics import ERROR, OK, WARN, Status
+
+if TYPE_CHECKING:
+    from .planner_node import PlannerNode
+
+__all__ = ["PlannerStatus"]
+
+
+class PlannerStatus:
+    """The planner node's checks and report (module docstring).
+
+    Args:
+        node: The planner node.
+
+    Attributes:
+        reason: Why the node did not plan at its last tick (``None``: it could).
+        disagreement: The last pose disagreement ``(distance [m], angle [rad])`` checked.
+    """
+
+    def __init__(self, node: PlannerNode) -> None:
+        self.node = node
+        self.reason: str | None = None
+        self.disagreement: tuple[float, float] | None = None
+        self._said_clock = False
+
+    def _sim_time_without_clock(self) -> bool:
+        use_sim_time = self.node.get_parameter("use_sim_time").value
+        return bool(use_sim_time) and self.node.get_clock().now().nanoseconds == 0
+
+    def other_commanders(self) -> list[str]:
+        """The other nodes publishing on the trajectory topic."""
+        node = self.node
+        infos = node.get_publishers_info_by_topic(node.pub_traj.topic_name)
+        me = (node.get_name(), node.get_namespace())
+        others = [i for i in infos if (i.node_name, i.node_namespace) != me]
+        return [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in others]
+
+    def blocker(self) -> str | None:
+        """Why not to plan now, or ``None`` (warned about where the operator must act)."""
+        node, inputs = self.node, self.node.inputs
+        if node.stopped:
+            reason = "stopped: call ~/resume to plan again"
+        elif node.paused:
+            reason = "paused: call ~/resume to plan again"
+        elif self._sim_time_without_clock():
+            reason = "waiting for /clock (use_sim_time is true)"
+            if not self._said_clock:  # said once; then only in /diagnostics
+                self._said_clock = True
+                node.get_logger().warning(reason)
+        elif others := self.other_commanders():
+            reason = f"another node commands the arm: {', '.join(others)}"
+            node.guard.warn(f"not planning: {reason}", cause="another commander")
+        elif inputs.joints is None:
+            reason = "waiting for joint states"
+        elif inputs.estimate is None and inputs.odometry_seen:
+            reason = f"waiting for the frame alignment: {node.aligner.describe()['alignment']}"
+            if node.aligner.refusal and not node.aligner.refusal.startswith("collecting"):
+                node.guard.warn(f"frame alignment refused: {node.aligner.refusal}", "alignment")
+        elif inputs.belief is None:
+            reason = "waiting for an estimate"
+        elif node.landmarks is None:
+            reason = "waiting for the map (/estimator/landmarks)"
+        else:
+            reason = None
+        self.reason = reason
+        return reason
+
+    def estimate_usable(self, receding: RecedingPlanner) -> bool:
+        """The estimate is recent, not from the future, and agrees with FK (warned otherwise)."""
+        node, inputs = self.node, self.node.inputs
+        assert inputs.belief is not None and inputs.joints is not None
+        age, max_age = node.now() - inputs.belief[0], node.config.max_estimate_age
+        if age > max_age:
+            self.reason = f"estimate is stale: age {age:.3f} s > max_estimate_age {max_age:g} s"
+            node.guard.warn(f"{self.reason}; not planning", cause="stale estimate")
+            return False
+        if age < -max_age:
+            self.reason = f"estimate is stamped {-age:.3f} s in the future (did the clock jump?)"
+            node.guard.warn(f"{self.reason}; not planning", cause="estimate from the future")
+            return False
+        if inputs.estimate is None:
+            return True
+        q = inputs.joints.q
+        committed = receding.committed
+        if committed is not None and committed.t_start <= inputs.estimate.t <= committed.t_end:
+            q = committed.evaluate([inputs.estimate.t])[0][0]  # where the arm was at the stamp
+        dp, dth, p_est, p_fk = inputs.pose_disagreement(q)
+        self.disagreement = (dp, dth)
+        tol = node.config.max_pose_disagreement
+        if dp > tol.position or dth > tol.rotation:
+            self.reason = (
+                f"the estimated IMU pose disagrees with FK at the joint state by {dp:.3f} m and "
+                f"{dth:.3f} rad (max_pose_disagreement {tol.position:g} m, {tol.rotation:g} rad):"
+                f" estimate at {np.round(p_est, 3).tolist()} m, FK at {np.round(p_fk, 3).tolist()}"
+                " m in world_frame; check the IMU mount, the frame alignment or the estimator"
+            )
+            node.guard.warn(f"not planning: {self.reason}", cause="pose disagreement")
+            return False
+        return True
+
+    def report(self) -> Status:
+        """The node's ``/diagnostics`` status."""
+        node = self.node
+        values = dict(node.aligner.describe())
+        values["estimator frame"] = node.estimator_frame
+        values["trajectories published"] = str(len(node.published))
+        values.update({f"rejected {k}": str(n) for k, n in sorted(node.guard.rejected.items())})
+        if node.warnings:
+            values["last warning"] = node.warnings[-1]
+        if node.latencies:
+            values["last latency [s]"] = f"{node.latencies[-1]:.3f}"
+        if self.disagreement is not None:
+            dp, dth = self.disagreement
+            values["pose disagreement (m, rad)"] = f"{dp:.4f}, {dth:.4f}"
+        receding = node.receding
+        executing = receding is not None and receding.executing(node.now())
+        if node.busy:
+            return Status(OK, "planning the next stretch", values)
+        if self.reason is not None:
+            level = ERROR if self.reason.startswith("another node") else WARN
+            if node.paused or (executing and not node.stopped):
+                level = OK
+            return Status(level, self.reason, values)
+        return Status(OK, "executing" if executing else "idle: waiting until a plan is due", values)
