@@ -218,9 +218,12 @@ def _declare_one(node: Node, name: str, f: dataclasses.Field[Any], tp: Any, spec
             return ()
         if optional:
             return None
+        given = [k for k in node._parameter_overrides if k not in node._parameters]
+        close = difflib.get_close_matches(name, given, n=1)
+        hint = f" (a misspelling? '{close[0]}' is given but is no parameter)" if close else ""
         raise ConfigError(
-            f"required parameter '{name}' is not set ({spec.description}); give it in the params "
-            f"file or as --ros-args -p {name}:=<value>"
+            f"required parameter '{name}' is not set ({spec.description}){hint}; give it in the "
+            f"params file or as --ros-args -p {name}:=<value>"
         )
     # The descriptor's range does not reach array elements, and its float bounds carry a tolerance.
     spec.check(f"parameter '{name}'", value)

@@ -163,6 +163,10 @@ class PlannerNode(Node):
         return self.receding
 
     def _tick(self) -> None:
+        # A bug anywhere in a tick is reported and the next tick tries again: the node stays up.
+        self.guard.call("the planning tick", self._tick_once)
+
+    def _tick_once(self) -> None:
         self.inputs.poll()
         reason = self.status.blocker()
         if reason is not None or self.busy:

@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 
 __all__ = ["PlannerStatus"]
 
+_NO_CLOCK = "waiting for /clock (use_sim_time is true)"
+
 
 class PlannerStatus:
     """The planner node's checks and report (module docstring).
@@ -40,9 +42,15 @@ class PlannerStatus:
         self.disagreement: tuple[float, float] | None = None
         self._said_clock = False
 
-    def _sim_time_without_clock(self) -> bool:
+    def _waiting_for_clock(self) -> bool:
+        """use_sim_time without a /clock yet (said once; then only in /diagnostics). The tick
+        timer runs on that clock, so :meth:`report`, on a steady timer, is what notices."""
         use_sim_time = self.node.get_parameter("use_sim_time").value
-        return bool(use_sim_time) and self.node.get_clock().now().nanoseconds == 0
+        waiting = bool(use_sim_time) and self.node.get_clock().now().nanoseconds == 0
+        if waiting and not self._said_clock:
+            self._said_clock = True
+            self.node.get_logger().warning(_NO_CLOCK)
+        return waiting
 
     def other_commanders(self) -> list[str]:
         """The other nodes publishing on the trajectory topic."""
@@ -59,18 +67,16 @@ class PlannerStatus:
             reason = "stopped: call ~/resume to plan again"
         elif node.paused:
             reason = "paused: call ~/resume to plan again"
-        elif self._sim_time_without_clock():
-            reason = "waiting for /clock (use_sim_time is true)"
-            if not self._said_clock:  # said once; then only in /diagnostics
-                self._said_clock = True
-                node.get_logger().warning(reason)
+        elif self._waiting_for_clock():
+            reason = _NO_CLOCK
         elif others := self.other_commanders():
             reason = f"another node commands the arm: {', '.join(others)}"
             node.guard.warn(f"not planning: {reason}", cause="another commander")
         elif inputs.joints is None:
             reason = "waiting for joint states"
         elif inputs.estimate is None and inputs.odometry_seen:
-            reason = f"waiting for the frame alignment: {node.aligner.describe()['alignment']}"
+            why = node.aligner.refusal or "waiting for a still window"
+            reason = f"waiting for the frame alignment: {why}"
             if node.aligner.refusal and not node.aligner.refusal.startswith("collecting"):
                 node.guard.warn(f"frame alignment refused: {node.aligner.refusal}", "alignment")
         elif inputs.belief is None:
@@ -129,6 +135,8 @@ class PlannerStatus:
         if self.disagreement is not None:
             dp, dth = self.disagreement
             values["pose disagreement (m, rad)"] = f"{dp:.4f}, {dth:.4f}"
+        if self._waiting_for_clock():
+            return Status(WARN, _NO_CLOCK, values)
         receding = node.receding
         executing = receding is not None and receding.executing(node.now())
         if node.busy:

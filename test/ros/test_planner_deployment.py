@@ -1,0 +1,298 @@
+"""planner_node on a rig as a user has it: an estimator in its own frame, ~/stop and ~/pause while
+the arm moves, simulated time going back, a second commander, a flood of bad input, parameters."""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry, Path
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from test_planner_node import Feeder, planner_params
+from trajectory_msgs.msg import JointTrajectory
+
+from imu_ipp_ros.core import so3
+from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
+from imu_ipp_ros.core.arm.joint_motion import JointMotion, check_motion
+from imu_ipp_ros.core.arm.ur5 import UR5
+from imu_ipp_ros.core.config import config_path
+from imu_ipp_ros.core.errors import ConfigError
+from imu_ipp_ros.ros import msgs, topics
+from imu_ipp_ros.ros.planner_node import PlannerNode
+
+LIMITS = load_arm_settings(config_path("arm.yaml")).arm.limits
+
+
+@pytest.fixture(scope="module")
+def arm() -> UR5:
+    return UR5.from_config(load_arm_settings(config_path("arm.yaml")).arm)
+
+
+def _T(R: np.ndarray, t: Any) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+class Rig:
+    """An arm that executes the published trajectories as the UR driver does, and a ROVIO-like
+    estimator that sees the IMU pose ``FK(q)`` from its own frame: ``T_EI = T_EW FK(q)``, published
+    in ``frame`` with ROVIO's odometry and biases, at 50 Hz with stamps of ``clock()``."""
+
+    def __init__(
+        self, ros: RosHarness, arm: UR5, frame: str = "base_link", T_EW: np.ndarray | None = None
+    ) -> None:
+        self.node = ros.node("rig")
+        self.arm, self.frame = arm, frame
+        self.T_EW = np.eye(4) if T_EW is None else T_EW
+        self.clock_offset = 0.0  # sim time = wall time - offset (with publish_clock)
+        self.publish_clock = False
+        self.motion: JointMotion | None = None
+        self.trajectories: list[tuple[float, JointMotion]] = []  # (received at, motion)
+        pub = self.node.create_publisher
+        self.pub_odom = pub(Odometry, topics.ODOMETRY, 10)
+        self.pub_bias = pub(Imu, topics.IMU_BIASES, 10)
+        self.pub_joints = pub(JointState, topics.JOINT_STATES, 10)
+        self.pub_clock = pub(Clock, topics.CLOCK, 10)
+        self.node.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self.execute, 10)
+        self.node.create_timer(0.02, self.tick)
+
+    def now(self) -> float:
+        return time.time() - self.clock_offset
+
+    def execute(self, msg: JointTrajectory) -> None:
+        pts = msgs.joint_trajectory_from_msg(msg)
+        now = self.now()
+        motion = JointMotion((pts.stamp or now) + pts.t, pts.q, pts.qd, pts.qdd)
+        self.trajectories.append((now, motion))
+        self.motion = motion
+
+    def joints(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.motion is None:
+            return np.array(self.arm.home), np.zeros(6)
+        q, qd, _ = self.motion.evaluate([t])
+        return q[0], qd[0]
+
+    def tick(self) -> None:
+        now = self.now()
+        if self.publish_clock:
+            self.pub_clock.publish(Clock(clock=msgs.time_from_sec(now)))
+        q, qd = self.joints(now)
+        T = self.T_EW @ self.arm.fk(q)
+        P_pose = np.diag([1e-6] * 3 + [1e-6] * 3)
+        zero = np.zeros(3)
+        odom = msgs.odometry_to_msg(
+            now, T[:3, 3], T[:3, :3], zero, zero, P_pose, self.frame, "imu", np.eye(6) * 1e-4
+        )
+        self.pub_odom.publish(odom)
+        self.pub_bias.publish(
+            msgs.biases_to_msg(
+                now, np.zeros(3), np.zeros(3), np.eye(3) * 1e-2, np.eye(3) * 1e-4, "imu"
+            )
+        )
+        self.pub_joints.publish(msgs.joint_state_to_msg(now, JOINT_NAMES, q, qd))
+
+
+def _start(ros: RosHarness, **params: Any) -> PlannerNode:
+    return ros.add(
+        PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio", **params)
+    )
+
+
+def test_a_rovio_frame_estimate_is_aligned_and_the_plan_starts_at_fk(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """ROVIO in its gravity-aligned ``world`` frame, yawed by 0.7 rad and offset by 0.3 m from
+    base_link, with the rovio profile's defaults (estimator_frame world, frame_alignment
+    joint_state): the alignment found from 1 s of the still arm is that transform, the first
+    trajectory starts at the joint state and the published /planner/path (in base_link) starts at
+    FK's IMU position. Before, the planner refused the frame, or (world_frame:=world) planned in
+    ROVIO's frame as if it were base_link."""
+    T_WE = _T(so3.exp([0.0, 0.0, 0.7]), [0.3, -0.2, 0.1])
+    rig = Rig(ros, arm, "world", np.linalg.inv(T_WE))
+    paths: list[Path] = []
+    ros.node("path_listener").create_subscription(Path, topics.PLANNER_PATH, paths.append, 10)
+    planner = _start(ros, estimator_frame="", frame_alignment="auto", alignment={"window": 1.0})
+    assert ros.wait_for(lambda: bool(rig.trajectories) and bool(paths), 90.0), list(
+        planner.warnings
+    )
+    a = planner.aligner.alignment
+    assert a is not None and a.source == "joint_state"
+    np.testing.assert_allclose(a.rotation, T_WE[:3, :3], atol=1e-6)
+    np.testing.assert_allclose(a.translation, T_WE[:3, 3], atol=1e-6)
+    first = rig.trajectories[0][1]
+    np.testing.assert_allclose(first.q[0], arm.home, atol=1e-6)
+    p0 = paths[0].poses[0].pose.position
+    assert paths[0].header.frame_id == "base_link"
+    np.testing.assert_allclose([p0.x, p0.y, p0.z], arm.fk(arm.home)[:3, 3], atol=1e-4)
+
+
+def test_a_wrong_static_transform_is_refused_with_the_disagreement(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """A static alignment 0.2 m off the true one: no trajectory, and a warning naming both poses
+    and the disagreement (a wrong mount or transform would otherwise be executed silently)."""
+    T_WE = _T(so3.exp([0.0, 0.0, 0.7]), [0.3, -0.2, 0.1])
+    rig = Rig(ros, arm, "world", np.linalg.inv(T_WE))
+    planner = _start(
+        ros, estimator_frame="world", frame_alignment="static",
+        alignment={"translation": [0.5, -0.2, 0.1], "rpy": [0.0, 0.0, 0.7]},
+    )  # fmt: skip
+    pattern = r"disagrees with FK at the joint state by 0\.200 m and 0\.000 rad.*estimate at"
+    assert ros.wait_for(lambda: any(re.search(pattern, w) for w in planner.warnings), 30.0), list(
+        planner.warnings
+    )
+    time.sleep(1.0)
+    assert rig.trajectories == [] and not planner.busy
+
+
+def test_stop_during_a_stretch_decelerates_to_rest_within_the_limits_and_nothing_follows(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """~/stop while the arm moves: the next trajectory starts where the committed motion is,
+    brings every joint to rest within its acceleration limit (the planner's independent safety
+    check passes) in about |v|/a_max, and no trajectory follows until ~/resume."""
+    rig = Rig(ros, arm)
+    planner = _start(ros)
+
+    def moving() -> bool:
+        if rig.motion is None:
+            return False
+        return float(np.max(np.abs(rig.joints(rig.now())[1]))) > 0.05
+
+    assert ros.wait_for(moving, 90.0), list(planner.warnings)
+    n = len(rig.trajectories)
+    stopped_at = rig.now()
+    res = ros.trigger("/planner_node/stop")
+    assert res.success, res.message
+    assert ros.wait_for(lambda: len(rig.trajectories) > n, 5.0)
+    stop = rig.trajectories[n][1]
+    committed = rig.trajectories[n - 1][1]
+    q, qd, _ = committed.evaluate([stop.t[0]])
+    np.testing.assert_allclose(stop.q[0], q[0], atol=1e-6)
+    np.testing.assert_allclose(stop.qd[0], qd[0], atol=1e-6)
+    np.testing.assert_allclose(stop.qd[-1], 0.0, atol=1e-12)
+    assert (
+        check_motion(stop, LIMITS.lower, LIMITS.upper, LIMITS.velocity, LIMITS.acceleration) is None
+    )
+    _, _, qdd = stop.evaluate(np.linspace(stop.t[0], stop.t[-1], 500))
+    assert np.all(np.abs(qdd) <= LIMITS.acceleration + 1e-9)
+    assert stop.t[-1] - stop.t[0] <= float(np.max(np.abs(qd[0]) / LIMITS.acceleration)) / 0.98 + 0.1
+    assert abs(stop.t[0] - stopped_at) < 1.0
+    time.sleep(3.0)  # lead_time is 1 s: a stretch would have been planned by now
+    assert len(rig.trajectories) == n + 1
+    assert planner.status.reason is not None and planner.status.reason.startswith("stopped")
+    assert ros.trigger("/planner_node/resume").success
+    assert ros.wait_for(lambda: len(rig.trajectories) > n + 1, 60.0)
+    np.testing.assert_allclose(rig.trajectories[-1][1].q[0], stop.q[-1], atol=0.05)
+
+
+def test_pause_cancels_a_plan_in_progress(ros: RosHarness, arm: UR5) -> None:
+    """~/pause while a stretch is being planned: that plan is dropped (before, it was published
+    26 s later); nothing is published until ~/resume."""
+    rig = Rig(ros, arm)
+    planner = _start(ros, rrt_star={"max_nodes": 30})
+    assert ros.wait_for(lambda: planner.busy, 60.0), list(planner.warnings)
+    assert ros.trigger("/planner_node/pause").success
+    assert not planner.busy
+    time.sleep(6.0)
+    assert rig.trajectories == []
+
+
+def test_clock_going_back_resets_the_receding_state(ros: RosHarness, arm: UR5) -> None:
+    """With use_sim_time, /clock jumping back 500 s drops the plan in progress and the committed
+    motion, with a warning; every trajectory published after it is stamped on the new clock."""
+    rig = Rig(ros, arm)
+    rig.clock_offset, rig.publish_clock = time.time() - 1000.0, True
+    planner = _start(ros, use_sim_time=True)
+    assert ros.wait_for(lambda: bool(rig.trajectories), 90.0), list(planner.warnings)
+    rig.clock_offset += 500.0
+    jumped = rig.now()
+    assert ros.wait_for(
+        lambda: any(re.search(r"the clock went back by 4\d\d\.\d+ s", w) for w in planner.warnings),
+        10.0,
+    ), list(planner.warnings)
+    assert planner.receding is not None and not planner.receding.executing(planner.now())
+    assert ros.wait_for(lambda: rig.trajectories[-1][0] > jumped, 60.0)
+    for received, motion in rig.trajectories:
+        if received > jumped:
+            assert abs(motion.t[0] - received) < 5.0, (motion.t[0], received)
+
+
+def test_sim_time_without_clock_says_it_waits(ros: RosHarness, arm: UR5) -> None:
+    """use_sim_time and no /clock: /diagnostics says "waiting for /clock" (before: silence)."""
+    statuses: list[Any] = []
+    ros.node("diag").create_subscription(
+        DiagnosticArray, topics.DIAGNOSTICS, lambda m: statuses.extend(m.status), 10
+    )
+    Feeder(ros, arm)
+    _start(ros, use_sim_time=True)
+    assert ros.wait_for(
+        lambda: any(s.message == "waiting for /clock (use_sim_time is true)" for s in statuses), 20
+    )
+
+
+def test_a_second_commander_makes_the_planner_refuse(ros: RosHarness, arm: UR5) -> None:
+    """Another publisher on the trajectory topic (a second planner, a teleop node): the planner
+    publishes nothing, warns naming it, and /diagnostics reports an error."""
+    statuses: list[Any] = []
+    ros.node("diag").create_subscription(
+        DiagnosticArray, topics.DIAGNOSTICS, lambda m: statuses.extend(m.status), 10
+    )
+    ros.node("rogue_commander").create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
+    rig = Rig(ros, arm)
+    planner = _start(ros)
+    assert ros.wait_for(
+        lambda: any(
+            "another node commands the arm: /rogue_commander" in w for w in planner.warnings
+        ),
+        20.0,
+    )
+    assert ros.wait_for(lambda: any(s.message.startswith("another node") for s in statuses), 10)
+    bad = [s for s in statuses if s.message.startswith("another node")]
+    assert bad[-1].level == DiagnosticStatus.ERROR
+    time.sleep(2.0)
+    assert rig.trajectories == []
+
+
+def test_a_flood_of_bad_input_is_logged_about_once_a_second_per_cause(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """NaN covariances at 20 Hz for 4 s: rejected at every tick, logged at most once a second
+    with the count of suppressed repeats (before: 55-128 lines a second)."""
+    lines: list[str] = []
+    planner = _start(ros)
+
+    class Counting:
+        def warning(self, text: str) -> None:
+            lines.append(text)
+
+    planner.guard._logger = Counting()
+    Feeder(ros, arm, nan=True)
+    time.sleep(4.0)
+    rejected = planner.guard.rejected.get(topics.ODOMETRY, 0)
+    nan_lines = [x for x in lines if "contains NaN" in x]
+    assert rejected >= 20 and 1 <= len(nan_lines) <= 5, (rejected, lines)
+    assert any("repeats suppressed" in x for x in nan_lines[1:]) or len(nan_lines) == 1
+
+
+def test_frame_parameters_are_checked_at_start_up(ros: RosHarness) -> None:
+    """identity with an estimator frame other than world_frame, and a misspelt required key,
+    stop start-up naming them (the latter with the key that was given)."""
+    with pytest.raises(ConfigError, match=r"frame_alignment 'identity' needs estimator_frame = "):
+        _start(ros, estimator_frame="world", frame_alignment="identity")
+    params = [p for p in planner_params(estimator_profile="rovio") if p.name != "estimator_profile"]
+
+    with pytest.raises(
+        ConfigError, match=r"required parameter 'estimator_profile' is not set.*'estimator_profle'"
+    ):
+        ros.add(
+            PlannerNode, parameter_overrides=[*params, Parameter("estimator_profle", value="rovio")]
+        )
