@@ -9,6 +9,8 @@ limits. Every configuration is checked against Pinocchio's FK, the joint limits 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -17,11 +19,12 @@ from ..errors import InputError
 from ..trajectories.trajectory import Trajectory
 from . import ur_ik
 from .config import JointTrajectoryConfig
+from .edge_batch import EdgeBatch
 from .rejection import JointTrajectoryError
 from .ur5 import UR5
 from .ur_ik import wrap_angle
 
-__all__ = ["imu_poses", "joint_positions", "start_reference"]
+__all__ = ["imu_poses", "joint_paths", "start_reference"]
 
 # Largest entry-wise disagreement between Pinocchio FK of an IK solution and its target pose [m] or
 # [-]: the closed form is exact to ~1e-11, but a Trajectory's rotations are only checked to be
@@ -52,86 +55,6 @@ def imu_poses(traj: Trajectory) -> Array:
     return T
 
 
-def _first_off_nearest(ur5: UR5, sols: ur_ik.IKSolutions, Q: Array, branch: int) -> int:
-    """The first sample where the followed ``branch`` is not the nearest valid in-limits branch.
-
-    Following one branch index is what choosing, sample by sample, the branch nearest the previous
-    configuration gives, until two branches cross (they meet near a singularity and swap labels)
-    or the followed one leaves the limits; then the nearest is another index (or another
-    representation). Checked for all
-    samples of ``Q`` (M, 6) at once; ``M`` when the followed branch is the nearest throughout.
-    """
-    if len(Q) < 2:
-        return len(Q)
-    cand, inside = ur5.nearest_representation(sols.q[1 : len(Q)], Q[:-1, None, :])
-    ok = sols.valid[1 : len(Q)] & inside
-    with np.errstate(invalid="ignore"):
-        dist = np.where(ok, np.linalg.norm(cand - Q[:-1, None, :], axis=2), np.inf)
-    followed = np.linalg.norm(Q[1:] - Q[:-1], axis=1)
-    # Ties (branches that coincide) are not a swap; 1e-12 rad is far below any solution's spread.
-    outside = ((Q[1:] < ur5.lower) | (Q[1:] > ur5.upper)).any(axis=1)
-    off = outside | ~ok[:, branch] | (dist.min(axis=1) < followed - 1e-12)
-    return int(np.argmax(off)) + 1 if off.any() else len(Q)
-
-
-def _select_branches(
-    ur5: UR5, traj: Trajectory, q_ref: Array, max_jump: float, sols: ur_ik.IKSolutions | None = None
-) -> Array:
-    """IK of every sample, following the branch nearest ``q_ref`` at the first sample; (N, 6).
-
-    ``sols`` are the closed-form branches of the samples when already computed (a batch of edges
-    solved in one call, :func:`to_joint_trajectories`), else they are solved here.
-
-    The chosen branch is unwrapped along time in one vectorized pass (each step taken modulo 2 pi
-    to its nearest representation). Where it stops existing or steps by more than ``max_jump``
-    (two branches meeting at a singularity), the rest is chosen sample by sample, each the branch
-    nearest the previous configuration.
-    """
-    if sols is None:
-        sols = ur5.ik_branches(imu_poses(traj), q_ref[5])
-    missing = ~sols.valid.any(axis=1)
-    if missing.any():
-        i = int(np.argmax(missing))
-        raise JointTrajectoryError(
-            "ik",
-            i,
-            f"IMU pose at {traj.p[i].round(4).tolist()} m is {sols.violation[i]:.4f} m "
-            "outside the UR5 workspace",
-        )
-    first = _nearest_branch(ur5, sols.q[0], sols.valid[0], q_ref, 0)
-    branch = int(np.nanargmin(np.abs(wrap_angle(sols.q[0] - first)).sum(axis=1)))
-    raw = sols.q[:, branch]
-    steps = wrap_angle(np.diff(raw, axis=0))
-    Q = first + np.vstack([np.zeros((1, 6)), np.cumsum(steps, axis=0)])
-    bad = ~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1, initial=0.0) > max_jump)
-    start = int(np.argmax(bad)) + 1 if bad.any() else len(traj)
-    start = min(start, _first_off_nearest(ur5, sols, Q[:start], branch))
-    for i in range(start, len(traj)):
-        Q[i] = _nearest_branch(ur5, sols.q[i], sols.valid[i], Q[i - 1], i)
-    # The closed form checked against Pinocchio's FK (model and DH parameters must agree).
-    T_fk = ur5.fk_many(Q)
-    err = np.maximum(
-        np.abs(T_fk[:, :3, 3] - traj.p).max(axis=1),
-        np.abs(T_fk[:, :3, :3] - traj.R).max(axis=(1, 2)),
-    )
-    if err.max() > _IK_CHECK_TOL:
-        i = int(np.argmax(err))
-        raise JointTrajectoryError(
-            "ik", i, f"closed-form IK disagrees with Pinocchio FK by {err[i]:.3g} at q = {Q[i]}"
-        )
-    outside = (ur5.lower > Q) | (ur5.upper < Q)
-    if outside.any():
-        i = int(np.argmax(outside.any(axis=1)))
-        j = int(np.argmax(outside[i]))
-        raise JointTrajectoryError(
-            "joint_limit",
-            i,
-            f"{ur5.joint_names[j]} reaches {Q[i, j]:.3f} rad, outside "
-            f"[{ur5.lower[j]:.3f}, {ur5.upper[j]:.3f}]",
-        )
-    return Q
-
-
 def start_reference(ur5: UR5, q_start: Array | None) -> Array:
     """The configuration the first IK is seeded with: ``q_start``, or ``home`` when ``None``."""
     ref = ur5.home if q_start is None else np.asarray(q_start, dtype=np.float64)
@@ -140,24 +63,147 @@ def start_reference(ur5: UR5, q_start: Array | None) -> Array:
     return ref
 
 
-def joint_positions(
+def joint_paths(
     ur5: UR5,
-    traj: Trajectory,
-    q_start: Array | None,
-    ref: Array,
+    trajs: Sequence[Trajectory],
+    q_starts: Sequence[Array | None],
+    refs: Array,
     cfg: JointTrajectoryConfig,
     sols: ur_ik.IKSolutions,
-) -> Array:
-    """Checked joint positions (N, 6): IK branch selection, then the jump from ``q_start``."""
-    Q = _select_branches(ur5, traj, ref, cfg.max_jump, sols)
-    steps = np.abs(np.diff(np.vstack([ref[None], Q]) if q_start is not None else Q, axis=0))
-    if steps.size and steps.max() > cfg.max_jump:
-        k = int(np.argmax(steps.max(axis=1)))
-        i = k if q_start is not None else k + 1
-        raise JointTrajectoryError(
-            "jump",
-            i,
-            f"joint {ur5.joint_names[int(np.argmax(steps[k]))]} moves {steps[k].max():.3f} rad "
+    batch: EdgeBatch,
+) -> list[Array | JointTrajectoryError]:
+    """Checked joint positions of every edge, (N, 6) each, or the error of its first failed check.
+
+    The checks, per edge in this order: every pose has an IK solution ("ik"); the first has one
+    inside the limits ("joint_limit"); the followed branch (module docstring) agrees with the
+    model's FK ("ik") and stays inside the limits ("joint_limit"); no step, from ``q_start`` on,
+    exceeds ``max_jump`` ("jump").
+
+    The branch chosen at the first sample is unwrapped along time in one vectorized pass for all
+    edges (each step taken modulo 2 pi to its nearest representation). Where it stops existing,
+    steps by more than ``max_jump`` or stops being the nearest valid in-limits branch (two
+    branches cross near a singularity and swap labels), the rest of that edge is chosen sample by
+    sample, each the branch nearest the previous configuration.
+
+    Args:
+        ur5: The arm.
+        trajs: The E edges.
+        q_starts: Their start configurations (or ``None``: no start jump is checked).
+        refs: The configurations seeding each edge's first IK, (E, 6) [rad].
+        cfg: ``max_jump``.
+        sols: The closed-form branches of all samples, laid out as ``batch``.
+        batch: Where each edge's samples are.
+    """
+    out: list[Array | JointTrajectoryError | None] = [None] * len(trajs)
+
+    def reject(edges: NDArray[np.int_], make: Callable[[int], JointTrajectoryError]) -> None:
+        for e in edges:
+            if out[e] is None:
+                out[e] = make(int(e))
+
+    a, n = batch.starts, batch.lengths
+    P = np.concatenate([tr.p for tr in trajs])
+    missing = batch.first(np.asarray(~sols.valid.any(axis=1)))
+    reject(np.flatnonzero(missing < n), lambda e: JointTrajectoryError(
+        "ik", int(missing[e]),
+        f"IMU pose at {P[a[e] + missing[e]].round(4).tolist()} m is "
+        f"{sols.violation[a[e] + missing[e]]:.4f} m outside the UR5 workspace",
+    ))  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        Q, start = _follow_branches(ur5, sols, refs, cfg.max_jump, batch)
+    reject(np.flatnonzero(np.isnan(Q[a]).any(axis=1)), lambda e: JointTrajectoryError(
+        "joint_limit", 0, "every IK solution of the pose violates the joint limits"
+    ))  # fmt: skip
+    for e in np.flatnonzero(start < n):
+        if out[e] is None:
+            try:
+                for i in range(int(start[e]), int(n[e])):
+                    m = a[e] + i
+                    Q[m] = _nearest_branch(ur5, sols.q[m], sols.valid[m], Q[m - 1], i)
+            except JointTrajectoryError as err:
+                out[e] = err
+    # The closed form checked against the model's FK (model and DH parameters must agree).
+    T_fk = ur5.fk_many(np.nan_to_num(Q))
+    fk_err = np.maximum(
+        np.abs(T_fk[:, :3, 3] - P).max(axis=1),
+        np.abs(T_fk[:, :3, :3] - np.concatenate([tr.R for tr in trajs])).max(axis=(1, 2)),
+    )
+    worst = np.argmax(batch.pad(fk_err, -np.inf), axis=1)
+    reject(np.flatnonzero(fk_err[a + worst] > _IK_CHECK_TOL), lambda e: JointTrajectoryError(
+        "ik", int(worst[e]),
+        f"closed-form IK disagrees with Pinocchio FK by {fk_err[a[e] + worst[e]]:.3g} at "
+        f"q = {Q[a[e] + worst[e]]}",
+    ))  # fmt: skip
+    outside = (ur5.lower > Q) | (ur5.upper < Q)
+    first_out = batch.first(np.asarray(outside.any(axis=1)))
+
+    def limit_error(e: int) -> JointTrajectoryError:
+        i = int(first_out[e])
+        j = int(np.argmax(outside[a[e] + i]))
+        return JointTrajectoryError(
+            "joint_limit", i,
+            f"{ur5.joint_names[j]} reaches {Q[a[e] + i, j]:.3f} rad, outside "
+            f"[{ur5.lower[j]:.3f}, {ur5.upper[j]:.3f}]",
+        )  # fmt: skip
+
+    reject(np.flatnonzero(first_out < n), limit_error)
+    # The step into every sample; into the first from q_start when given (else none).
+    step = np.abs(Q - np.roll(Q, 1, axis=0))
+    step[a] = np.abs(Q[a] - refs)
+    size = np.where(
+        (batch.local > 0) | np.array([q is not None for q in q_starts])[batch.edge],
+        step.max(axis=1), -np.inf,
+    )  # fmt: skip
+    biggest = np.argmax(batch.pad(size, -np.inf), axis=1)
+
+    def jump_error(e: int) -> JointTrajectoryError:
+        m = a[e] + biggest[e]
+        return JointTrajectoryError(
+            "jump", int(biggest[e]),
+            f"joint {ur5.joint_names[int(np.argmax(step[m]))]} moves {step[m].max():.3f} rad "
             f"in one step, more than max_jump {cfg.max_jump:.3f} rad",
-        )
-    return Q
+        )  # fmt: skip
+
+    reject(np.flatnonzero(size[a + biggest] > cfg.max_jump), jump_error)
+    return [Q[a[e] : a[e] + n[e]] if o is None else o for e, o in enumerate(out)]
+
+
+def _follow_branches(
+    ur5: UR5, sols: ur_ik.IKSolutions, refs: Array, max_jump: float, batch: EdgeBatch
+) -> tuple[Array, NDArray[np.int_]]:
+    """The configurations (M, 6) of each edge's followed branch, and where each edge must switch
+    to sample-by-sample choice (E,) (its length when it need not).
+
+    An edge whose first sample has no valid in-limits branch gets NaN there.
+    """
+    M, a = len(batch.edge), batch.starts
+    cand, inside = ur5.nearest_representation(sols.q[a], refs[:, None, :])
+    ok = sols.valid[a] & inside
+    dist = np.where(ok, np.linalg.norm(np.where(ok[..., None], cand - refs[:, None], 0.0), axis=2),
+                    np.inf)  # fmt: skip
+    first = cand[np.arange(len(a)), np.argmin(dist, axis=1)]
+    first[~ok.any(axis=1)] = np.nan
+    spread = np.abs(wrap_angle(sols.q[a] - first[:, None])).sum(axis=2)
+    branch = np.argmin(np.where(np.isnan(spread), np.inf, spread), axis=1)
+    raw = sols.q[np.arange(M), branch[batch.edge]]
+    later = batch.local > 0
+    steps = np.zeros((M, 6))
+    steps[1:] = wrap_angle(np.diff(raw, axis=0))
+    steps[~later] = 0.0
+    # Per edge first + [0, cumsum(steps)], summed in the same order as edge by edge.
+    Q = first[batch.edge] + np.cumsum(batch.pad(steps, 0.0), axis=1)[batch.edge, batch.local]
+    bad = later & (~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1) > max_jump))
+    start = batch.first(bad)
+    # Following one branch index is what choosing, sample by sample, the branch nearest the
+    # previous configuration gives, until two branches cross or the followed one leaves the
+    # limits; then the nearest is another index (or another representation).
+    prev = np.roll(Q, 1, axis=0)
+    cand, inside = ur5.nearest_representation(sols.q, prev[:, None, :])
+    ok = sols.valid & inside
+    dist = np.where(ok, np.linalg.norm(cand - prev[:, None], axis=2), np.inf)
+    followed = np.linalg.norm(Q - prev, axis=1)
+    outside = ((ur5.lower > Q) | (ur5.upper < Q)).any(axis=1)
+    # Ties (branches that coincide) are not a swap; 1e-12 rad is far below any solution's spread.
+    off = outside | ~ok[np.arange(M), branch[batch.edge]] | (dist.min(axis=1) < followed - 1e-12)
+    off &= later & (batch.local < start[batch.edge])
+    return Q, np.minimum(start, batch.first(off))

@@ -12,44 +12,177 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
+from numpy.typing import NDArray
 
 from ..checks import Array
 from ..trajectories.trajectory import Trajectory
+from .edge_batch import EdgeBatch
+from .kinematics import drift_at, jacobian_at
 from .rejection import JointTrajectoryError
 from .ur5 import UR5
 
 __all__ = ["condition_numbers", "joint_rates"]
 
 
-def _omega_dot(traj: Trajectory) -> Array:
-    """Body angular acceleration by differencing the sampled rates, (N, 3) [rad/s^2]."""
-    n = len(traj)
-    if n >= 3:
-        return np.asarray(np.gradient(traj.omega, traj.t, axis=0, edge_order=2))
-    if n == 2:
-        return np.repeat(np.diff(traj.omega, axis=0) / np.diff(traj.t)[:, None], 2, axis=0)
-    return np.zeros((1, 3))
+def _omega_dot(trajs: Sequence[Trajectory], batch: EdgeBatch) -> Array:
+    """Body angular acceleration by differencing each edge's sampled rates, (M, 3) [rad/s^2].
+
+    ``np.gradient(omega, t, edge_order=2)`` per edge of >= 3 samples (second-order central
+    differences inside, one-sided at the ends; its uniform-spacing formulas where an edge's time
+    steps are all equal), evaluated for all edges at once with the same arithmetic.
+    """
+    t = np.concatenate([tr.t for tr in trajs])
+    w = np.concatenate([tr.omega for tr in trajs])
+    out = np.zeros_like(w)
+    a, n, local, edge = batch.starts, batch.lengths, batch.local, batch.edge
+    dt = np.diff(t, append=np.nan)  # dt[m] = t[m + 1] - t[m] inside an edge
+    uneven = (local < n[edge] - 1) & (dt != dt[a[edge]])
+    uniform = (batch.first(uneven) == n)[edge]
+    long = n[edge] >= 3
+    first, last = long & (local == 0), long & (local == n[edge] - 1)
+    inner = long & ~first & ~last
+    # Neighbour triples (i0, i1, i2) and spacings (dx1, dx2) of every differenced sample.
+    i1 = np.clip(np.arange(len(t)), a[edge] + 1, a[edge] + n[edge] - 2)
+    i0, i2 = i1 - 1, i1 + 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dx1, dx2 = dt[i0], dt[i1]
+        u = dt[a[edge]]  # the uniform step
+        coef = np.where(
+            uniform[:, None],
+            np.where(first[:, None], [-1.5, 2.0, -0.5], [0.5, -2.0, 1.5]) / u[:, None],
+            np.where(
+                first[:, None],
+                np.stack([-(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2)), (dx1 + dx2) / (dx1 * dx2),
+                          -dx1 / (dx2 * (dx1 + dx2))], axis=1),
+                np.stack([dx2 / (dx1 * (dx1 + dx2)), -(dx2 + dx1) / (dx1 * dx2),
+                          (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2))], axis=1),
+            ),
+        )  # fmt: skip
+        ends = coef[:, 0:1] * w[i0] + coef[:, 1:2] * w[i1] + coef[:, 2:3] * w[i2]
+        inner_u = (w[i2] - w[i0]) / (2.0 * u[:, None])
+        ca, cb, cc = (
+            -dx2 / (dx1 * (dx1 + dx2)),
+            (dx2 - dx1) / (dx1 * dx2),
+            dx1 / (dx2 * (dx1 + dx2)),
+        )
+        inner_n = ca[:, None] * w[i0] + cb[:, None] * w[i1] + cc[:, None] * w[i2]
+    out[first | last] = ends[first | last]
+    out[inner] = np.where(uniform[:, None], inner_u, inner_n)[inner]
+    two = n[edge] == 2  # one interval: its difference quotient at both samples
+    if two.any():
+        s = a[edge][two]
+        out[two] = (w[s + 1] - w[s]) / (t[s + 1] - t[s])[:, None]
+    return out
 
 
-def condition_numbers(J: Array, limit: float) -> Array:
+@njit(cache=True, nogil=True)
+def _lu(A: Array, piv: NDArray[np.int64]) -> bool:
+    """LU with partial pivoting of the square ``A``, in place; False when a pivot is zero."""
+    n = A.shape[0]
+    for k in range(n):
+        m = k
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > abs(A[m, k]):
+                m = i
+        piv[k] = m
+        if A[m, k] == 0.0:
+            return False
+        if m != k:
+            for j in range(n):
+                A[k, j], A[m, j] = A[m, j], A[k, j]
+        for i in range(k + 1, n):
+            A[i, k] /= A[k, k]
+            for j in range(k + 1, n):
+                A[i, j] -= A[i, k] * A[k, j]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _lu_solve(LU: Array, piv: NDArray[np.int64], b: Array, x: Array) -> None:
+    """``x = A^-1 b`` from :func:`_lu`'s factors of ``A``."""
+    n = LU.shape[0]
+    x[:] = b
+    for k in range(n):
+        x[k], x[piv[k]] = x[piv[k]], x[k]
+    for i in range(n):
+        for j in range(i):
+            x[i] -= LU[i, j] * x[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            x[i] -= LU[i, j] * x[j]
+        x[i] /= LU[i, i]
+
+
+@njit(cache=True, nogil=True)
+def _bound_and_factor(J: Array, LU: Array, piv: NDArray[np.int64]) -> float:
+    """``||J||_F ||J^-1||_F`` (inf when ``J`` is exactly singular), leaving ``J``'s LU factors."""
+    n = J.shape[0]
+    LU[:] = J
+    if not _lu(LU, piv):
+        return np.inf
+    col, unit = np.empty(n), np.zeros(n)
+    inv2 = fro2 = 0.0
+    for c in range(n):
+        unit[c] = 1.0
+        _lu_solve(LU, piv, unit, col)
+        unit[c] = 0.0
+        for r in range(n):
+            inv2 += col[r] * col[r]
+            fro2 += J[r, c] * J[r, c]
+    return float(np.sqrt(fro2) * np.sqrt(inv2))
+
+
+@njit(cache=True, nogil=True)
+def _frobenius_bounds(J: Array) -> Array:
+    """:func:`_bound_and_factor` of each of the (M, n, n) matrices, (M,)."""
+    M, n = J.shape[0], J.shape[1]
+    out, LU, piv = np.empty(M), np.empty((n, n)), np.empty(n, dtype=np.int64)
+    for i in range(M):
+        out[i] = _bound_and_factor(J[i], LU, piv)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _rates_kernel(
+    R: Array, p: Array, axis: NDArray[np.int64], p_frame: Array, twist: Array, accel: Array
+) -> tuple[Array, Array, Array, Array]:
+    """Per sample: the Jacobian, its condition bound, ``qd = J^-1 twist`` and
+    ``qdd = J^-1 (accel - J̇ qd)`` (module docstring), for all M samples' joint frames."""
+    M, n = R.shape[0], R.shape[1] - 1
+    J, bound = np.empty((M, 6, n)), np.empty(M)
+    qd, qdd = np.zeros((M, n)), np.zeros((M, n))
+    z, e, LU, piv = np.empty((n, 3)), np.empty(3), np.empty((6, n)), np.empty(6, dtype=np.int64)
+    drift, rhs = np.empty(6), np.empty(6)
+    for i in range(M):
+        jacobian_at(R, p, i, axis, p_frame, J[i], z, e)
+        bound[i] = _bound_and_factor(J[i], LU, piv)
+        if bound[i] == np.inf:
+            continue  # exactly singular: rejected, no rates
+        _lu_solve(LU, piv, twist[i], qd[i])
+        drift_at(p, i, z, e, qd[i], drift)
+        for r in range(6):
+            rhs[r] = accel[i, r] - drift[r]
+        _lu_solve(LU, piv, rhs, qdd[i])
+    return J, bound, qd, qdd
+
+
+def condition_numbers(J: Array, limit: float, bound: Array | None = None) -> Array:
     """The 2-norm condition number of each Jacobian (M, 6, 6) wherever it may reach ``limit``; (M,).
 
-    ``cond_2(J) = s_max / s_min <= ||J||_F ||J^-1||_F``, so where that bound (an inverse, ~3x
-    cheaper than an SVD) is below ``limit`` the matrix is certainly well conditioned and the bound
-    is returned; only the others get their singular values. ``cond < limit`` is thus decided
-    exactly as by the SVD everywhere.
+    ``cond_2(J) = s_max / s_min <= ||J||_F ||J^-1||_F``, so where that bound (``bound`` when the
+    caller has it, else computed here: an LU, ~3x cheaper than an SVD) is below ``limit`` the
+    matrix is certainly well conditioned and the bound is returned; only the others get their
+    singular values. ``cond < limit`` is thus decided exactly as by the SVD everywhere.
     """
-    try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            bound = np.linalg.norm(J, axis=(1, 2)) * np.linalg.norm(np.linalg.inv(J), axis=(1, 2))
-    except np.linalg.LinAlgError:  # an exactly singular sample: decide all by their SVD
-        bound = np.full(len(J), np.inf)
-    near = ~(bound < limit)
+    with np.errstate(over="ignore", invalid="ignore"):
+        b = _frobenius_bounds(np.ascontiguousarray(J)) if bound is None else bound.copy()
+    near = ~(b < limit)
     if near.any():
         sv = np.linalg.svd(J[near], compute_uv=False)
         with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 (J = 0) is NaN: singular
-            bound[near] = sv[:, 0] / sv[:, -1]
-    return np.asarray(bound, dtype=np.float64)
+            b[near] = sv[:, 0] / sv[:, -1]
+    return np.asarray(b, dtype=np.float64)
 
 
 def joint_rates(
@@ -57,42 +190,30 @@ def joint_rates(
 ) -> list[tuple[Array, Array] | JointTrajectoryError]:
     """Joint velocities and accelerations from the IMU twist and acceleration, (N, 6) each, per edge.
 
-    All edges' samples go through the Jacobians, their condition numbers and the two solves
-    together (each is per sample, so batching changes no number); an edge with a sample at or
-    beyond ``singular_cond`` gets its "singularity" error instead.
+    All edges' samples go through one compiled pass (Jacobian, condition bound, LU, the two
+    solves); an edge with a sample at or beyond ``singular_cond`` gets its "singularity" error
+    instead.
     """
-    ends = np.cumsum([len(Q) for Q in Qs])
-    Q = np.concatenate(Qs)
+    batch = EdgeBatch.of([len(Q) for Q in Qs])
     R = np.concatenate([tr.R for tr in trajs])
     omega = np.concatenate([tr.omega for tr in trajs])
-    omega_dot = np.concatenate([_omega_dot(tr) for tr in trajs])
+    omega_dot = _omega_dot(trajs, batch)
     twist = np.concatenate([np.concatenate([tr.v for tr in trajs]),
                             np.einsum("nij,nj->ni", R, omega)], axis=1)  # fmt: skip
     accel = np.concatenate([np.concatenate([tr.a for tr in trajs]),
                             np.einsum("nij,nj->ni", R, omega_dot)], axis=1)  # fmt: skip
-    J = ur5.jacobians(Q)
-    cond = condition_numbers(J, singular_cond)
-    singular = ~(cond < singular_cond)
+    kin = ur5.kinematics
+    frames = kin.joint_frames(np.concatenate(Qs))
+    J, bound, qd, qdd = _rates_kernel(*frames, kin.axis, kin.p_frame, twist, accel)
+    cond = condition_numbers(J, singular_cond, bound)
+    first = batch.first(~(cond < singular_cond))
     out: list[tuple[Array, Array] | JointTrajectoryError] = []
-    good = np.ones(len(Q), dtype=bool)
-    for b, Qe in zip(ends, Qs, strict=True):
-        a = b - len(Qe)
-        if singular[a:b].any():
-            i = int(np.argmax(singular[a:b]))
+    for a, n, i in zip(batch.starts, batch.lengths, first, strict=True):
+        if i < n:
             out.append(JointTrajectoryError(
-                "singularity", i,
+                "singularity", int(i),
                 f"Jacobian condition number {cond[a + i]:.3g} >= {singular_cond:.3g}",
             ))  # fmt: skip
-            good[a:b] = False
         else:
-            out.append((np.empty(0), np.empty(0)))
-    qd, qdd = np.zeros((len(Q), 6)), np.zeros((len(Q), 6))
-    if good.any():
-        Jg = J[good]
-        qd[good] = np.linalg.solve(Jg, twist[good][..., None])[..., 0]
-        rhs = accel[good] - ur5.acceleration_drifts(Q[good], qd[good])
-        qdd[good] = np.linalg.solve(Jg, rhs[..., None])[..., 0]
-    for e, b in enumerate(ends):
-        if not isinstance(out[e], JointTrajectoryError):
-            out[e] = (qd[b - len(Qs[e]) : b], qdd[b - len(Qs[e]) : b])
+            out.append((qd[a : a + n], qdd[a : a + n]))
     return out

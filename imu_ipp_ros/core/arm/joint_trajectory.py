@@ -24,9 +24,9 @@ from ..checks import Array
 from ..errors import InputError
 from ..trajectories.hermite import quintic_hermite
 from ..trajectories.trajectory import Trajectory
-from . import ur_ik
 from .config import JointTrajectoryConfig
-from .ik_path import imu_poses, joint_positions, start_reference
+from .edge_batch import EdgeBatch
+from .ik_path import imu_poses, joint_paths, start_reference
 from .joint_motion import JointMotion
 from .joint_rates import joint_rates
 from .rejection import REASONS, JointTrajectoryError
@@ -61,29 +61,36 @@ def spline_at(
 
 
 def _collision_checkpoints(
-    Q: Array, qd: Array, qdd: Array, t: Array, xs: Array, step: float
-) -> tuple[Array, Array]:
-    """Configurations to collision-check, in time order: keys ``interval + fraction`` (M,), q (M, 6).
+    Q: Array, qd: Array, qdd: Array, t: Array, xs: Array, step: float, batch: EdgeBatch
+) -> tuple[Array, NDArray[np.int_], NDArray[np.int_]]:
+    """Configurations to collision-check, each edge's in time order, for all edges at once.
 
     Every sample, plus points on the joint spline of each interval so that consecutive checked
     configurations are at most about ``step`` apart in every joint. An interval's joint travel is
-    measured along the spline through its substep points ``xs`` (N - 1, S, 6), so a motion that
-    leaves and comes back between two samples is checked too; one where the arm barely moves is not.
+    measured along the spline through its substep points ``xs`` (K, S, 6) (the edges' intervals in
+    order), so a motion that leaves and comes back between two samples is checked too; one where
+    the arm barely moves is not.
+
+    Returns:
+        The checkpoints (C, 6), each one's sample or interval index within its edge (C,), and
+        where each edge's checkpoints start (E,).
     """
-    keys = np.arange(len(Q), dtype=np.float64)
-    if len(Q) < 2:
-        return keys, Q
-    path = np.concatenate([Q[:-1, None], xs, Q[1:, None]], axis=1)
-    travel = np.abs(np.diff(path, axis=1)).sum(axis=1).max(axis=1)
+    last = batch.local == batch.lengths[batch.edge] - 1
+    k0 = np.flatnonzero(~last)  # the first sample of every interval (global index)
+    path = np.concatenate([Q[k0, None], xs, Q[k0 + 1, None]], axis=1)
+    travel = np.abs(np.diff(path, axis=1)).sum(axis=1).max(axis=1, initial=0.0)
     m = np.maximum(np.ceil(travel / step).astype(int) - 1, 0)
-    if m.sum() == 0:
-        return keys, Q
-    k = np.repeat(np.arange(len(m)), m)
-    s = (np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m) + 1) / (m[k] + 1)
-    x, _, _ = spline_at(Q, qd, qdd, t, k, s)
-    all_keys = np.concatenate([keys, k + s])
-    order = np.argsort(all_keys, kind="stable")
-    return all_keys[order], np.vstack([Q, x])[order]
+    extra = np.zeros(len(Q), dtype=int)
+    extra[k0] = m
+    offset = np.cumsum(1 + extra) - (1 + extra)  # where each sample goes
+    k = np.repeat(k0, m)
+    j = np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m) + 1
+    x, _, _ = spline_at(Q, qd, qdd, t, k, j / (m.repeat(m) + 1))
+    points = np.empty((len(Q) + len(x), 6))
+    index = np.empty(len(points), dtype=int)
+    points[offset], index[offset] = Q, batch.local
+    points[offset[k] + j], index[offset[k] + j] = x, batch.local[k]
+    return points, index, offset[batch.starts]
 
 
 def _time_scale(ratio_v: float, ratio_a: float, config: JointTrajectoryConfig) -> float:
@@ -164,45 +171,43 @@ def to_joint_trajectories(
     cfg = JointTrajectoryConfig() if config is None else config
     if not trajs:
         return []
-    refs = [start_reference(ur5, q) for q in q_starts]
-    lengths = np.array([len(tr) for tr in trajs])
-    ends = np.cumsum(lengths)
-    seeds = np.repeat([ref[5] for ref in refs], lengths)
-    sols = ur5.ik_branches(np.concatenate([imu_poses(tr) for tr in trajs]), seeds)
+    refs = np.array([start_reference(ur5, q) for q in q_starts])
+    batch = EdgeBatch.of([len(tr) for tr in trajs])
+    poses = np.concatenate([imu_poses(tr) for tr in trajs])
+    sols = ur5.ik_branches(poses, np.repeat(refs[:, 5], batch.lengths))
     # Stage by stage, each edge leaving at its first failed check (the order of REASONS).
     out: list[JointMotion | JointTrajectoryError | None] = [None] * len(trajs)
     positions: dict[int, Array] = {}
-    for e, (tr, q0, ref, b) in enumerate(zip(trajs, q_starts, refs, ends, strict=True)):
-        a = b - len(tr)
-        part = ur_ik.IKSolutions(sols.q[a:b], sols.valid[a:b], sols.violation[a:b])
-        try:
-            positions[e] = joint_positions(ur5, tr, q0, ref, cfg, part)
-        except JointTrajectoryError as err:
-            out[e] = err
+    for e, path in enumerate(joint_paths(ur5, trajs, q_starts, refs, cfg, sols, batch)):
+        if isinstance(path, JointTrajectoryError):
+            out[e] = path
+        else:
+            positions[e] = path
     live = list(positions)
+    smooth: dict[int, tuple[Array, Array, Array]] = {}
     if live:
         rates = joint_rates(
             ur5, [trajs[e] for e in live], [positions[e] for e in live], cfg.singular_cond
         )
-        smooth: dict[int, tuple[Array, Array, Array]] = {}
         for e, r in zip(live, rates, strict=True):
             if isinstance(r, JointTrajectoryError):
                 out[e] = r
             else:
                 smooth[e] = (positions[e], r[0], r[1])
-        ok = list(smooth)
-        if ok:
-            splines = _spline_checks(
-                ur5, [trajs[e] for e in ok], [smooth[e] for e in ok], cfg.substeps
-            )
-            for e, sp in zip(ok, splines, strict=True):
+    ok = list(smooth)
+    timed: dict[int, tuple[Array, float]] = {}
+    if ok:
+        splines = _spline_checks(ur5, [trajs[e] for e in ok], [smooth[e] for e in ok], cfg.substeps)
+        for e, sp in zip(ok, splines, strict=True):
+            try:
                 if isinstance(sp, JointTrajectoryError):
-                    out[e] = sp
-                    continue
-                try:
-                    out[e] = _finish(ur5, trajs[e], smooth[e], sp, cfg)
-                except JointTrajectoryError as err:
-                    out[e] = err
+                    raise sp
+                timed[e] = (sp[0], _time_scale(sp[1], sp[2], cfg))
+            except JointTrajectoryError as err:
+                out[e] = err
+    if timed:
+        for e, motion in zip(timed, _collision_free(ur5, trajs, smooth, timed, cfg), strict=True):
+            out[e] = motion
     done = [o for o in out if o is not None]
     assert len(done) == len(trajs)  # every edge left at a check or was finished
     return done
@@ -227,54 +232,60 @@ def _spline_checks(
         acceleration to their limits (over the knots and the spline points), or the
         "joint_limit" error of the first interval whose spline leaves the limits.
     """
-    n = np.array([len(tr) for tr in trajs])
+    samples = EdgeBatch.of([len(tr) for tr in trajs])
+    intervals = EdgeBatch.of(samples.lengths - 1)
     Q, qd, qdd = (np.concatenate([r[j] for r in rates]) for j in range(3))
     t = np.concatenate([tr.t - tr.t[0] for tr in trajs])
-    ends = np.cumsum(n)
-    k = np.concatenate([np.arange(b - m, b - 1) for b, m in zip(ends, n, strict=True)])
+    k = samples.starts[intervals.edge] + intervals.local  # every interval's first sample
     s = np.arange(1, substeps + 1) / (substeps + 1)
-    xs, dxs, ddxs = spline_at(
-        Q, qd, qdd, t, k[:, None], s[None, :]
-    )  # (K, S, 6), the edges' intervals in order
-    outside = np.asarray(((xs < ur5.lower) | (xs > ur5.upper)).any(axis=(1, 2)), dtype=bool)
-    v_int = (np.abs(dxs) / ur5.velocity_limit).max(axis=(1, 2), initial=0.0)
-    a_int = (np.abs(ddxs) / ur5.acceleration_limit).max(axis=(1, 2), initial=0.0)
-    v_knot = (np.abs(qd) / ur5.velocity_limit).max(axis=1)
-    a_knot = (np.abs(qdd) / ur5.acceleration_limit).max(axis=1)
+    xs, dxs, ddxs = spline_at(Q, qd, qdd, t, k[:, None], s[None, :])  # (K, S, 6)
+    outside = intervals.first(np.asarray(((xs < ur5.lower) | (xs > ur5.upper)).any(axis=(1, 2))))
+    # The samples are the spline's knots, so these maxima cover the whole executed motion.
+    ratios = []
+    for knots, inner in ((qd, dxs), (qdd, ddxs)):
+        limit = ur5.velocity_limit if knots is qd else ur5.acceleration_limit
+        at_knots = samples.pad((np.abs(knots) / limit).max(axis=1), 0.0).max(axis=1)
+        between = intervals.pad((np.abs(inner) / limit).max(axis=(1, 2), initial=0.0), 0.0)
+        ratios.append(np.maximum(at_knots, between.max(axis=1, initial=0.0)).tolist())
     out: list[tuple[Array, float, float] | JointTrajectoryError] = []
-    k_end = np.cumsum(n - 1)
-    for b, m, kb in zip(ends, n, k_end, strict=True):
-        ka = kb - (m - 1)
-        if outside[ka:kb].any():
+    for e, (ka, m) in enumerate(zip(intervals.starts, intervals.lengths, strict=True)):
+        if outside[e] < m:
             out.append(JointTrajectoryError(
-                "joint_limit", int(np.argmax(outside[ka:kb])),
+                "joint_limit", int(outside[e]),
                 "the joint spline leaves the joint limits between samples",
             ))  # fmt: skip
-            continue
-        # The samples are the spline's knots, so these maxima cover the whole executed motion.
-        ratio_v = max(float(v_knot[b - m : b].max()), float(v_int[ka:kb].max(initial=0.0)))
-        ratio_a = max(float(a_knot[b - m : b].max()), float(a_int[ka:kb].max(initial=0.0)))
-        out.append((xs[ka:kb], ratio_v, ratio_a))
+        else:
+            out.append((xs[ka : ka + m], ratios[0][e], ratios[1][e]))
     return out
 
 
-def _finish(
+def _collision_free(
     ur5: UR5,
-    traj: Trajectory,
-    rates: tuple[Array, Array, Array],
-    spline: tuple[Array, float, float],
+    trajs: Sequence[Trajectory],
+    smooth: dict[int, tuple[Array, Array, Array]],
+    timed: dict[int, tuple[Array, float]],
     cfg: JointTrajectoryConfig,
-) -> JointMotion:
-    """The speed and acceleration limits and the collisions along the spline; the trajectory."""
-    Q, qd, qdd = rates
-    xs, ratio_v, ratio_a = spline
-    t = traj.t - traj.t[0]
-    scale = _time_scale(ratio_v, ratio_a, cfg)
-    keys, checkpoints = _collision_checkpoints(Q, qd, qdd, t, xs, cfg.collision_step)
-    hit = ur5.first_collision(checkpoints)
-    if hit is not None:
-        q = checkpoints[hit]
-        raise JointTrajectoryError(
-            "collision", int(keys[hit]), f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}"
-        )
-    return JointMotion(traj.t[0] + t * scale, Q, qd / scale, qdd / scale**2)
+) -> list[JointMotion | JointTrajectoryError]:
+    """The collision checks along the splines of the edges in ``timed`` (their spline points and
+    time scales), all checkpoints through one broad phase; per edge its motion or the error."""
+    edges = list(timed)
+    batch = EdgeBatch.of([len(trajs[e]) for e in edges])
+    Q, qd, qdd = (np.concatenate([smooth[e][i] for e in edges]) for i in range(3))
+    t = np.concatenate([trajs[e].t - trajs[e].t[0] for e in edges])
+    xs = np.concatenate([timed[e][0] for e in edges])
+    points, index, starts = _collision_checkpoints(Q, qd, qdd, t, xs, cfg.collision_step, batch)
+    out: list[JointMotion | JointTrajectoryError] = []
+    for e, a, c0, hit in zip(edges, batch.starts, starts, ur5.first_collisions(points, starts),
+                             strict=True):  # fmt: skip
+        if hit is not None:
+            q = points[c0 + hit]
+            out.append(JointTrajectoryError(
+                "collision", int(index[c0 + hit]),
+                f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}",
+            ))  # fmt: skip
+            continue
+        n, scale = len(trajs[e]), timed[e][1]
+        # Finite by construction: IK positions, rates from well-conditioned Jacobians.
+        out.append(JointMotion.from_checked(trajs[e].t[0] + t[a : a + n] * scale, Q[a : a + n],
+                                            qd[a : a + n] / scale, qdd[a : a + n] / scale**2))  # fmt: skip
+    return out

@@ -30,9 +30,11 @@ from imu_ipp_ros.core.errors import ConfigError, InputError, KinematicsError, No
 
 from ..checks import Array
 from . import ur_ik
+from .collision_check import CollisionChecker
 from .collision_model import build_collision_model
 from .config import JOINT_NAMES, ArmConfig, JointLimits, check_se3
 from .description import URDF_NAME, check_description, find_ur_description, fingerprint
+from .kinematics import SerialKinematics
 from .obstacles import Box, Obstacle
 
 # FK check of every returned IK solution [m] and [rad]; the closed form is exact to ~1e-11.
@@ -158,6 +160,10 @@ class UR5:
         self.geom_data = pin.GeometryData(geom)
         for request in self.geom_data.collisionRequests:
             request.security_margin = self.config.collision_margin
+        self.kinematics = SerialKinematics(model, self._imu)
+        self._checker = CollisionChecker(
+            model, self.data, geom, self.geom_data, self.kinematics, self.config.collision_margin
+        )
         if self.in_collision(self.config.home):
             raise ConfigError(
                 f"home {self.config.home.tolist()} is in collision: "
@@ -229,35 +235,18 @@ class UR5:
         return pin.updateFramePlacement(self.model, self.data, self._camera).homogeneous.copy()
 
     def fk_many(self, Q: ArrayLike) -> Array:
-        """IMU poses for a batch of configurations, (N, 6) [rad] -> (N, 4, 4)."""
-        Qa = _configurations(Q)
-        out = np.empty((len(Qa), 4, 4))
-        for i, q in enumerate(Qa):
-            pin.forwardKinematics(self.model, self.data, q)
-            out[i] = pin.updateFramePlacement(self.model, self.data, self._imu).homogeneous
-        return out
+        """IMU poses for a batch of configurations, (N, 6) [rad] -> (N, 4, 4) (vectorized)."""
+        return self.kinematics.frame_poses(_configurations(Q))
 
     def jacobians(self, Q: ArrayLike) -> Array:
-        """:meth:`jacobian` for a batch of configurations, (N, 6) -> (N, 6, 6)."""
-        Qa = _configurations(Q)
-        out = np.empty((len(Qa), 6, 6))
-        for i, q in enumerate(Qa):
-            out[i] = pin.computeFrameJacobian(
-                self.model, self.data, q, self._imu, pin.LOCAL_WORLD_ALIGNED
-            )
-        return out
+        """:meth:`jacobian` for a batch of configurations, (N, 6) -> (N, 6, 6) (vectorized)."""
+        return self.kinematics.jacobians(_configurations(Q))
 
     def acceleration_drifts(self, Q: ArrayLike, Qdot: ArrayLike) -> Array:
-        """:meth:`acceleration_drift` for a batch, (N, 6) and (N, 6) -> (N, 6)."""
-        Qa, Qd = _configurations(Q), _configurations(Qdot, "Qdot")
-        out = np.empty((len(Qa), 6))
-        zero = np.zeros(6)
-        for i in range(len(Qa)):
-            pin.forwardKinematics(self.model, self.data, Qa[i], Qd[i], zero)
-            out[i] = pin.getFrameClassicalAcceleration(
-                self.model, self.data, self._imu, pin.LOCAL_WORLD_ALIGNED
-            ).vector
-        return out
+        """:meth:`acceleration_drift` for a batch, (N, 6) and (N, 6) -> (N, 6) (vectorized)."""
+        return self.kinematics.acceleration_drifts(
+            _configurations(Q), _configurations(Qdot, "Qdot")
+        )
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Jacobian of the IMU frame, ``[v_W; omega_W] = J(q) qdot``, (6, 6).
@@ -410,13 +399,22 @@ class UR5:
     def first_collision(self, Q: ArrayLike) -> int | None:
         """Index of the first colliding configuration of a batch (N, 6), ``None`` when all are free.
 
-        Stops at the first hit, so a rejected path costs only the checks up to its collision.
+        Checks every configuration with coal, in order, and stops at the first hit: the exact
+        reference that :meth:`first_collisions` reproduces with a broad phase.
         """
         args = (self.model, self.data, self.geom, self.geom_data)
         for i, q in enumerate(_configurations(Q)):
             if pin.computeCollisions(*args, q, True):
                 return i
         return None
+
+    def first_collisions(
+        self, Q: ArrayLike, starts: Sequence[int] | NDArray[np.int_]
+    ) -> list[int | None]:
+        """:meth:`first_collision` of each run ``Q[starts[e] : starts[e + 1]]`` (the last to the
+        end), the same indices, with coal only on the pairs a capsule broad phase cannot clear
+        (:mod:`.collision_check`)."""
+        return self._checker.first_collisions(_configurations(Q), starts)
 
     def colliding_pairs(self, q: ArrayLike) -> list[tuple[str, str]]:
         """Names of every pair of geometries in collision at ``q`` (empty when free)."""
