@@ -1,0 +1,186 @@
+"""How differently two compared methods behave: per-decision cost comparison and the λ crossing.
+
+Two planners that pick the same motion cannot be told apart by any number of runs. For a study
+whose methods differ only in their cost (adaptive vs position trace), every greedy decision is
+scored with *both* costs on the *same* candidates (:class:`DecisionRecorder`), so each run says at
+how many of its decisions the two costs would have chosen differently; over a study that is the
+comparison's ``decisions_differ_fraction`` (:func:`decisions_differ_fraction`). After the bias
+uncertainty ``δ`` falls below ``λ`` the adaptive trace *is* the position trace, so the other number
+that says how long the methods differ is when ``δ`` crosses ``λ`` (:func:`lambda_crossing_s`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.checks import Array
+from ..core.errors import ExperimentError
+from ..core.planning.belief import Edge, EdgeModel, NodeData
+from ..core.planning.cost import CostConfig, edge_cost
+from ..core.planning.validity import EdgeVerdict
+from ..core.trajectories.trajectory import Trajectory
+
+__all__ = [
+    "UNINFORMATIVE_BELOW",
+    "DecisionRecorder",
+    "choices",
+    "decisions_differ_fraction",
+    "lambda_crossing_s",
+    "median_crossing_s",
+]
+
+UNINFORMATIVE_BELOW = 0.5
+"""A comparison whose costs choose differently at fewer than this share of the decisions acts the
+same for most of the run: its outcome says nothing about the costs (``table.md`` marks it)."""
+
+
+def choices(P_start: ArrayLike, P_ends: ArrayLike, costs: Sequence[CostConfig]) -> list[int]:
+    """The candidate each cost would choose: the index of the cheapest end covariance per cost.
+
+    Args:
+        P_start: the covariance every candidate starts from, (21, 21).
+        P_ends: the candidates' end covariances, (K, 21, 21), K ≥ 1.
+        costs: the cost configurations to compare.
+
+    Returns:
+        one candidate index per cost (the first of equal costs, as the greedy planner takes it).
+
+    Raises:
+        ExperimentError: when there is no candidate.
+    """
+    ends = np.asarray(P_ends, dtype=np.float64)
+    if ends.ndim != 3 or ends.shape[0] < 1:
+        raise ExperimentError(
+            f"P_ends must hold at least one (21, 21) covariance, got shape {ends.shape}"
+        )
+    return [int(np.argmin(edge_cost(P_start, ends, cost))) for cost in costs]
+
+
+@dataclass
+class DecisionRecorder:
+    """An :class:`EdgeModel` that scores every decision with several costs as well.
+
+    It forwards each call to ``model``. A call with a single start node is one greedy decision
+    (:func:`~imu_ipp_ros.core.planning.greedy.plan_greedy` evaluates its ``K`` candidates from the
+    current node in one call); for it, the accepted candidates are scored with every cost of
+    ``costs`` and the choices kept. What the planner does is unchanged.
+
+    Attributes:
+        model: the planner's edge model.
+        costs: the compared costs by name (e.g. ``{"adaptive": ..., "position": ...}``).
+        times: start time of each recorded decision [s].
+        picks: per decision, the candidate each cost chose (in the order of ``costs``).
+    """
+
+    model: EdgeModel
+    costs: Mapping[str, CostConfig]
+    times: list[float] = field(default_factory=list)
+    picks: list[list[int]] = field(default_factory=list)
+
+    @property
+    def filter_steps(self) -> int:
+        """The wrapped model's forecast step count."""
+        return self.model.filter_steps
+
+    @filter_steps.setter
+    def filter_steps(self, value: int) -> None:
+        self.model.filter_steps = value
+
+    def edges(
+        self,
+        starts: Sequence[NodeData],
+        goal_p: Array,
+        goal_R: Array,
+        trajectories: Sequence[Trajectory | None] | None = None,
+        verdicts: Sequence[EdgeVerdict | None] | None = None,
+    ) -> list[Edge | str]:
+        """The wrapped model's edges; a single-start call is recorded as a decision."""
+        results = self.model.edges(starts, goal_p, goal_R, trajectories, verdicts)
+        first = starts[0] if starts else None
+        if first is not None and first.P is not None and all(s is first for s in starts):
+            accepted = [r for r in results if isinstance(r, Edge) and r.P_end is not None]
+            if accepted:
+                ends = np.stack([r.P_end for r in accepted if r.P_end is not None])
+                self.picks.append(choices(first.P, ends, list(self.costs.values())))
+                self.times.append(float(first.state.t))
+        return results
+
+    def record(self) -> dict[str, Any]:
+        """The decisions as plain data for a run record: count, how many differ, and when."""
+        differ = [len(set(p)) > 1 for p in self.picks]
+        return {
+            "costs": list(self.costs),
+            "count": len(self.picks),
+            "differ": int(sum(differ)),
+            "t": self.times,
+            "differs": differ,
+        }
+
+
+def decisions_differ_fraction(records: Sequence[Mapping[str, Any]]) -> float | None:
+    """The share of all recorded decisions at which the compared costs chose differently.
+
+    Args:
+        records: run records; those with a ``decisions`` entry (:meth:`DecisionRecorder.record`)
+            count, pooled over runs and methods.
+
+    Returns:
+        the fraction in [0, 1], or ``None`` when no decision was recorded.
+    """
+    count = differ = 0
+    for rec in records:
+        entry = rec.get("decisions")
+        if entry:
+            count += int(entry["count"])
+            differ += int(entry["differ"])
+    return differ / count if count else None
+
+
+def lambda_crossing_s(
+    t: ArrayLike, delta: ArrayLike, threshold: float, plan_start_s: float
+) -> float | None:
+    """Time from the start of planning until the bias uncertainty ``δ`` first falls below ``λ``.
+
+    Args:
+        t: times of the ``δ`` samples, increasing, (N,) [s].
+        delta: ``δ`` of the run's filter at those times, (N,) (unit of ``λ``).
+        threshold: ``λ`` (``cost.threshold``), > 0.
+        plan_start_s: when planning starts [s].
+
+    Returns:
+        seconds after ``plan_start_s`` (0 when ``δ < λ`` already then), or ``None`` when ``δ``
+        never falls below ``λ`` in the samples.
+
+    Raises:
+        ExperimentError: for series of different lengths or ``λ`` not > 0.
+    """
+    times = np.asarray(t, dtype=np.float64).reshape(-1)
+    values = np.asarray(delta, dtype=np.float64).reshape(-1)
+    if times.shape != values.shape:
+        raise ExperimentError(
+            f"t and delta must have the same length, got {times.size} and {values.size}"
+        )
+    if not (np.isfinite(threshold) and threshold > 0):
+        raise ExperimentError(f"the threshold λ must be finite and > 0, got {threshold}")
+    below = np.flatnonzero((times >= plan_start_s - 1e-9) & (values < threshold))
+    if below.size == 0:
+        return None
+    return max(0.0, float(times[below[0]] - plan_start_s))
+
+
+def median_crossing_s(crossings: Sequence[float | None]) -> float | None:
+    """Median of per-run crossing times, a run that never crossed counting as later than any.
+
+    Returns:
+        the median [s], or ``None`` when it falls on runs that never crossed (or there are none).
+    """
+    if not crossings:
+        return None
+    values = np.array([np.inf if c is None else float(c) for c in crossings])
+    median = float(np.median(values))
+    return median if np.isfinite(median) else None
