@@ -21,11 +21,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..core.config import config_path, deep_merge, from_mapping, read_yaml
 from ..core.errors import ConfigError, ExperimentError
-from ..core.planning.scenario import deep_merge, read_yaml
-from .config import ExperimentConfig, config_dir, from_mapping, load_study_config
-from .runner import MANIFEST_FILE, check_out_dir, run_study
+from .config import ExperimentConfig, load_study_config
+from .runner import run_study
 from .studies import STUDIES, PaperNumber
+from .study_files import MANIFEST_FILE, check_out_dir
 
 __all__ = [
     "BASELINES",
@@ -88,7 +89,7 @@ def load_candidates(path: str | Path | None = None) -> list[Candidate]:
         ConfigError: for a missing ``candidates`` list, an entry without ``name`` or ``reason``, an
             unknown key, a repeated name or an unknown study in ``study_overrides``.
     """
-    file = Path(path) if path is not None else config_dir() / CANDIDATES_FILE
+    file = Path(path) if path is not None else config_path(f"experiments/{CANDIDATES_FILE}")
     data = read_yaml(file)
     entries = data.get("candidates")
     if not isinstance(entries, list) or not entries:
@@ -109,7 +110,12 @@ def load_candidates(path: str | Path | None = None) -> list[Candidate]:
         if bad:
             raise ConfigError(f"{where}: unknown study {bad[0]!r}; valid: {list(BASELINES)}")
         out.append(
-            Candidate(str(entry["name"]), str(entry["reason"]), dict(entry.get("overrides") or {}), per_study)
+            Candidate(
+                str(entry["name"]),
+                str(entry["reason"]),
+                dict(entry.get("overrides") or {}),
+                per_study,
+            )
         )
     names = [c.name for c in out]
     if len(set(names)) != len(names):
@@ -193,7 +199,12 @@ def run_calibration(
     figures: dict[str, dict[str, float | None]] = {c.name: {} for c in candidates}
     for candidate, study, config, folder, again in jobs:
         result = run_study(
-            study, config, seed=seed, out_dir=folder, executor=executor, resume=again,
+            study,
+            config,
+            seed=seed,
+            out_dir=folder,
+            executor=executor,
+            resume=again,
             progress=progress,
         )
         entry = result.summary["methods"].get(BASELINES[study], {})
@@ -201,8 +212,8 @@ def run_calibration(
             if number.method == BASELINES[study]:
                 figures[candidate.name][_key(number)] = entry.get(number.metric)
     scores = {c.name: score(figures[c.name], targets) for c in candidates}
-    scored = [name for name, s in scores.items() if s is not None]
-    chosen = min(scored, key=lambda name: scores[name]) if scored else None
+    scored = {name: s for name, s in scores.items() if s is not None}
+    chosen = min(scored, key=scored.__getitem__) if scored else None
     record = {
         "seed": seed,
         "runs": runs,
@@ -253,8 +264,10 @@ def calibration_table(record: Mapping[str, Any]) -> str:
         lines.append(f"| {c['name']}{mark} | {cells} | {_fmt(c['score'])} |")
     lines += ["", "Candidates:", ""]
     for c in record["candidates"]:
-        lines.append(f"- **{c['name']}**: {c['reason']} Overrides: `{json.dumps(c['overrides'])}`"
-                     + (f", per study `{json.dumps(c['study_overrides'])}`" if c["study_overrides"] else ""))
+        lines.append(
+            f"- **{c['name']}**: {c['reason']} Overrides: `{json.dumps(c['overrides'])}`"
+            + (f", per study `{json.dumps(c['study_overrides'])}`" if c["study_overrides"] else "")
+        )
     return "\n".join(lines) + "\n"
 
 

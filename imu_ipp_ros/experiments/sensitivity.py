@@ -26,7 +26,8 @@ import numpy as np
 from ..core.errors import ExperimentError
 from .config import ExperimentConfig
 from .metrics import paired_wilcoxon
-from .runner import MANIFEST_FILE, check_out_dir, run_study
+from .runner import run_study
+from .study_files import MANIFEST_FILE, check_out_dir
 
 __all__ = [
     "DEFAULT_REACHES_M",
@@ -173,9 +174,7 @@ def cell_result(
     entry: dict[str, Any] = {"reach_m": reach_m, "threshold": threshold}
     if a is None or b is None:
         return {**entry, "ratio": None, "p_value": None, "n": 0}
-    test = paired_wilcoxon(
-        a["per_run_final_position_error_m"], b["per_run_final_position_error_m"]
-    )
+    test = paired_wilcoxon(a["per_run_final_position_error_m"], b["per_run_final_position_error_m"])
     denominator = b["final_position_rmse_m"]
     comparison = summary.get("comparisons", {}).get("adaptive_vs_position_trace", {})
     aided = [r["aided_fraction"] for r in records if "aided_fraction" in r]
