@@ -6,8 +6,15 @@
 sensors:
   imu_rate_hz: 20.0        # paper: 12000 steps in 600 s = 20 Hz (GP sampling rate); one ESKF step per
                            # sample keeps a 600 s run at 12000 filter steps (fast enough for 50 runs)
-  accel_noise_std: 0.0196  # paper [m/s^2] per sample
-  gyro_noise_std: 0.0017   # paper [rad/s] per sample
+  accel_noise_std: 0.0196  # paper [m/s^2] per sample at noise_rate_hz
+  gyro_noise_std: 0.0017   # paper [rad/s] per sample at noise_rate_hz
+  noise_rate_hz: 200.0     # the paper gives per-sample stds without a rate; a std per sample means
+                           # nothing without its rate, so we read them, as the rest of the package
+                           # does (config/scenario.yaml, estimator.yaml, core/estimation/imu.py), at
+                           # the rate of the paper's sensor, the D455's BMI055 at 200 Hz; the 20 Hz
+                           # filter step averages ten such samples (std / sqrt(10)). The other
+                           # reading (stds at the 20 Hz simulation rate, a 3.2x larger density):
+                           # docs/experiments.md "Noise convention"
   range_noise_std: 0.02    # paper [m]
   range_every: 4           # not in the paper: a range update every 4th IMU sample (5 Hz), a usual UWB
                            # rate; a filter update costs twice a prediction, so this keeps a 600 s
@@ -25,19 +32,16 @@ truth:
   gyro_bias_rw_std: 1.0e-5   # not in the paper: [rad/s/sqrt(s)]
 
 landmarks:
-  # Not in the paper: a cluster of four range beacons around the prior's loop (the map the prior
-  # exploration built: at least two in reach everywhere on the loop) and four isolated beacons 9 m
-  # out. With max_range_m = 4 m most of the planning box is out of reach, so localization there is
-  # inertial only and drifts with the bias and attitude errors, as in the paper's metre-level errors.
+  # Not in the paper: a cluster of four range beacons around the prior's loop, 1.6-4.4 m from it, so
+  # at least two are in reach everywhere on the loop. The map holds only what the prior exploration
+  # could observe (experiments.methods.prior_map drops any landmark never within max_range_m of it:
+  # the prior "generates the map"); with max_range_m = 4 m most of the planning box is out of reach,
+  # so localization there is inertial only and drifts with the bias and attitude errors.
   positions:
     - [-2.0, -2.0, 0.5]
     - [2.0, -2.0, 2.5]
     - [2.0, 2.0, 0.5]
     - [-2.0, 2.0, 2.5]
-    - [-9.0, 0.0, 1.5]
-    - [9.0, 0.0, 1.5]
-    - [0.0, 9.0, 1.5]
-    - [0.0, -9.0, 1.5]
 
 prior:
   duration_s: 20.0         # not in the paper: long enough for the filter to settle on the map, short
@@ -63,9 +67,12 @@ connector:                 # imu_ipp_ros.core.trajectories.connectors.ConnectorC
   min_duration: 1.0        # [s] no segment shorter than 20 samples
 
 gp:                        # imu_ipp_ros.core.trajectories.gp.GPConfig (SE kernel hyperparameters)
-  length_scale_ratio: 0.5  # not in the paper: length scale = 0.5 x segment duration, so a segment is
-                           # about two length scales: smooth, but the constraints at both ends bind
-  position_std: 0.3        # not in the paper: prior std of the displacement (scale-free per segment)
+  length_scale_ratio: 0.7118  # not in the paper: l/T = sqrt(5)/pi, from the kernel (Rice's formula):
+                              # the SE prior's acceleration then changes sign once per segment on
+                              # average, as a rest-to-rest move does (core/trajectories/gp_length_scale);
+                              # with noise-free constraints l/T is the only parameter of the mean
+  position_std: 0.3        # not in the paper: prior std of the displacement; the constraint noise is
+                           # relative to it, so the mean (the flown motion) does not depend on it
   rotation_std: 0.5        # prior std of the rotation vector [rad]
 
 cost:                      # imu_ipp_ros.core.planning.cost.CostConfig (the method sets cost.mode)
@@ -81,6 +88,9 @@ planning:
   step_radius_m: 2.0       # GP vs min snap: waypoints 1-2 m apart (a 1.5-3 s segment at v_max, a_max)
   rotation_step_rad: 1.0   # and up to 1 rad of rotation each: excites the gyro and the accel axes
   waypoint_segments: 5     # waypoints connected per stretch before the next stretch is drawn
+  waypoint_timing: peak_acceleration  # paper: "for the same maximum acceleration setting": each
+                           # waypoint segment lasts the shortest time at which its own peak |a| is
+                           # connector.a_max, so every connector flies at the same peak acceleration
 
 greedy:                    # imu_ipp_ros.core.planning.greedy.GreedyConfig
   candidates: 5            # paper: five sampled points per step

@@ -1,7 +1,9 @@
-# Paper §GP regression trajectories vs minimal snap trajectory: the same waypoints and time
-# allocation (same v_max, a_max), connected by GP regression or minimum snap; 50 runs of 300 s.
+# Paper §GP regression trajectories vs minimal snap trajectory: the same waypoints, connected by GP
+# regression, minimum snap or the paper's block-form GP, each segment timed for the same peak
+# acceleration (planning.waypoint_timing); 50 runs of 300 s.
 study:
-  methods: [gp, minsnap]  # paper: the two compared interpolations
+  methods: [gp, minsnap, gp_block]  # paper: GP vs min snap; gp_block: the paper's block-form GP
+                                    # (eq. gp_mat), to see whether its node spikes are the excitation
   runs: 50                 # paper
   duration_s: 300.0        # paper
 planning:

@@ -4,10 +4,10 @@ study:
   methods: [rrt_star, greedy]  # paper: the two compared planners
   runs: 50                 # paper (Monte Carlo count not stated for this study; the others use 50)
   duration_s: 390.0        # paper
-  rrt_star_path: shared    # paper: "the optimal RRT* path" against the greedy runs' average: one
-                           # chain of 3000-node trees grown from the forecast belief at the end of
-                           # the identical prior, flown in every run (per_run: each run replans from
-                           # its own filter, six or seven trees per run: ~1 h instead of minutes)
+  rrt_star_path: per_run   # the RRT* runs replan from their own filter when a branch ends, as greedy
+                           # does (closed loop, a fair comparison); shared: one chain of trees grown
+                           # from the forecast at the prior's end and flown by every run (the paper's
+                           # "optimal RRT* path"), kept as an option
 
 rrt_star:
   k: 6                     # not in the paper: near-set cap; k = 10 costs 60 % more edges for under

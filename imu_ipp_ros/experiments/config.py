@@ -45,7 +45,7 @@ __all__ = [
     "load_study_config",
 ]
 
-METHODS = ("adaptive", "position_trace", "rrt_star", "greedy", "gp", "minsnap")
+METHODS = ("adaptive", "position_trace", "rrt_star", "greedy", "gp", "minsnap", "gp_block")
 """Method names a study may compare (the keys of ``summary.json``'s ``methods``)."""
 
 STUDY_FILES = {
@@ -68,8 +68,17 @@ class SensorConfig:
     """Simulated sensors (paper §Results)."""
 
     imu_rate_hz: float = _positive(20.0, "IMU and filter rate [Hz]; one ESKF prediction per sample")
-    accel_noise_std: float = _positive(0.0196, "Accelerometer white noise per sample [m/s^2]")
-    gyro_noise_std: float = _positive(0.0017, "Gyroscope white noise per sample [rad/s]")
+    accel_noise_std: float = _positive(
+        0.0196, "Accelerometer white noise per sample at noise_rate_hz [m/s^2]"
+    )
+    gyro_noise_std: float = _positive(
+        0.0017, "Gyroscope white noise per sample at noise_rate_hz [rad/s]"
+    )
+    noise_rate_hz: float = _positive(
+        200.0,
+        "Rate the per-sample noise stds refer to [Hz]: the noise density is std / sqrt(rate); a "
+        "reading at imu_rate_hz averages the samples of its interval",
+    )
     range_noise_std: float = _positive(0.02, "Range measurement noise [m]")
     range_every: int = param_field(1, "One range update every this many IMU samples", low=1)
     max_range_m: float = _positive(5.0, "Landmarks farther than this are not measured [m]")
@@ -174,6 +183,11 @@ class PlanningConfig:
     rotation_step_rad: float = _positive(1.0, "and within this angle of its orientation [rad]")
     waypoint_segments: int = param_field(
         5, "Waypoints connected per stretch (the filter then catches up)", low=1
+    )
+    waypoint_timing: Literal["trapezoid", "peak_acceleration"] = param_field(
+        "trapezoid",
+        "Waypoint segment durations: trapezoid (the same for every connector, from v_max and "
+        "a_max) or peak_acceleration (per connector, the shortest whose peak |a| is a_max)",
     )
 
     def __post_init__(self) -> None:

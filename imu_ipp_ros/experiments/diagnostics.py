@@ -27,6 +27,7 @@ from ..core.trajectories.trajectory import Trajectory
 
 __all__ = [
     "UNINFORMATIVE_BELOW",
+    "DecisionLog",
     "DecisionRecorder",
     "choices",
     "decisions_differ_fraction",
@@ -62,25 +63,52 @@ def choices(P_start: ArrayLike, P_ends: ArrayLike, costs: Sequence[CostConfig]) 
 
 
 @dataclass
-class DecisionRecorder:
-    """An :class:`EdgeModel` that scores every decision with several costs as well.
-
-    It forwards each call to ``model``. A call with a single start node is one greedy decision
-    (:func:`~imu_ipp_ros.core.planning.greedy.plan_greedy` evaluates its ``K`` candidates from the
-    current node in one call); for it, the accepted candidates are scored with every cost of
-    ``costs`` and the choices kept. What the planner does is unchanged.
+class DecisionLog:
+    """Which candidate each compared cost chose, decision by decision.
 
     Attributes:
-        model: the planner's edge model.
         costs: the compared costs by name (e.g. ``{"adaptive": ..., "position": ...}``).
         times: start time of each recorded decision [s].
         picks: per decision, the candidate each cost chose (in the order of ``costs``).
     """
 
-    model: EdgeModel
     costs: Mapping[str, CostConfig]
     times: list[float] = field(default_factory=list)
     picks: list[list[int]] = field(default_factory=list)
+
+    def add(self, t: float, P_start: Array, P_ends: Array) -> None:
+        """Record the decision at ``t`` among candidates ending in ``P_ends`` (K, 21, 21)."""
+        self.picks.append(choices(P_start, P_ends, list(self.costs.values())))
+        self.times.append(float(t))
+
+    def record(self) -> dict[str, Any]:
+        """The decisions as plain data for a run record: count, how many differ, and when."""
+        differ = [len(set(p)) > 1 for p in self.picks]
+        return {
+            "costs": list(self.costs),
+            "count": len(self.picks),
+            "differ": int(sum(differ)),
+            "t": self.times,
+            "differs": differ,
+        }
+
+
+@dataclass
+class DecisionRecorder:
+    """An :class:`EdgeModel` that also scores every greedy decision with the logged costs.
+
+    It forwards each call to ``model``. A call with a single start node is one greedy decision
+    (:func:`~imu_ipp_ros.core.planning.greedy.plan_greedy` evaluates its ``K`` candidates from the
+    current node in one call); for it the accepted candidates go to ``log``. What the planner
+    does is unchanged.
+
+    Attributes:
+        model: the planner's edge model.
+        log: where the decisions are recorded.
+    """
+
+    model: EdgeModel
+    log: DecisionLog
 
     @property
     def filter_steps(self) -> int:
@@ -103,30 +131,17 @@ class DecisionRecorder:
         results = self.model.edges(starts, goal_p, goal_R, trajectories, verdicts)
         first = starts[0] if starts else None
         if first is not None and first.P is not None and all(s is first for s in starts):
-            accepted = [r for r in results if isinstance(r, Edge) and r.P_end is not None]
-            if accepted:
-                ends = np.stack([r.P_end for r in accepted if r.P_end is not None])
-                self.picks.append(choices(first.P, ends, list(self.costs.values())))
-                self.times.append(float(first.state.t))
+            ends = [r.P_end for r in results if isinstance(r, Edge) and r.P_end is not None]
+            if ends:
+                self.log.add(first.state.t, first.P, np.stack(ends))
         return results
-
-    def record(self) -> dict[str, Any]:
-        """The decisions as plain data for a run record: count, how many differ, and when."""
-        differ = [len(set(p)) > 1 for p in self.picks]
-        return {
-            "costs": list(self.costs),
-            "count": len(self.picks),
-            "differ": int(sum(differ)),
-            "t": self.times,
-            "differs": differ,
-        }
 
 
 def decisions_differ_fraction(records: Sequence[Mapping[str, Any]]) -> float | None:
     """The share of all recorded decisions at which the compared costs chose differently.
 
     Args:
-        records: run records; those with a ``decisions`` entry (:meth:`DecisionRecorder.record`)
+        records: run records; those with a ``decisions`` entry (:meth:`DecisionLog.record`)
             count, pooled over runs and methods.
 
     Returns:

@@ -21,13 +21,14 @@ import numpy as np
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import ExperimentError
+from ..core.errors import ConfigError, ExperimentError
 from ..core.estimation.imu import ImuNoise
 from ..core.estimation.sensors import RangeSensor
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.settings import ConnectorKind, PlannerSettings, make_connector
 from ..core.trajectories.connectors import BoundaryConnector, ConnectorConfig
 from ..core.trajectories.gp import GPConfig
+from ..core.trajectories.gp_block import BlockFormGPConnector
 from ..core.trajectories.trajectory import KinematicState, Trajectory
 from .config import ExperimentConfig, PriorConfig
 
@@ -36,14 +37,20 @@ __all__ = [
     "MethodSpec",
     "Planner",
     "filter_noise",
+    "imu_step_noise_std",
     "initial_covariance",
     "method_spec",
     "planner_settings",
     "pose_bounds",
+    "prior_map",
     "prior_trajectory",
     "range_sensor",
     "study_connector",
 ]
+
+
+StudyConnectorKind = ConnectorKind | Literal["gp_block"]
+"""The planner's connectors and the paper's block-form GP (:func:`study_connector`)."""
 
 
 @dataclass(frozen=True)
@@ -55,12 +62,12 @@ class MethodSpec:
             the same for every method of the run: the GP-vs-min-snap study).
         cost_mode: the planner's cost (``"adaptive"`` trace or ``"position"`` trace); ``None`` for
             waypoints.
-        connector: ``"gp"`` or ``"minsnap"``.
+        connector: ``"gp"``, ``"minsnap"`` or ``"gp_block"`` (:func:`study_connector`).
     """
 
     planner: Literal["greedy", "rrt_star", "waypoints"]
     cost_mode: Literal["adaptive", "position"] | None
-    connector: ConnectorKind
+    connector: StudyConnectorKind
 
 
 METHOD_SPECS = {
@@ -70,6 +77,7 @@ METHOD_SPECS = {
     "greedy": MethodSpec("greedy", "adaptive", "gp"),
     "gp": MethodSpec("waypoints", None, "gp"),
     "minsnap": MethodSpec("waypoints", None, "minsnap"),
+    "gp_block": MethodSpec("waypoints", None, "gp_block"),
 }
 """Every method name of :data:`.config.METHODS` and what it runs."""
 
@@ -98,6 +106,8 @@ def planner_settings(config: ExperimentConfig, spec: MethodSpec) -> PlannerSetti
     """
     if spec.planner == "waypoints" or spec.cost_mode is None:
         raise ExperimentError(f"an informative planner needs a planner and a cost mode, got {spec}")
+    if spec.connector == "gp_block":
+        raise ExperimentError(f"an informative planner connects with 'gp' or 'minsnap', got {spec}")
     return PlannerSettings(
         planner=spec.planner,
         connector_kind=spec.connector,
@@ -110,8 +120,12 @@ def planner_settings(config: ExperimentConfig, spec: MethodSpec) -> PlannerSetti
     )
 
 
-def study_connector(kind: ConnectorKind, config: ExperimentConfig) -> BoundaryConnector:
-    """The ``gp`` or ``minsnap`` connector with the study's sampling and limits.
+def study_connector(kind: StudyConnectorKind, config: ExperimentConfig) -> BoundaryConnector:
+    """The ``gp``, ``minsnap`` or ``gp_block`` connector with the study's sampling and limits.
+
+    ``gp_block`` (the paper's block form, flown with its velocity jumps as acceleration pulses) is
+    a study method only: the planner node's connectors (:func:`~imu_ipp_ros.core.planning.settings
+    .make_connector`) never offer it, since an arm must not be asked to jump in velocity.
 
     Connectors are stateless apart from their cache of weight matrices, so one instance per
     configuration and thread is shared by all the runs a worker executes (per thread: the cache is
@@ -122,8 +136,10 @@ def study_connector(kind: ConnectorKind, config: ExperimentConfig) -> BoundaryCo
 
 @functools.lru_cache(maxsize=16)
 def _connector(
-    kind: ConnectorKind, connector: ConnectorConfig, gp: GPConfig, thread: int
+    kind: StudyConnectorKind, connector: ConnectorConfig, gp: GPConfig, thread: int
 ) -> BoundaryConnector:
+    if kind == "gp_block":
+        return BlockFormGPConnector(connector, gp)
     return make_connector(kind, connector, gp)
 
 
@@ -150,20 +166,62 @@ def prior_trajectory(cfg: PriorConfig, rate_hz: float) -> Trajectory:
 
 
 def filter_noise(config: ExperimentConfig) -> ImuNoise:
-    """The filter's (and the forecast's) IMU noise model: the true one (a consistent filter)."""
+    """The filter's (and the forecast's) IMU noise model: the true one (a consistent filter).
+
+    The per-sample stds refer to ``sensors.noise_rate_hz``; the filter's step at
+    ``sensors.imu_rate_hz`` integrates the same density (:mod:`~imu_ipp_ros.core.estimation
+    .transition`), as the simulated readings do (:func:`imu_step_noise_std`).
+    """
     return ImuNoise(
         accel_noise_std=config.sensors.accel_noise_std,
         gyro_noise_std=config.sensors.gyro_noise_std,
         accel_bias_rw_std=config.truth.accel_bias_rw_std,
         gyro_bias_rw_std=config.truth.gyro_bias_rw_std,
-        rate_hz=config.sensors.imu_rate_hz,
+        rate_hz=config.sensors.noise_rate_hz,
     )
 
 
+def imu_step_noise_std(config: ExperimentConfig) -> tuple[float, float]:
+    """The white-noise stds of one simulated reading at ``imu_rate_hz`` [m/s^2], [rad/s].
+
+    A reading at the filter rate is the mean of the sensor's samples over its interval, so its
+    std is the per-sample std times ``sqrt(imu_rate_hz / noise_rate_hz)`` (same noise density).
+    """
+    scale = float(np.sqrt(config.sensors.imu_rate_hz / config.sensors.noise_rate_hz))
+    return config.sensors.accel_noise_std * scale, config.sensors.gyro_noise_std * scale
+
+
+def prior_map(config: ExperimentConfig) -> Array:
+    """The map the prior exploration built: the configured landmarks it could range to, (M, 3).
+
+    A landmark is in the map when it was within ``sensors.max_range_m`` of the range sensor
+    (``r + R c``) at one of the prior's range epochs (every ``range_every``-th IMU sample); one
+    that the prior never saw could not have been mapped by it (paper: "an identical prior
+    trajectory is used to explore the environment first to generate a map").
+
+    Raises:
+        ConfigError: when the prior could observe none of the landmarks.
+    """
+    prior = prior_trajectory(config.prior, config.sensors.imu_rate_hz)
+    every = config.sensors.range_every
+    lever = np.asarray(config.sensors.lever_arm_m)
+    origins = prior.p[::every] + np.einsum("nij,j->ni", prior.R[::every], lever)
+    positions = np.asarray(config.landmarks.positions, dtype=np.float64).reshape(-1, 3)
+    nearest = np.linalg.norm(origins[:, None] - positions[None], axis=2).min(axis=0)
+    seen = nearest <= config.sensors.max_range_m
+    if not seen.any():
+        raise ConfigError(
+            f"the prior exploration observes none of the {len(positions)} landmarks: the nearest "
+            f"is {nearest.min():.2f} m from it, beyond sensors.max_range_m = "
+            f"{config.sensors.max_range_m} m"
+        )
+    return positions[seen]
+
+
 def range_sensor(config: ExperimentConfig) -> RangeSensor:
-    """The range sensor over the configured landmark map."""
+    """The range sensor over the prior's map (:func:`prior_map`)."""
     return RangeSensor(
-        np.asarray(config.landmarks.positions),
+        prior_map(config),
         noise_std=config.sensors.range_noise_std,
         max_range=config.sensors.max_range_m,
     )

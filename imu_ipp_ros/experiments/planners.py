@@ -19,6 +19,7 @@ sequence instead (:func:`waypoint_planner`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -27,10 +28,13 @@ from ..core import so3
 from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.forecast import Forecaster
-from ..core.planning.belief import BeliefEdgeModel, NodeData
+from ..core.planning.belief import BeliefEdgeModel, EdgeModel, NodeData
+from ..core.planning.cost import CostConfig, Mode
 from ..core.planning.settings import PlanFunction, make_edge_model, make_planner
+from ..core.trajectories.peak_timing import peak_matched_duration
 from ..core.trajectories.trajectory import KinematicState, Trajectory
 from .config import ExperimentConfig, PlanningConfig
+from .diagnostics import DecisionLog, DecisionRecorder
 from .methods import (
     METHOD_SPECS,
     MethodSpec,
@@ -47,6 +51,7 @@ from .methods import (
 from .streams import run_generator
 
 __all__ = [
+    "compared_costs",
     "information_planner",
     "method_planner",
     "next_waypoint",
@@ -56,8 +61,11 @@ __all__ = [
 ]
 
 
-def _edge_model(config: ExperimentConfig, spec: MethodSpec) -> tuple[BeliefEdgeModel, PlanFunction]:
-    """The edge model and the planner of an informative method (built by the core)."""
+def _edge_model(
+    config: ExperimentConfig, spec: MethodSpec, decision_log: DecisionLog | None = None
+) -> tuple[BeliefEdgeModel, PlanFunction]:
+    """The edge model and the planner of an informative method (built by the core); with a
+    ``decision_log`` the planner sees the model through a :class:`.diagnostics.DecisionRecorder`."""
     settings = planner_settings(config, spec)
     model = make_edge_model(
         settings,
@@ -65,7 +73,24 @@ def _edge_model(config: ExperimentConfig, spec: MethodSpec) -> tuple[BeliefEdgeM
         (np.asarray(config.sensors.lever_arm_m), np.eye(3)),
         connector=study_connector(spec.connector, config),
     )
-    return model, make_planner(settings, model, pose_bounds(config))
+    seen: EdgeModel = model if decision_log is None else DecisionRecorder(model, decision_log)
+    return model, make_planner(settings, seen, pose_bounds(config))
+
+
+def compared_costs(config: ExperimentConfig) -> dict[str, CostConfig] | None:
+    """The costs a study's greedy methods differ in (by mode), or ``None`` when they share one.
+
+    A study whose greedy methods score edges with different costs (adaptive vs position trace)
+    records, at every greedy decision, which candidate each of those costs would choose.
+    """
+    modes: list[Mode] = []
+    for method in config.study.methods:
+        spec = METHOD_SPECS[method]
+        if spec.planner == "greedy" and spec.cost_mode is not None and spec.cost_mode not in modes:
+            modes.append(spec.cost_mode)
+    if len(modes) < 2:
+        return None
+    return {mode: dataclasses.replace(config.cost, mode=mode) for mode in modes}
 
 
 @functools.lru_cache(maxsize=4)
@@ -113,9 +138,11 @@ def information_planner(
     seed: int,
     run_index: int,
     shared_path: Trajectory | None = None,
+    decision_log: DecisionLog | None = None,
 ) -> Planner:
     """The greedy or RRT* planner of ``spec``, scoring edges with ``spec.cost_mode``; a shared
-    RRT* path already grown (by the study runner, once for all runs) is passed as ``shared_path``."""
+    RRT* path already grown (by the study runner, once for all runs) is passed as ``shared_path``;
+    a greedy planner records its decisions in ``decision_log`` when given."""
     if _flies_shared_path(config, spec):
         path = shared_path if shared_path is not None else shared_rrt_star_path(config, spec, seed)
 
@@ -129,7 +156,7 @@ def information_planner(
 
         return fly_shared
 
-    _, plan_once = _edge_model(config, spec)
+    _, plan_once = _edge_model(config, spec, decision_log if spec.planner == "greedy" else None)
     rng = run_generator(seed, run_index, "planner")
 
     def plan(start: KinematicState, P: Array) -> Trajectory:
@@ -160,10 +187,19 @@ def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Arr
 def waypoint_planner(
     config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
 ) -> Planner:
-    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for both)."""
+    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for every method).
+
+    Each segment is conditioned on the state the previous one was meant to end in (the waypoint,
+    at rest), as the paper chains them ("matching the linear position, velocity, acceleration ...
+    at the end of a trajectory segment with those at the start of a subsequent one"); for the
+    exact GP and minimum snap that is where they end (to 1e-9), the block form misses it
+    (:mod:`~imu_ipp_ros.core.trajectories.gp_block`). Durations follow
+    ``planning.waypoint_timing``.
+    """
     connector = study_connector(spec.connector, config)
     rng = run_generator(seed, run_index, "waypoints")
     pose: list[Array] = []
+    peak_timing = config.planning.waypoint_timing == "peak_acceleration"
 
     def plan(start: KinematicState, P: Array) -> Trajectory:
         # Waypoints follow the previous waypoint, not the flown state, so they are identical for
@@ -173,9 +209,14 @@ def waypoint_planner(
         state = start
         for _ in range(config.planning.waypoint_segments):
             p, R = next_waypoint(rng, p, R, config.planning)
-            seg = connector.connect(state, p, R)
+            duration = (
+                peak_matched_duration(connector, state, p, R, config.connector.a_max)
+                if peak_timing
+                else None
+            )
+            seg = connector.connect(state, p, R, duration)
             parts.append(seg)
-            state = seg.final_state
+            state = KinematicState.at_rest(p, R, seg.t_end)
         pose[:] = [p, R]
         return Trajectory.concatenate(parts)
 
@@ -188,9 +229,11 @@ def method_planner(
     seed: int,
     run_index: int,
     shared_path: Trajectory | None = None,
+    decision_log: DecisionLog | None = None,
 ) -> Planner:
     """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
-    (:func:`shared_rrt_star_path`, which grows it otherwise).
+    (:func:`shared_rrt_star_path`, which grows it otherwise); a greedy method records its
+    decisions in ``decision_log`` (:func:`compared_costs`).
 
     Raises:
         ExperimentError: for an unknown method name.
@@ -198,4 +241,4 @@ def method_planner(
     spec = method_spec(method)
     if spec.planner == "waypoints":
         return waypoint_planner(config, spec, seed, run_index)
-    return information_planner(config, spec, seed, run_index, shared_path)
+    return information_planner(config, spec, seed, run_index, shared_path, decision_log)

@@ -10,7 +10,11 @@ A run of method ``m`` with index ``i``:
 3. from the prior's end, plans with method ``m`` from the filter's covariance, executes the plan
    (perfect tracking: the executed motion is the planned one), keeps the ESKF running on the
    measurements along it, and replans when the plan runs out, until the run's duration;
-4. records ‖r̂ − r‖, ‖b̂_f − b_f‖ and ‖b̂_w − b_w‖ over time.
+4. records ‖r̂ − r‖, ‖b̂_f − b_f‖ and ‖b̂_w − b_w‖ over time, the NEES of the position and bias
+   blocks (:mod:`.consistency`), the bias uncertainty ``δ`` and when it crossed ``λ``, the share of
+   range epochs of the planned part that had a landmark in reach, and, in a study whose greedy
+   methods differ in their cost, at which decisions the costs chose differently
+   (:mod:`.diagnostics`).
 
 The measurements are the paper's models evaluated on pre-drawn streams — ``f̃ = R_WIᵀ(a − g) + b_f +
 η_f`` and ``ω̃ = ω + b_ω + η_ω`` at the grid times ``k / rate`` — so that run ``i`` of every method
@@ -31,11 +35,21 @@ from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.sensors import Measurement
-from ..core.estimation.state import ATTITUDE, POSITION, VELOCITY
+from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
+from ..core.planning.cost import bias_uncertainty
 from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
 from .config import ExperimentConfig
-from .methods import filter_noise, initial_covariance, prior_trajectory, range_sensor
-from .planners import method_planner
+from .consistency import nees
+from .diagnostics import DecisionLog, lambda_crossing_s
+from .methods import (
+    filter_noise,
+    imu_step_noise_std,
+    initial_covariance,
+    prior_map,
+    prior_trajectory,
+    range_sensor,
+)
+from .planners import compared_costs, method_planner
 from .streams import run_generator
 
 __all__ = ["RunNoise", "RunSimulator", "draw_run_noise", "simulate_run"]
@@ -85,10 +99,11 @@ def draw_run_noise(config: ExperimentConfig, seed: int, run_index: int) -> RunNo
     init_std = np.repeat([pc.position_std, pc.velocity_std, pc.attitude_std], 3)
     init_error = truth.standard_normal(9) * init_std
     imu = run_generator(seed, run_index, "imu_noise")
-    accel_noise = imu.standard_normal((n + 1, 3)) * config.sensors.accel_noise_std
-    gyro_noise = imu.standard_normal((n + 1, 3)) * config.sensors.gyro_noise_std
+    accel_std, gyro_std = imu_step_noise_std(config)
+    accel_noise = imu.standard_normal((n + 1, 3)) * accel_std
+    gyro_noise = imu.standard_normal((n + 1, 3)) * gyro_std
     ranges = run_generator(seed, run_index, "range_noise")
-    n_landmarks = len(config.landmarks.positions)
+    n_landmarks = len(prior_map(config))
     range_noise = ranges.standard_normal((n + 1, n_landmarks)) * config.sensors.range_noise_std
     return RunNoise(
         rate_hz=rate,
@@ -117,9 +132,16 @@ class RunSimulator:
         self.lever_arm = np.asarray(config.sensors.lever_arm_m)
         self.rate_hz = noise.rate_hz
         n = noise.steps
+        self.record_every = max(1, round(self.rate_hz / config.study.record_rate_hz))
         self.position_error = np.zeros(n + 1)
         self.accel_bias_error = np.zeros(n + 1)
         self.gyro_bias_error = np.zeros(n + 1)
+        # δ of the cost (every step: the λ crossing), NEES of the position and bias blocks (on the
+        # record grid only: a Cholesky each).
+        self.bias_uncertainty = np.zeros(n + 1)
+        self.position_nees = np.full(n + 1, np.nan)
+        self.bias_nees = np.full(n + 1, np.nan)
+        self.range_epochs = 0
         self.range_updates = 0
         e = noise.init_error
         state = NominalState(
@@ -135,7 +157,7 @@ class RunSimulator:
             filter_noise(config),
             imu0=(accel0[0], gyro0[0]),
         )
-        self._record(0, start.p, state)
+        self._record(0, start.p)
         self.k = 0
 
     @property
@@ -156,10 +178,19 @@ class RunSimulator:
             ks
         ]
 
-    def _record(self, k: int, p_true: Array, state: NominalState) -> None:
-        self.position_error[k] = np.linalg.norm(state.r - p_true)
-        self.accel_bias_error[k] = np.linalg.norm(state.b_f - self.noise.accel_bias[k])
-        self.gyro_bias_error[k] = np.linalg.norm(state.b_w - self.noise.gyro_bias[k])
+    def _record(self, k: int, p_true: Array) -> None:
+        state, P = self.filter.state, self.filter.P
+        e_r = state.r - p_true
+        e_b = np.concatenate(
+            [state.b_f - self.noise.accel_bias[k], state.b_w - self.noise.gyro_bias[k]]
+        )
+        self.position_error[k] = np.linalg.norm(e_r)
+        self.accel_bias_error[k] = np.linalg.norm(e_b[:3])
+        self.gyro_bias_error[k] = np.linalg.norm(e_b[3:])
+        self.bias_uncertainty[k] = bias_uncertainty(P, self.config.cost.delta)[0]
+        if k % self.record_every == 0 or k == self.noise.steps:
+            self.position_nees[k] = nees(e_r, P[POSITION, POSITION])
+            self.bias_nees[k] = nees(e_b, P[BIAS, BIAS])
 
     def execute(self, traj: Trajectory) -> None:
         """Fly ``traj`` from the current time to its end (or the run's end), filtering along it.
@@ -186,16 +217,18 @@ class RunSimulator:
         for j, k in enumerate(ks):
             self.filter.predict(accel[j], gyro[j], dt)
             seen = visible[j]
-            if k % every == 0 and seen.any():
-                self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
-                self.range_updates += 1
-            self._record(int(k), truth.p[j], self.filter.state)
+            if k % every == 0:
+                self.range_epochs += 1
+                if seen.any():
+                    self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
+                    self.range_updates += 1
+            self._record(int(k), truth.p[j])
         self.k = k_end
 
-    def series(self, record_rate_hz: float) -> dict[str, list[float]]:
-        """The error series on the record grid (every ``rate / record_rate`` steps, end included)."""
-        step = max(1, round(self.rate_hz / record_rate_hz))
-        idx = np.arange(0, self.noise.steps + 1, step)
+    def series(self) -> dict[str, list[float]]:
+        """The recorded series on the record grid (every ``record_every`` steps, end included):
+        the error norms, the NEES of the position and bias blocks and ``δ``."""
+        idx = np.arange(0, self.noise.steps + 1, self.record_every)
         if idx[-1] != self.noise.steps:
             idx = np.append(idx, self.noise.steps)
         return {
@@ -203,7 +236,16 @@ class RunSimulator:
             "position_error_m": self.position_error[idx].tolist(),
             "accel_bias_error": self.accel_bias_error[idx].tolist(),
             "gyro_bias_error": self.gyro_bias_error[idx].tolist(),
+            "position_nees": self.position_nees[idx].tolist(),
+            "bias_nees": self.bias_nees[idx].tolist(),
+            "bias_uncertainty": self.bias_uncertainty[idx].tolist(),
         }
+
+    def lambda_crossing_s(self, plan_start_s: float) -> float | None:
+        """When (after ``plan_start_s``) the filter's ``δ`` first fell below ``λ`` [s], at the
+        filter rate; ``None`` if it never did."""
+        t = np.arange(self.noise.steps + 1) / self.rate_hz
+        return lambda_crossing_s(t, self.bias_uncertainty, self.config.cost.threshold, plan_start_s)
 
 
 def simulate_run(
@@ -219,12 +261,15 @@ def simulate_run(
         ExperimentError: for an unknown method; estimation errors of the filter propagate.
     """
     started, cpu_started = time.perf_counter(), time.process_time()
-    plan = method_planner(config, method, seed, run_index, shared_path)
+    costs = compared_costs(config)
+    log = DecisionLog(costs) if costs is not None else None
+    plan = method_planner(config, method, seed, run_index, shared_path, decision_log=log)
     noise = draw_run_noise(config, seed, run_index)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
     sim = RunSimulator(config, noise, prior.state_at(0))
     sim.execute(prior)
     plan_start = sim.t
+    prior_epochs, prior_updates = sim.range_epochs, sim.range_updates
     state = prior.final_state
     executed: list[Trajectory] = []
     calls = 0
@@ -239,11 +284,16 @@ def simulate_run(
         "run": run_index,
         "seed": seed,
         "plan_start_s": plan_start,
-        **sim.series(config.study.record_rate_hz),
+        **sim.series(),
         "filter_steps": noise.steps,
         "range_updates": sim.range_updates,
         "planner_calls": calls,
+        "lambda_crossing_s": sim.lambda_crossing_s(plan_start),
     }
+    epochs = sim.range_epochs - prior_epochs
+    record["aided_fraction"] = (sim.range_updates - prior_updates) / epochs if epochs else None
+    if log is not None and log.picks:
+        record["decisions"] = log.record()
     flown = Trajectory.concatenate(executed)
     keep = flown.t <= config.study.duration_s + 1e-9
     accel = flown.a[keep]

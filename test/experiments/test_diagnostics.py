@@ -20,6 +20,7 @@ from imu_ipp_ros.experiments.consistency import (
     nees_band,
 )
 from imu_ipp_ros.experiments.diagnostics import (
+    DecisionLog,
     DecisionRecorder,
     choices,
     decisions_differ_fraction,
@@ -92,14 +93,15 @@ def test_decision_recorder_counts_the_decisions_where_the_costs_choose_different
         ({"adaptive": ADAPTIVE, "position": POSITION_TRACE}, 1.0),
         ({"a": ADAPTIVE, "b": ADAPTIVE}, 0.0),
     ):
-        rec = DecisionRecorder(_FixedModel(ends), costs)
+        log = DecisionLog(costs)
+        rec = DecisionRecorder(_FixedModel(ends), log)
         for _ in range(3):
             results = rec.edges([node] * 4, np.zeros((4, 3)), np.stack([np.eye(3)] * 4))
             assert len(results) == 4  # the planner sees the wrapped model's answer unchanged
         # A multi-start call (an RRT* batch) is not a decision.
         other = NodeData(node.state, start.copy())
         rec.edges([node, other], np.zeros((2, 3)), np.stack([np.eye(3)] * 2))
-        record = rec.record()
+        record = log.record()
         assert record["count"] == 3 and record["t"] == [4.0, 4.0, 4.0]
         assert record["differ"] == round(3 * expected)
         assert rec.filter_steps == 40

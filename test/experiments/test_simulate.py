@@ -12,6 +12,7 @@ from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import ConfigError, ExperimentError
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
 from imu_ipp_ros.experiments.config import ExperimentConfig
+from imu_ipp_ros.experiments.consistency import diverged
 from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
 from imu_ipp_ros.experiments.planners import shared_rrt_star_path
 from imu_ipp_ros.experiments.simulate import RunSimulator, draw_run_noise, simulate_run
@@ -113,11 +114,16 @@ def test_run_i_of_every_method_shares_truth_and_noise(
 
 
 def test_filter_tracks_the_truth_with_landmarks_in_range(small_config: SmallConfig) -> None:
-    """With every landmark in reach the position error stays at the centimetre level."""
+    """With every landmark in reach the position error stays at the centimetre level once the
+    filter has converged from its initial belief (during the prior the unknown 0.1 m/s^2
+    accelerometer bias lets it reach 0.1-0.35 m, run to run, on main as here), in every run."""
     cfg = small_config("gp-vs-minsnap", duration_s=10.0)
-    rec = simulate_run(cfg, "gp", 0, 0)
-    assert max(rec["position_error_m"][2:]) < 0.2
-    assert rec["range_updates"] > 0
+    for run in range(4):
+        rec = simulate_run(cfg, "gp", run, 0)
+        planned = np.asarray(rec["t"]) >= rec["plan_start_s"]
+        assert max(np.asarray(rec["position_error_m"])[planned]) < 0.2
+        assert rec["range_updates"] > 0
+        assert rec["aided_fraction"] == 1.0
 
 
 def test_unknown_method_is_rejected(small_config: SmallConfig) -> None:
@@ -169,3 +175,34 @@ def test_unknown_rrt_star_path_mode_is_rejected(small_config: SmallConfig) -> No
         match=r"study.rrt_star_path = 'once' is out of range: allowed one of 'shared', 'per_run'",
     ):
         dataclasses.replace(cfg.study, rrt_star_path="once")
+
+
+def test_run_nees_flags_a_mis_tuned_filter_and_not_a_consistent_one(
+    small_config: SmallConfig,
+) -> None:
+    """The simulator's NEES along the studies' 20 s prior: a filter with the true noise model
+    stays near the χ² means (3 and 6 states) and no run is flagged as diverged; one whose ranges
+    are 10x noisier than it assumes is flagged in every run."""
+    cfg = small_config("gp-vs-minsnap", duration_s=21.0)
+    cfg = dataclasses.replace(cfg, prior=dataclasses.replace(cfg.prior, duration_s=20.0))
+    noisy = dataclasses.replace(
+        cfg,
+        sensors=dataclasses.replace(cfg.sensors, range_noise_std=10 * cfg.sensors.range_noise_std),
+    )
+    prior = prior_trajectory(cfg.prior, cfg.connector.rate_hz)
+    means = []
+    for run in range(4):
+        for truth in (cfg, noisy):
+            sim = RunSimulator(cfg, draw_run_noise(truth, 0, run), prior.state_at(0))
+            sim.execute(prior)
+            series = sim.series()
+            t = np.asarray(series["t"])
+            judged = (t >= 2.0) & (t <= sim.t)  # the flown part, after the first two seconds
+            position = np.asarray(series["position_nees"])[judged]
+            bias = np.asarray(series["bias_nees"])[judged]
+            flagged = diverged(position, 3) or diverged(bias, 6)
+            assert flagged == (truth is noisy), (run, position.mean(), bias.mean())
+            if truth is cfg:
+                means.append((position.mean(), bias.mean()))
+    position_mean, bias_mean = np.mean(means, axis=0)
+    assert 2.0 < position_mean < 5.0 and 4.0 < bias_mean < 9.0
