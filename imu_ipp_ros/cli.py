@@ -13,7 +13,14 @@ from collections.abc import Sequence
 
 from .core.errors import ImuIppError
 
-EXPERIMENTS = ("adaptive-vs-position", "rrt-vs-greedy", "gp-vs-minsnap", "all")
+EXPERIMENTS = (
+    "adaptive-vs-position",
+    "rrt-vs-greedy",
+    "gp-vs-minsnap",
+    "all",
+    "sensitivity",
+    "calibrate",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,12 +52,28 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("name", choices=EXPERIMENTS)
     exp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (paper: 50)")
     exp.add_argument("--duration", type=float, default=None, help="seconds (paper: 600/390/300)")
-    exp.add_argument("--seed", type=int, default=0)
+    exp.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="study seed (default 0; calibrate: 1, unused by the studies)",
+    )
     exp.add_argument("--workers", type=int, default=2, help="local worker processes")
     exp.add_argument("--out", default="experiments_out")
     exp.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://host:port")
     exp.add_argument("--resume", action="store_true", help="finish an interrupted study in --out")
     exp.add_argument("--config", default=None, help="experiment YAML overriding the defaults")
+    exp.add_argument(
+        "--reach", type=float, nargs="+", default=None, help="sensitivity: beacon reaches [m]"
+    )
+    exp.add_argument(
+        "--lambdas", type=float, nargs="+", default=None, help="sensitivity: values of λ"
+    )
+    exp.add_argument(
+        "--candidates",
+        default=None,
+        help="calibrate: candidates YAML (config/experiments/calibration.yaml)",
+    )
     return parser
 
 

@@ -53,6 +53,9 @@ TABLE_FILE = "calibration.md"
 CALIBRATION_SEED = 1
 """Default seed: its streams ``SeedSequence(1, (run, stream))`` never meet the studies' seed 0."""
 STUDIES_SEED = 0
+"""The studies' default seed (``imu-ipp experiment <study>``)."""
+CALIBRATION_RUNS = 10
+"""Runs per baseline and candidate (the issue: about 10)."""
 
 
 @dataclass(frozen=True)

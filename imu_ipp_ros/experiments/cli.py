@@ -1,4 +1,4 @@
-"""``imu-ipp experiment {adaptive-vs-position,rrt-vs-greedy,gp-vs-minsnap,all}``.
+"""``imu-ipp experiment {adaptive-vs-position,rrt-vs-greedy,gp-vs-minsnap,all,sensitivity,calibrate}``.
 
 Everything that can be wrong is checked before the first run: the configs (unknown keys, runs < 1, a
 duration not longer than the prior exploration, unknown methods), the output folders (no silent
@@ -16,16 +16,33 @@ import json
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import Executor
 from pathlib import Path
 
 from ..core.errors import ExperimentError
+from .calibration import (
+    CALIBRATION_RUNS,
+    CALIBRATION_SEED,
+    STUDIES_SEED,
+    calibration_table,
+    load_candidates,
+    run_calibration,
+)
 from .config import STUDY_FILES, ExperimentConfig, load_study_config
 from .executors import connect_scheduler, local_executor
 from .metrics import method_series
 from .plots import write_figures
 from .runner import StudyResult, run_study
+from .sensitivity import (
+    DEFAULT_REACHES_M,
+    DEFAULT_THRESHOLDS,
+    SENSITIVITY_RUNS,
+    SensitivityGrid,
+    run_sensitivity,
+    sensitivity_table,
+)
 from .studies import STUDIES
 from .study_files import check_out_dir
 from .table import study_table
@@ -86,15 +103,16 @@ def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -
     Raises:
         ConfigError, ExperimentError: bad input, before any run starts.
     """
+    if args.name in MAP_COMMANDS:
+        return _run_map_command(args, progress)
     names = list(STUDY_FILES) if args.name == "all" else [args.name]
     if args.name != "all" and args.name not in STUDY_FILES:
         raise ExperimentError(
-            f"unknown experiment {args.name!r}; valid experiments: {[*STUDY_FILES, 'all']}"
+            f"unknown experiment {args.name!r}; valid experiments: "
+            f"{[*STUDY_FILES, 'all', *MAP_COMMANDS]}"
         )
-    if args.seed < 0:
-        raise ExperimentError(f"--seed must be >= 0, got {args.seed}")
-    if args.scheduler is None and args.workers < 1:
-        raise ExperimentError(f"--workers must be >= 1, got {args.workers}")
+    args.seed = STUDIES_SEED if getattr(args, "seed", None) is None else args.seed
+    _check_common(args)
     configs: dict[str, ExperimentConfig] = {
         name: load_study_config(
             name, override_file=args.config, runs=args.runs, duration_s=args.duration
@@ -168,3 +186,68 @@ def _print_summary(result: StudyResult) -> None:
             f"mean {m['mean_position_rmse_m']:.4g} m; final accel bias RMSE "
             f"{m['final_accel_bias_rmse']:.4g} m/s^2, mean {m['mean_accel_bias_rmse']:.4g}"
         )
+
+
+MAP_COMMANDS = ("sensitivity", "calibrate")
+"""The commands that run many small studies: the sensitivity map and the calibration search."""
+
+
+def _check_common(args: argparse.Namespace) -> None:
+    if args.seed < 0:
+        raise ExperimentError(f"--seed must be >= 0, got {args.seed}")
+    if args.scheduler is None and args.workers < 1:
+        raise ExperimentError(f"--workers must be >= 1, got {args.workers}")
+
+
+def _run_map_command(args: argparse.Namespace, progress: bool) -> int:
+    """``sensitivity`` (:mod:`.sensitivity`) or ``calibrate`` (:mod:`.calibration`): every input
+    is checked (inside the two runners, before their first run), then the cells run one after
+    another on one executor; ``timing.json`` gets the wall time."""
+    started = time.perf_counter()
+    root = Path(args.out)
+    if args.name == "sensitivity":
+        args.seed = STUDIES_SEED if args.seed is None else args.seed
+        _check_common(args)
+        grid = SensitivityGrid(
+            tuple(args.reach or DEFAULT_REACHES_M), tuple(args.lambdas or DEFAULT_THRESHOLDS)
+        )
+        base = load_study_config(
+            "adaptive-vs-position",
+            override_file=args.config,
+            runs=args.runs or SENSITIVITY_RUNS,
+            duration_s=args.duration,
+        )
+        with _terminate_as_interrupt(), _executor(args) as executor:
+            summary = run_sensitivity(
+                base,
+                grid,
+                seed=args.seed,
+                out_dir=root,
+                executor=executor,
+                resume=args.resume,
+                progress=progress,
+            )
+        print(sensitivity_table(summary))
+    else:
+        args.seed = CALIBRATION_SEED if args.seed is None else args.seed
+        _check_common(args)
+        candidates = load_candidates(args.candidates)
+        with _terminate_as_interrupt(), _executor(args) as executor:
+            record = run_calibration(
+                candidates,
+                seed=args.seed,
+                runs=args.runs or CALIBRATION_RUNS,
+                out_dir=root,
+                executor=executor,
+                override_file=args.config,
+                duration_s=args.duration,
+                resume=args.resume,
+                progress=progress,
+            )
+        print(calibration_table(record))
+    wall = time.perf_counter() - started
+    (root / "timing.json").write_text(
+        json.dumps({"total_wall_time_s": wall, "workers": None if args.scheduler else args.workers})
+        + "\n"
+    )
+    return 0

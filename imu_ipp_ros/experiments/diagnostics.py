@@ -24,6 +24,7 @@ from ..core.planning.belief import Edge, EdgeModel, NodeData
 from ..core.planning.cost import CostConfig, edge_cost
 from ..core.planning.validity import EdgeVerdict
 from ..core.trajectories.trajectory import Trajectory
+from .consistency import diverged, nees_band
 
 __all__ = [
     "UNINFORMATIVE_BELOW",
@@ -33,6 +34,7 @@ __all__ = [
     "decisions_differ_fraction",
     "lambda_crossing_s",
     "median_crossing_s",
+    "method_diagnostics",
 ]
 
 UNINFORMATIVE_BELOW = 0.5
@@ -199,3 +201,47 @@ def median_crossing_s(crossings: Sequence[float | None]) -> float | None:
     values = np.array([np.inf if c is None else float(c) for c in crossings])
     median = float(np.median(values))
     return median if np.isfinite(median) else None
+
+
+def method_diagnostics(records: Sequence[Mapping[str, Any]], plan_start_s: float) -> dict[str, Any]:
+    """The diagnostics of one method's runs for ``summary.json`` (keys absent from old records are
+    skipped).
+
+    * ``lambda_crossing_s``: median over runs of the seconds from the start of planning until the
+      filter's ``δ`` fell below ``λ`` (:func:`median_crossing_s`), with the per-run values and the
+      count of runs that never crossed;
+    * ``mean_position_nees``, ``mean_bias_nees``: the NEES averaged over runs at each recorded time,
+      then over the planned part (χ² means: 3 and 6), with the 95 % band of the run average
+      (:func:`.consistency.nees_band`);
+    * ``diverged_runs``: runs whose planned-part NEES of either block says the filter diverged
+      (:func:`.consistency.diverged`), with their indices;
+    * ``aided_fraction``: mean share of the planned part's range epochs with a landmark in reach.
+    """
+    ordered = sorted(records, key=lambda r: int(r["run"]))
+    out: dict[str, Any] = {}
+    if ordered and all("lambda_crossing_s" in r for r in ordered):
+        crossings = [r["lambda_crossing_s"] for r in ordered]
+        out["lambda_crossing_s"] = median_crossing_s(crossings)
+        out["per_run_lambda_crossing_s"] = crossings
+        out["runs_never_crossing_lambda"] = sum(c is None for c in crossings)
+    if ordered and all("position_nees" in r for r in ordered):
+        t = np.asarray(ordered[0]["t"], dtype=np.float64)
+        planned = t >= plan_start_s - 1e-9
+        blocks = (("position", 3), ("bias", 6))
+        diverged_runs = []
+        for rec in ordered:
+            if any(
+                diverged(np.asarray(rec[f"{name}_nees"], dtype=np.float64)[planned], dof)
+                for name, dof in blocks
+            ):
+                diverged_runs.append(int(rec["run"]))
+        for name, dof in blocks:
+            values = np.array([r[f"{name}_nees"] for r in ordered], dtype=np.float64)
+            out[f"mean_{name}_nees"] = float(values[:, planned].mean(axis=0).mean())
+            out[f"{name}_nees_band"] = list(nees_band(dof, len(ordered)))
+        out["diverged_runs"] = len(diverged_runs)
+        out["diverged_run_indices"] = diverged_runs
+    aided = [r["aided_fraction"] for r in ordered if r.get("aided_fraction") is not None]
+    if aided:
+        out["aided_fraction"] = float(np.mean(aided))
+    return out

@@ -6,6 +6,8 @@
   rrt_vs_greedy_bias_error).
 * ``acceleration_profiles``: the kinematic acceleration of run 0 per axis, GP against minimum snap
   (Fig. acc_3_axes_comparison).
+* ``nees``: the NEES of the position and bias blocks averaged over runs, per method, with the 95 %
+  χ² band of a consistent filter's run average (not in the paper; :mod:`.consistency`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ExperimentError
+from .consistency import nees_band
 from .metrics import MethodSeries
 
 __all__ = ["FIGURE_FILES", "write_figures"]
@@ -25,6 +28,7 @@ FIGURE_FILES = {
     "localization_error": "fig_localization_error.png",
     "bias_error": "fig_bias_error.png",
     "acceleration_profiles": "fig_acceleration_profiles.png",
+    "nees": "fig_nees.png",
 }
 """Figure name → PNG file name in the study's output folder."""
 
@@ -103,6 +107,34 @@ def _profiles(path: Path, records: Sequence[Mapping[str, Any]], plan_start_s: fl
     plt.close(fig)
 
 
+def _nees(path: Path, records: Sequence[Mapping[str, Any]], methods: Sequence[str]) -> None:
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    plan_start = None
+    for method in methods:
+        mine = [r for r in records if r["method"] == method and "position_nees" in r]
+        if not mine:
+            continue
+        t = np.asarray(mine[0]["t"])
+        plan_start = float(mine[0]["plan_start_s"])
+        for ax, (name, dof) in zip(axes, (("position", 3), ("bias", 6)), strict=True):
+            mean = np.array([r[f"{name}_nees"] for r in mine], dtype=np.float64).mean(axis=0)
+            (line,) = ax.plot(t, mean, label=f"{method} (n={len(mine)})", lw=1.0)
+            lo, hi = nees_band(dof, len(mine))
+            ax.axhspan(lo, hi, color=line.get_color(), alpha=0.12)
+    for ax, (name, dof) in zip(axes, (("position", 3), ("bias", 6)), strict=True):
+        ax.set_yscale("log")
+        ax.set_ylabel(f"{name} NEES (consistent: {dof})")
+        if plan_start is not None:
+            ax.axvline(plan_start, color="0.5", lw=0.8, ls=":")
+    axes[1].set_xlabel("time [s] (dotted: end of the prior; bands: 95 % χ² of the run average)")
+    axes[0].set_title("Filter consistency: NEES averaged over runs", fontsize=10)
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def write_figures(
     out_dir: Path,
     figures: Sequence[str],
@@ -126,6 +158,8 @@ def write_figures(
             _localization(path, series, title)
         elif name == "bias_error":
             _bias(path, series, title)
+        elif name == "nees":
+            _nees(path, records, list(series))
         else:
             _profiles(path, records, next(iter(series.values())).plan_start_s)
         paths.append(path)

@@ -26,11 +26,13 @@ from ..core.config import from_mapping
 from ..core.errors import ExperimentError
 from ..core.trajectories.trajectory import Trajectory
 from .config import ExperimentConfig
+from .diagnostics import UNINFORMATIVE_BELOW, decisions_differ_fraction, method_diagnostics
 from .executors import SerialExecutor
-from .methods import METHOD_SPECS
+from .methods import METHOD_SPECS, prior_map
 from .metrics import method_series, method_summary
 from .planners import shared_rrt_star_path, uses_shared_path
 from .simulate import simulate_run
+from .studies import STUDIES
 from .study_files import RUNS_FILE, SUMMARY_FILE, prepare_out_dir, study_manifest, write_json
 
 __all__ = [
@@ -171,13 +173,18 @@ def build_summary(
 ) -> dict[str, Any]:
     """The ``summary.json`` content from whatever records exist (partial when some are missing)."""
     runs = config.study.runs
+    plan_start = config.prior.duration_s
     methods: dict[str, Any] = {}
     completed: dict[str, int] = {}
+    kept = [r for r in records if int(r["run"]) < runs]
     for method in config.study.methods:
-        mine = [r for r in records if r["method"] == method and int(r["run"]) < runs]
+        mine = [r for r in kept if r["method"] == method]
         completed[method] = len(mine)
         if mine:
-            methods[method] = method_summary(method_series(mine))
+            methods[method] = {
+                **method_summary(method_series(mine)),
+                **method_diagnostics(mine, plan_start),
+            }
     return {
         "experiment": experiment,
         "runs": runs,
@@ -185,9 +192,35 @@ def build_summary(
         "seed": seed,
         "partial": any(n < runs for n in completed.values()),
         "completed_runs": completed,
-        "plan_start_s": config.prior.duration_s,
+        "plan_start_s": plan_start,
+        "map_landmarks": len(prior_map(config)),
         "methods": methods,
+        "comparisons": _comparisons(experiment, config, kept),
     }
+
+
+def _comparisons(
+    experiment: str, config: ExperimentConfig, records: Sequence[Mapping[str, Any]]
+) -> dict[str, Any]:
+    """Per compared pair of the study (its paired tests), how differently the two act:
+    ``decisions_differ_fraction`` over both methods' recorded greedy decisions (``None`` when the
+    pair does not differ in its cost, so no decision is compared), and ``informative``: ``False``
+    when the costs choose differently at fewer than :data:`.diagnostics.UNINFORMATIVE_BELOW` of
+    the decisions."""
+    study = STUDIES.get(experiment)
+    pairs = [] if study is None else list(dict.fromkeys((t.a, t.b) for t in study.tests))
+    out: dict[str, Any] = {}
+    for a, b in pairs:
+        if a not in config.study.methods or b not in config.study.methods:
+            continue
+        both = [r for r in records if r["method"] in (a, b)]
+        fraction = decisions_differ_fraction(both)
+        out[f"{a}_vs_{b}"] = {
+            "decisions_differ_fraction": fraction,
+            "decisions": sum(int(r["decisions"]["count"]) for r in both if r.get("decisions")),
+            "informative": None if fraction is None else fraction >= UNINFORMATIVE_BELOW,
+        }
+    return out
 
 
 def run_study(

@@ -4,8 +4,9 @@
   trace vs position trace, 600 s; Figs. robot_pose_error_bounds and bias_error_bounds.
 * ``rrt-vs-greedy`` (§RRT* optimal path vs greedy planning): both adaptive, 390 s; Fig.
   rrt_vs_greedy_bias_error.
-* ``gp-vs-minsnap`` (§GP regression trajectories vs minimal snap trajectory): same waypoints and
-  limits, 300 s; Table 1 and Fig. acc_3_axes_comparison.
+* ``gp-vs-minsnap`` (§GP regression trajectories vs minimal snap trajectory): same waypoints, the
+  same peak acceleration, 300 s; Table 1 and Fig. acc_3_axes_comparison; with the paper's
+  block-form GP (``gp_block``) as a third method.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ STUDIES = {
                 "final accelerometer bias error [m/s^2]",
             ),
         ),
-        figures=("localization_error", "bias_error"),
+        figures=("localization_error", "bias_error", "nees"),
     ),
     "rrt-vs-greedy": StudyDefinition(
         name="rrt-vs-greedy",
@@ -122,11 +123,12 @@ STUDIES = {
                 "final localization error [m]",
             ),
         ),
-        figures=("bias_error", "localization_error"),
+        figures=("bias_error", "localization_error", "nees"),
     ),
     "gp-vs-minsnap": StudyDefinition(
         name="gp-vs-minsnap",
-        title="GP regression vs minimum snap, same waypoints (paper §Results C, Table 1)",
+        title="GP regression vs minimum snap (and the block-form GP), same waypoints "
+        "(paper §Results C, Table 1)",
         paper=(
             PaperNumber("gp", "mean_accel_bias_rmse", 0.033, "average bias RMSE [m/s^2]"),
             PaperNumber("gp", "mean_position_rmse_m", 2.623, "average localization RMSE [m]"),
@@ -146,8 +148,20 @@ STUDIES = {
                 "per_run_rms_position_error_m",
                 "per-run RMS localization error [m]",
             ),
+            PairedTest(
+                "gp_block",
+                "minsnap",
+                "per_run_rms_accel_bias_error",
+                "per-run RMS accelerometer bias error [m/s^2]",
+            ),
+            PairedTest(
+                "gp_block",
+                "minsnap",
+                "per_run_rms_position_error_m",
+                "per-run RMS localization error [m]",
+            ),
         ),
-        figures=("acceleration_profiles", "bias_error", "localization_error"),
+        figures=("acceleration_profiles", "bias_error", "localization_error", "nees"),
     ),
 }
 """Every study, by its ``imu-ipp experiment`` name."""

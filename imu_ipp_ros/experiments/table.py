@@ -39,7 +39,8 @@ def study_table(
     lines.append(
         f"{state}{summary['runs']} runs x {summary['duration_s']:g} s, seed {summary['seed']}, "
         f"completed {summary.get('completed_runs')}; planning starts at "
-        f"{summary.get('plan_start_s', 0):g} s."
+        f"{summary.get('plan_start_s', 0):g} s; the map holds "
+        f"{_fmt(summary.get('map_landmarks'))} landmarks (those the prior could observe)."
     )
     lines += ["", "| method | quantity | ours | paper |", "|---|---|---|---|"]
     for number in study.paper:
@@ -60,9 +61,13 @@ def study_table(
             f"{_fmt(m['final_accel_bias_rmse'])} | {_fmt(m['mean_accel_bias_rmse'])} | "
             f"{_fmt(m['final_gyro_bias_rmse'])} | {_fmt(m['mean_gyro_bias_rmse'])} |"
         )
+    lines += _diagnostics(summary)
+    comparisons = summary.get("comparisons", {})
     lines += [
         "",
-        "Paired Wilcoxon signed-rank tests (two-sided, run i against run i):",
+        "Paired Wilcoxon signed-rank tests (two-sided, run i against run i; UNINFORMATIVE: the "
+        "compared costs chose the same candidate at most decisions, so the methods mostly acted "
+        "alike):",
         "",
         "| comparison | quantity | pairs | median difference (a - b) | W | p |",
         "|---|---|---|---|---|---|",
@@ -70,6 +75,8 @@ def study_table(
     for test in study.tests:
         if test.a not in methods or test.b not in methods:
             continue
+        informative = comparisons.get(f"{test.a}_vs_{test.b}", {}).get("informative")
+        mark = " (UNINFORMATIVE)" if informative is False else ""
         ma, mb = methods[test.a], methods[test.b]
         b_by_run = dict(zip(mb["run_indices"], mb[test.per_run_key], strict=True))
         pairs = [
@@ -79,7 +86,7 @@ def study_table(
         ]
         res = paired_wilcoxon([x for x, _ in pairs], [y for _, y in pairs])
         lines.append(
-            f"| {test.a} vs {test.b} | {test.label} | {res['n']} | "
+            f"| {test.a} vs {test.b}{mark} | {test.label} | {res['n']} | "
             f"{_fmt(res['median_difference'])} | {_fmt(res['statistic'])} | "
             f"{_fmt(res['p_value'], 3)} |"
         )
@@ -99,3 +106,56 @@ def study_table(
             cells = " | ".join(f"{x:.3g}" for x in (*rms, *peak))
             lines.append(f"| {name} | {cells} |")
     return "\n".join(lines) + "\n"
+
+
+def _diagnostics(summary: Mapping[str, Any]) -> list[str]:
+    """How each method's runs behaved: λ crossing, filter consistency, divergence, aiding; and
+    how often the compared costs chose differently."""
+    methods = summary["methods"]
+    lines = [
+        "",
+        "Diagnostics: λ crossing = median seconds after planning starts until the filter's "
+        "bias uncertainty δ fell below λ (never: runs that did not cross); NEES averaged over "
+        "runs and the planned part (consistent: 3 and 6, in the 95 % band of the run average); "
+        "diverged = runs whose planned-part NEES exceeds the 99.9 % χ² quantile; aided = share "
+        "of the planned part's range epochs with a landmark in reach.",
+        "",
+        "| method | λ crossing [s] (never) | position NEES [band] | bias NEES [band] | "
+        "diverged runs | aided |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, m in methods.items():
+        pos_band, bias_band = m.get("position_nees_band"), m.get("bias_nees_band")
+        lines.append(
+            f"| {name} | {_fmt(m.get('lambda_crossing_s'), 3)} "
+            f"({_fmt(m.get('runs_never_crossing_lambda'))}) | "
+            f"{_fmt(m.get('mean_position_nees'), 3)} {_band(pos_band)} | "
+            f"{_fmt(m.get('mean_bias_nees'), 3)} {_band(bias_band)} | "
+            f"{_fmt(m.get('diverged_runs'))} of {m.get('completed_runs')} | "
+            f"{_fmt(m.get('aided_fraction'), 4)} |"
+        )
+    for pair, c in summary.get("comparisons", {}).items():
+        if c.get("decisions_differ_fraction") is None:
+            continue
+        verdict = "informative" if c["informative"] else "UNINFORMATIVE"
+        lines += [
+            "",
+            f"{pair.replace('_vs_', ' vs ')}: at {_fmt(c['decisions_differ_fraction'], 3)} of "
+            f"{c['decisions']} greedy decisions the two costs would choose different candidates "
+            f"({verdict}).",
+        ]
+    diverged = {n: m["diverged_runs"] for n, m in methods.items() if m.get("diverged_runs")}
+    if diverged:
+        lines += [
+            "",
+            "Diverged filters: "
+            + ", ".join(
+                f"{n}: {k} runs {methods[n]['diverged_run_indices']}" for n, k in diverged.items()
+            )
+            + "; a difference carried by these runs is the filter's, not the planner's.",
+        ]
+    return lines
+
+
+def _band(band: Sequence[float] | None) -> str:
+    return "" if not band else f"[{band[0]:.3g}, {band[1]:.3g}]"
