@@ -51,10 +51,10 @@ def test_an_unknown_twist_covariance_takes_the_prior_velocity_std() -> None:
 
 
 def test_a_non_positive_prior_std_is_refused_by_name() -> None:
-    """Each std must be finite and > 0, the floor >= 0."""
+    """Each std must be finite and > 0, the floor >= 0 (the field's range is in the message)."""
     with pytest.raises(
-        ConfigError, match=r"prior\.gyro_bias_std must be a finite std > 0, got 0\.0"
+        ConfigError, match=r"prior\.gyro_bias_std = 0\.0 is out of range: allowed \[1e-09, 10\]"
     ):
         BeliefPrior(gyro_bias_std=0.0)
-    with pytest.raises(ConfigError, match=r"prior\.variance_floor must be >= 0, got -1\.0"):
+    with pytest.raises(ConfigError, match=r"prior\.variance_floor = -1\.0 is out of range: allowed \[0"):
         BeliefPrior(variance_floor=-1.0)
