@@ -27,3 +27,22 @@ def test_package_errors_end_the_command_with_exit_code_2(
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith("imu-ipp: error:") and "nodes" in err.lower()
+
+
+def test_an_out_that_is_a_file_or_a_garbage_manifest_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--out` naming a file, and `--resume` on a study.json that is not JSON: a one-line error
+    naming it, exit 2, before any run (both were tracebacks)."""
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    code = main(["experiment", "adaptive-vs-position", "--runs", "1", "--out", str(afile)])
+    assert code == 2
+    assert f"--out {afile} is a file, not a directory" in capsys.readouterr().err
+    (tmp_path / "study").mkdir()
+    (tmp_path / "study" / "study.json").write_text("{not json")
+    args = ["experiment", "adaptive-vs-position", "--runs", "1", "--resume"]
+    code = main([*args, "--out", str(tmp_path / "study")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "study.json is not a study manifest" in err and "Traceback" not in err

@@ -82,6 +82,8 @@ def check_out_dir(
 def _check_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> None:
     runs_path = out_dir / RUNS_FILE
     manifest_path = out_dir / MANIFEST_FILE
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ExperimentError(f"--out {out_dir} is a file, not a directory; choose another --out")
     if not resume:
         if runs_path.is_file() and runs_path.stat().st_size > 0:
             raise ExperimentError(
@@ -93,7 +95,16 @@ def _check_out_dir(out_dir: Path, manifest: dict[str, Any], resume: bool) -> Non
         raise ExperimentError(
             f"--resume: {manifest_path} not found; nothing to resume in {out_dir}"
         )
-    old = json.loads(manifest_path.read_text())
+    try:
+        old = json.loads(manifest_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ExperimentError(
+            f"--resume: {manifest_path} is not a study manifest ({err}); use another --out"
+        ) from None
+    if not isinstance(old, dict):
+        raise ExperimentError(
+            f"--resume: {manifest_path} is not a study manifest (a JSON object); use another --out"
+        )
     for key in ("experiment", "seed", "config"):
         where = _first_difference(old.get(key), manifest[key], key)
         if where is not None:
