@@ -48,6 +48,7 @@ from ..core.errors import ConfigError, InputError
 from ..core.planning.scenario import load_scenario
 from . import msgs, topics
 from .callback_guard import CallbackGuard
+from .diagnostics import OK, DiagnosticsPublisher, Status
 from .node_main import run_node
 from .params import declare_config, param_field
 
@@ -145,6 +146,7 @@ class ArmSimNode(Node):
             partial(self.guard.call, "trajectory", self._execute),
             10,
         )
+        self.diagnostics = DiagnosticsPublisher(self, "simulation", self.status)
         if cfg.stepping == "timer":
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             period = 1.0 / (cfg.rate_hz * (cfg.real_time_factor if cfg.publish_clock else 1.0))
@@ -154,6 +156,17 @@ class ArmSimNode(Node):
     def t(self) -> float:
         """Simulated time [s]."""
         return self.sim.t
+
+    def status(self) -> Status:
+        """Simulated time, trajectories executed and refused (``/diagnostics``)."""
+        values = {
+            "simulated time [s]": f"{self.sim.t:.3f}",
+            "trajectories executed": str(self.trajectories),
+            "trajectories refused": str(self.guard.rejected.get("trajectory", 0)),
+        }
+        if self.warnings:
+            values["last warning"] = self.warnings[-1]
+        return Status(OK, f"simulating ({self.config.stepping} stepping)", values)
 
     def _execute(self, msg: JointTrajectory) -> None:
         """Replace the executing motion from the trajectory's stamp (0 = now), as the driver does;

@@ -164,3 +164,26 @@ def test_a_gap_is_bridged_and_grows_the_covariance(ros: RosHarness) -> None:
     assert any(
         "IMU gap of 0.500 s > max_dt 0.1 s" in w and "bridged" in w for w in est.guard.warnings
     )
+
+
+def test_ranges_without_a_map_are_said_once_and_counted(ros: RosHarness) -> None:
+    """The shipped estimator.yaml next to arm_sim: ranges arrive but no 'landmarks' are set. One
+    warning says so (before: one a second, for ever); every range is counted in rejected."""
+    from sensor_msgs.msg import Range
+
+    est, _ = _still_estimator(ros)
+    lines: list[str] = []
+    real = est.get_logger()
+
+    class Counting:
+        def warning(self, text: str) -> None:
+            lines.append(text)
+
+    est.get_logger = lambda: Counting()  # type: ignore[method-assign]
+    pub = ros.node("ranges").create_publisher(Range, "/ranges", 100)
+    assert ros.wait_for(lambda: pub.get_subscription_count() > 0, 10)
+    for k in range(60):
+        pub.publish(msgs.range_to_msg(10.5 + 0.05 * k, k % 8, 1.5))
+    assert ros.wait_for(lambda: est.rejected.get("range", 0) == 60, 10)
+    est.get_logger = lambda: real  # type: ignore[method-assign]
+    assert len(lines) == 1 and "no 'landmarks' parameter is set" in lines[0]
