@@ -56,5 +56,7 @@ def test_a_non_positive_prior_std_is_refused_by_name() -> None:
         ConfigError, match=r"prior\.gyro_bias_std = 0\.0 is out of range: allowed \[1e-09, 10\]"
     ):
         BeliefPrior(gyro_bias_std=0.0)
-    with pytest.raises(ConfigError, match=r"prior\.variance_floor = -1\.0 is out of range: allowed \[0"):
+    with pytest.raises(
+        ConfigError, match=r"prior\.variance_floor = -1\.0 is out of range: allowed \[0"
+    ):
         BeliefPrior(variance_floor=-1.0)
