@@ -18,7 +18,10 @@ import cProfile
 import dataclasses
 import io
 import pstats
+import re
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -50,6 +53,80 @@ def timed(fn, *args, **kwargs):
     return out, time.perf_counter() - w, time.process_time() - c
 
 
+REFERENCE_DIR = Path(__file__).resolve().parents[1] / "test" / "core" / "estimation"
+PARTS = {
+    "forecast": r"forecast\.py:\d+\(forecast\)",
+    "connect": r"belief\.py:\d+\(_connect\)",
+    "validation": r"belief\.py:\d+\(_validate\)",
+    "near sets": r"near\.py:\d+\(candidates\)",
+}
+
+
+def plain_predicts_per_second(repeats: int = 5, n: int = 4000) -> float:
+    """Rate of the plain numpy ``F @ P @ F.T + Q`` (dense 21×21) on this machine now: the unit."""
+    rng = np.random.default_rng(0)
+    F = np.eye(21) + 1e-3 * rng.standard_normal((21, 21))
+    Q = np.diag(np.full(21, 1e-6))
+    best = np.inf
+    for _ in range(repeats):
+        P = np.eye(21)
+        t = time.perf_counter()
+        for _ in range(n):
+            P = F @ P @ F.T + Q
+        best = min(best, time.perf_counter() - t)
+    return n / best
+
+
+def where_the_time_goes(nodes: int) -> None:
+    """One table: a ``nodes``-node tree with the numpy forecast this kernel replaced (kept in the
+    tests as the reference) and with the compiled one, wall seconds (also in plain numpy predicts
+    measured around each run) and the cProfile split of a second, profiled run."""
+    sys.path.insert(0, str(REFERENCE_DIR))
+    from numpy_forecast import NumpyForecaster
+
+    variants = {"numpy forecast (before)": NumpyForecaster, "compiled forecast (after)": None}
+    print(f"\n== where a {nodes}-node tree's time goes (default scenario, full re-propagation)")
+    head = f"{'variant':<27}{'wall s':>8}{'predicts':>10}{'best cost':>11}"
+    print(head + "".join(f"{k:>11}" for k in [*PARTS, "rest"]) + "   (shares of profiled CPU)")
+    for name, cls in variants.items():
+        model = build_edge_model(SCENARIO, SETTINGS)
+        if cls is not None:
+            model.forecaster = cls(SCENARIO.imu, SCENARIO.sensors())
+        config = dataclasses.replace(SETTINGS.rrt_star, max_nodes=nodes)
+        unit = plain_predicts_per_second()
+
+        def run(m: object = model, c: object = config) -> PlanResult:
+            return plan_rrt_star(
+                SCENARIO.start_node(), m, SCENARIO.bounds, c, np.random.default_rng(0)
+            )
+
+        r, wall, _ = timed(run)
+        unit = 0.5 * (unit + plain_predicts_per_second())
+        model.filter_steps = 0
+        prof = cProfile.Profile(time.process_time)
+        prof.enable()
+        run()
+        prof.disable()
+        stats = pstats.Stats(prof)
+        total = sum(v[3] for k, v in stats.stats.items() if k[2] == "plan")  # type: ignore[attr-defined]
+        shares = []
+        for pattern in PARTS.values():
+            cum = sum(
+                v[3]
+                for k, v in stats.stats.items()  # type: ignore[attr-defined]
+                if re.search(pattern, f"{k[0]}:{k[1]}({k[2]})")
+            )
+            shares.append(cum / total)
+        shares.append(1.0 - sum(shares))
+        print(
+            f"{name:<27}{wall:>8.2f}{wall * unit:>10.0f}{r.cost:>11.6g}"
+            + "".join(f"{x:>11.1%}" for x in shares)
+        )
+    print("(predicts = wall s x plain numpy F P F^T + Q per s, measured around the run: 'today's'")
+    print(" 8.5-11.6 s; target <= 3.5 s and <= 0.35x the numpy forecast's count; rest = rewiring")
+    print(" bookkeeping, cost, tree and edge assembly)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[500, 1000, 2000, 3000])
@@ -57,7 +134,12 @@ def main() -> None:
     parser.add_argument("--k-nodes", type=int, default=1000)
     parser.add_argument("--profile-nodes", type=int, default=1000)
     parser.add_argument("--greedy-seconds", type=float, default=600.0)
+    parser.add_argument("--split-nodes", type=int, default=3000)
+    parser.add_argument("--only-split", action="store_true", help="print only the time split")
     args = parser.parse_args()
+    where_the_time_goes(args.split_nodes)
+    if args.only_split:
+        return
 
     print("== belief RRT* (GP connect, full forecast), seed 0; wall and CPU seconds")
     print(
