@@ -9,9 +9,11 @@ from __future__ import annotations
 
 __all__ = [
     "ACCEL",
+    "BIAS_TRACE",
     "CAMERA_INFO",
     "CLOCK",
     "COVARIANCE",
+    "DIAGNOSTICS",
     "GROUND_TRUTH",
     "GYRO",
     "IMU",
@@ -23,7 +25,11 @@ __all__ = [
     "PLANNER_PATH",
     "PLANNER_TREE",
     "POSE",
+    "POSITION_STD",
     "RANGES",
+    "ROBOT_DESCRIPTION",
+    "TF",
+    "TF_STATIC",
     "TRUE_BIASES",
 ]
 
@@ -62,6 +68,25 @@ PLANNER_PATH = "/planner/path"
 """nav_msgs/Path: the planned IMU path."""
 PLANNER_TREE = "/planner/tree"
 """visualization_msgs/MarkerArray: the tree and the chosen branch."""
+
+# The arm in a recording (written by the demo's recorder from FK of the joint states, as
+# robot_state_publisher would publish them; ros.tf_tree).
+ROBOT_DESCRIPTION = "/robot_description"
+"""std_msgs/String, latched: the UR5 URDF with the sensor frames."""
+TF = "/tf"
+"""tf2_msgs/TFMessage: the revolute joints' transforms, one message per joint state."""
+TF_STATIC = "/tf_static"
+"""tf2_msgs/TFMessage, latched: the fixed joints and tool0 -> imu -> camera."""
+
+# Plot-ready uncertainty in a recording (the demo's recorder, ros.uncertainty_topics).
+BIAS_TRACE = "/demo/bias_trace"
+"""std_msgs/Float64: ``tr(P_b)`` of each covariance [(m/s^2)^2 + (rad/s)^2]."""
+POSITION_STD = "/demo/position_std"
+"""geometry_msgs/Vector3: the position standard deviation per axis of each covariance [m]."""
+
+# Every node.
+DIAGNOSTICS = "/diagnostics"
+"""diagnostic_msgs/DiagnosticArray: each node's status, once a second."""
 
 # Simulation.
 CLOCK = "/clock"

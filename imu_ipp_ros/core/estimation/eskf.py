@@ -20,11 +20,10 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .. import so3
-from ..checks import Array, check_covariance
+from ..checks import Array, check_array, check_covariance
 from ..errors import (
     ConfigError,
     EstimationError,
-    InputError,
     NonFiniteError,
     TimestampError,
 )
@@ -67,11 +66,7 @@ class NominalState:
 
     def __post_init__(self) -> None:
         for name in ("r", "v", "b_f", "b_w", "c"):
-            value = np.array(getattr(self, name), dtype=np.float64)
-            if value.shape != (3,):
-                raise InputError(f"state.{name} must have shape (3,), got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise NonFiniteError(f"state.{name} = {value.tolist()} (expected finite)")
+            value = check_array(f"state.{name}", getattr(self, name), (3,))
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         for name in ("R", "R_IS"):
@@ -132,15 +127,6 @@ class UpdateResult:
     nis: float
 
 
-def _finite_vector(x: ArrayLike, name: str) -> Array:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (3,):
-        raise InputError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(f"{name} = {arr.tolist()} (expected finite)")
-    return arr
-
-
 class ESKF:
     """Error-state Kalman filter (see the module docstring for the model).
 
@@ -170,7 +156,7 @@ class ESKF:
         self._P = check_covariance("P", P, STATE_DIM, rtol=self.config.symmetry_tol)
         self._last: tuple[Array, Array] | None = None
         if imu0 is not None:
-            self._last = (_finite_vector(imu0[0], "accel"), _finite_vector(imu0[1], "gyro"))
+            self._last = (check_array("accel", imu0[0], (3,)), check_array("gyro", imu0[1], (3,)))
         if not np.isfinite(t0):
             raise NonFiniteError(f"t0 = {t0} (expected finite)")
         self.t = float(t0)
@@ -211,8 +197,8 @@ class ESKF:
             NonFiniteError: for a NaN or inf reading or ``dt``.
             TimestampError: for ``dt <= 0`` or ``dt > config.max_dt``.
         """
-        f1 = _finite_vector(accel, "accel")
-        w1 = _finite_vector(gyro, "gyro")
+        f1 = check_array("accel", accel, (3,))
+        w1 = check_array("gyro", gyro, (3,))
         if not np.isfinite(dt):
             raise NonFiniteError(f"dt = {dt} (expected finite)")
         if dt <= 0.0:
@@ -222,6 +208,41 @@ class ESKF:
                 f"dt = {dt:.6g} s: IMU gap longer than max_dt = {self.config.max_dt:g} s"
             )
         f0, w0 = (f1, w1) if self._last is None else self._last
+        self._propagate(f0, w0, f1, w1, dt)
+        self._last = (f1, w1)
+        self.t += dt
+
+    def bridge_gap(self, t: float, accel: ArrayLike, gyro: ArrayLike) -> float:
+        """Cross an IMU dropout (a gap longer than ``config.max_dt``) to time ``t`` [s].
+
+        What happened during the gap is unknown, so the filter does not pretend to know it: one
+        prediction step over the whole gap holds the last reading (the motion continues as it was
+        measured last) and grows the covariance by the IMU noise over the gap and through the
+        error dynamics (``F P Fᵀ + Q(dt)``: velocity random walk ``σ_f² dt / rate``, angle random
+        walk, bias uncertainty times the gap), instead of keeping it as if nothing had been
+        missed. The reading at ``t`` then starts the next interval.
+
+        Returns:
+            The gap's length [s].
+
+        Raises:
+            NonFiniteError, TimestampError: a bad reading or a time not after the filter's.
+        """
+        f1 = check_array("accel", accel, (3,))
+        w1 = check_array("gyro", gyro, (3,))
+        if not np.isfinite(t):
+            raise NonFiniteError(f"IMU timestamp t = {t} (expected finite)")
+        dt = float(t) - self.t
+        if dt <= 0.0:
+            raise TimestampError(f"IMU timestamp t = {t:.9f} s is not after {self.t:.9f} s")
+        f0, w0 = (f1, w1) if self._last is None else self._last
+        self._propagate(f0, w0, f0, w0, dt)
+        self._last = (f1, w1)
+        self.t = float(t)
+        return dt
+
+    def _propagate(self, f0: Array, w0: Array, f1: Array, w1: Array, dt: float) -> None:
+        """Mean and covariance over one step of ``dt`` [s] between raw readings 0 and 1."""
         s = self._state
         blocks = transition_blocks(
             s.R, f0 - s.b_f, w0 - s.b_w, f1 - s.b_f, w1 - s.b_w, np.asarray(dt)
@@ -232,8 +253,6 @@ class ESKF:
         P = F @ self._P @ F.T + Q
         r1, v1 = strapdown_translation(s.r, s.v, s.R, blocks.R1, f0 - s.b_f, f1 - s.b_f, dt)
         self._commit(_trusted(s, r=r1, v=v1, R=_orthonormalize(blocks.R1)), P)
-        self._last = (f1, w1)
-        self.t += dt
 
     def update(self, sensor: Sensor, measurement: Measurement) -> UpdateResult:
         """Correct with a measurement of ``sensor`` (Joseph form), inject the error and reset.

@@ -24,38 +24,34 @@ from numpy.typing import ArrayLike
 
 from .. import so3
 from ..checks import Array
+from ..config import check_fields, param_field
 from ..errors import ConfigError, NonFiniteError, TrajectoryError
 from ..trajectories.trajectory import GRAVITY_W, ContinuousTrajectory
 
 
 @dataclass(frozen=True)
 class ImuNoise:
-    """IMU noise parameters.
+    """IMU noise parameters (each field's description and range: its ``param_field``).
 
-    Attributes:
-        accel_noise_std: accelerometer white noise, std per sample [m/s^2] (paper: 0.0196).
-        gyro_noise_std: gyroscope white noise, std per sample [rad/s] (paper: 0.0017).
-        accel_bias_rw_std: accelerometer bias random-walk density [m/s^2/√s] (eq. 8).
-        gyro_bias_rw_std: gyroscope bias random-walk density [rad/s/√s] (eq. 9).
-        rate_hz: sample rate the per-sample stds refer to [Hz]; the white-noise densities are
-            ``std / √rate_hz``.
+    The per-sample stds refer to ``rate_hz``; the white-noise densities are ``std / √rate_hz``.
     """
 
-    accel_noise_std: float = 0.0196
-    gyro_noise_std: float = 0.0017
-    accel_bias_rw_std: float = 1e-4
-    gyro_bias_rw_std: float = 1e-5
-    rate_hz: float = 200.0
+    accel_noise_std: float = param_field(
+        0.0196, "Accelerometer white noise, std per sample [m/s^2] (paper: 0.0196)", low=0.0
+    )
+    gyro_noise_std: float = param_field(
+        0.0017, "Gyroscope white noise, std per sample [rad/s] (paper: 0.0017)", low=0.0
+    )
+    accel_bias_rw_std: float = param_field(
+        1e-4, "Accelerometer bias random-walk density [m/s^2/sqrt(s)] (eq. 8)", low=0.0
+    )
+    gyro_bias_rw_std: float = param_field(
+        1e-5, "Gyroscope bias random-walk density [rad/s/sqrt(s)] (eq. 9)", low=0.0
+    )
+    rate_hz: float = param_field(200.0, "IMU rate the per-sample stds refer to [Hz]", low=1e-3)
 
     def __post_init__(self) -> None:
-        for name in ("accel_noise_std", "gyro_noise_std", "accel_bias_rw_std", "gyro_bias_rw_std"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0.0):
-            raise ConfigError(f"rate_hz must be a finite number > 0 [Hz], got {self.rate_hz!r}")
-        object.__setattr__(self, "rate_hz", float(self.rate_hz))
+        check_fields(self)
 
     @property
     def accel_density(self) -> float:
@@ -142,6 +138,36 @@ def simulate_imu(
     )
     gyro = truth.omega + gyro_bias + rng.standard_normal((n, 3)) * (noise.gyro_noise_std * scale)
     return ImuSamples(times, accel, gyro, accel_bias, gyro_bias)
+
+
+def range_violation(
+    accel: ArrayLike, gyro: ArrayLike, accel_range: float, gyro_range: float
+) -> tuple[str, str] | None:
+    """Which sensor (``"accel"`` or ``"gyro"``) of one IMU sample reads beyond its measuring
+    range and why, or ``None`` if neither does.
+
+    A real accelerometer saturates at its range (the D455's BMI055: ±2..16 g, ±125..2000 °/s), so a
+    reading beyond it on any axis is a corrupted sample, not a motion: integrating one 1e6 m/s²
+    sample puts the estimate kilometres off.
+
+    Args:
+        accel: Specific force [m/s^2], (3,).
+        gyro: Angular velocity [rad/s], (3,).
+        accel_range: Largest magnitude per axis [m/s^2].
+        gyro_range: Largest magnitude per axis [rad/s].
+    """
+    a, w = np.abs(np.asarray(accel, dtype=np.float64)), np.abs(np.asarray(gyro, dtype=np.float64))
+    if np.any(a > accel_range):
+        return "accel", (
+            f"linear_acceleration {np.asarray(accel).tolist()} m/s^2 is beyond the sensor's range "
+            f"+-{accel_range:g} m/s^2 (accel_range)"
+        )
+    if np.any(w > gyro_range):
+        return "gyro", (
+            f"angular_velocity {np.asarray(gyro).tolist()} rad/s is beyond the sensor's range "
+            f"+-{gyro_range:g} rad/s (gyro_range)"
+        )
+    return None
 
 
 def _random_walk(rng: np.random.Generator, n: int, step_std: float) -> Array:
