@@ -28,6 +28,15 @@ from imu_ipp_ros.experiments.runner import (
 )
 from imu_ipp_ros.experiments.study_files import RUNS_FILE, SUMMARY_FILE
 
+DIAGNOSTIC_KEYS = {
+    "lambda_crossing_s",
+    "per_run_lambda_crossing_s",
+    "mean_position_nees",
+    "mean_bias_nees",
+    "diverged_runs",
+    "aided_fraction",
+}
+
 SmallConfig = Callable[..., ExperimentConfig]
 STUDY = "gp-vs-minsnap"
 RUNS, DURATION = 4, 12.0
@@ -86,7 +95,11 @@ def test_summary_has_the_documented_schema(reference: StudyResult) -> None:
         DURATION,
     )
     assert summary["partial"] is False
-    assert set(summary["methods"]) == {"gp", "minsnap"}
+    assert set(summary["methods"]) == {"gp", "minsnap", "gp_block"}
+    assert set(summary["comparisons"]) == {"gp_vs_minsnap", "gp_block_vs_minsnap"}
+    # Same waypoints, no cost compared: no decision diagnostic, so no verdict on informativeness.
+    assert summary["comparisons"]["gp_vs_minsnap"]["decisions_differ_fraction"] is None
+    assert summary["map_landmarks"] == 4
     for entry in summary["methods"].values():
         assert set(entry) >= METHOD_KEYS
         assert len(entry["per_run_final_position_error_m"]) == RUNS
@@ -94,6 +107,8 @@ def test_summary_has_the_documented_schema(reference: StudyResult) -> None:
         assert all(
             math.isfinite(entry[k]) and entry[k] >= 0 for k in METHOD_KEYS if "per_run" not in k
         )
+        assert set(entry) >= DIAGNOSTIC_KEYS
+        assert len(entry["per_run_lambda_crossing_s"]) == RUNS
 
 
 def test_rmse_is_the_root_mean_square_over_runs(reference: StudyResult) -> None:
@@ -321,6 +336,7 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
     cfg = small_config("rrt-vs-greedy", runs=2, duration_s=14.0)
     cfg = dataclasses.replace(
         cfg,
+        study=dataclasses.replace(cfg.study, rrt_star_path="shared"),
         rrt_star=dataclasses.replace(
             cfg.rrt_star, max_nodes=25, budget=4.0, min_duration=2.0, max_step=1.0
         ),

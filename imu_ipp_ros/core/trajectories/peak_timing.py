@@ -63,28 +63,31 @@ def peak_matched_duration(
         raise ConfigError(f"a_max must be a finite number > 0 [m/s^2], got {a_max!r}")
     timed = getattr(connector, "timing_connector", lambda: connector)()
     cfg = timed.config
-    dt = 1.0 / cfg.rate_hz
+    rate = cfg.rate_hz
     R = np.asarray(goal_R, dtype=np.float64)
     angle = float(np.linalg.norm(so3.log(start.R.T @ R)))
     floor = max(cfg.min_duration, float(trapezoid_duration(angle, cfg.omega_max, cfg.alpha_max)))
-    floor = _on_grid(floor, dt)
+    # Durations are handled as sample counts n and returned as n / rate, exactly as the
+    # connectors' own allocation rounds: one duration value per sample count, so the connectors'
+    # weight caches (keyed by the sample count) never mix weights of durations a rounding apart.
+    lowest = _samples(floor, rate)
 
-    def peak(T: float) -> float:
-        return peak_acceleration(timed, start, goal_p, R, T)
+    def peak(n: int) -> float:
+        return peak_acceleration(timed, start, goal_p, R, n / rate)
 
-    T = max(floor, timed.duration_for(start, goal_p, R))
+    n = max(lowest, _samples(timed.duration_for(start, goal_p, R), rate))
     for _ in range(_SCALING_STEPS):
-        scaled = max(floor, _on_grid(T * math.sqrt(peak(T) / a_max), dt))
-        if scaled == T:
+        scaled = max(lowest, _samples(n / rate * math.sqrt(peak(n) / a_max), rate))
+        if scaled == n:
             break
-        T = scaled
-    while peak(T) > a_max:
-        T = _on_grid(T + dt, dt)
-    while T - dt >= floor - 1e-9 and peak(T - dt) <= a_max:
-        T = _on_grid(T - dt, dt)
-    return T
+        n = scaled
+    while peak(n) > a_max:
+        n += 1
+    while n - 1 >= lowest and peak(n - 1) <= a_max:
+        n -= 1
+    return n / rate
 
 
-def _on_grid(T: float, dt: float) -> float:
-    """``T`` rounded up to a whole number of samples (as the connectors' allocation rounds)."""
-    return math.ceil(T / dt - 1e-9) * dt
+def _samples(T: float, rate: float) -> int:
+    """``T`` [s] rounded up to a whole number of samples (as the connectors' allocation rounds)."""
+    return math.ceil(T * rate - 1e-9)
