@@ -1,11 +1,16 @@
-# Planner parameters (imu_ipp_ros.core.planning.scenario.load_planner_settings), as a ROS 2 parameter file for
-# planner_node. The ROS node adds its own node-only keys next to these sections; inside a section an
-# unknown key is an error. "paper" marks values from the paper; every other value gives its reason.
+# Planner parameters (imu_ipp_ros.core.planning.settings.PlannerSettings, loaded by
+# load_planner_settings), as a ROS 2 parameter file for planner_node. The ROS node adds its own
+# node-only keys next to these sections; inside a section an unknown key is an error. Each key's
+# description and allowed range are on its dataclass field (ros2 param describe shows them; the
+# dataclass checks the same range). "paper" marks values from the paper; every other value gives
+# its reason.
 planner_node:
   ros__parameters:
     planner: rrt_star        # paper: the RRT* variant (greedy is the baseline)
     connector_kind: gp       # paper: GP regression connect (minsnap is the baseline)
     update_every: 1          # a range update after every 20 Hz forecast step (the sensor's rate)
+    forecast_threads: 0      # threads of the compiled forecast: 0 = every core; -1 leaves one core
+                             # to the ROS executor; n > 0 = n. The plan is the same for any value
 
     cost:                    # imu_ipp_ros.core.planning.cost.CostConfig
       mode: adaptive         # paper eq. (utility_fxn); "position" is the non-adaptive baseline
@@ -59,13 +64,34 @@ planner_node:
       rotation_std: 0.5        # [rad] prior std of the rotation vector, about a segment's turn
 
     # ---- planner_node's node-only keys (imu_ipp_ros.ros.planner_config.PlannerNodeConfig) ---------
-    # Topics are the DESIGN.md defaults; remap them with --ros-args -r old:=new.
+    # Topics are those of imu_ipp_ros.ros.topics; remap them with --ros-args -r old:=new.
     estimator_profile: imu_ipp    # imu_ipp (full covariance topic), rovio (odometry + biases),
                                   # openvins (odometry only)
     openvins_bias_source: shadow_filter  # openvins: bias covariance from a shadow ESKF on /imu
                                   # updated with the odometry positions, or "prior"
     shadow_position_std: 0.005    # [m] floor of the shadow filter's position update noise
-    world_frame: base_link        # frame of the estimate, the map and the plan (the UR5 base)
+    world_frame: base_link        # the planning frame: the UR5 base the trajectories are meant in
+    estimator_frame: ""           # frame of the estimator's odometry and landmarks; "" = the
+                                  # profile's: imu_ipp base_link, rovio world, openvins global
+    frame_alignment: auto         # pose of estimator_frame in world_frame: identity, static
+                                  # (alignment.translation/rpy) or joint_state (estimated from FK
+                                  # while the arm is still); auto = the profile's: imu_ipp identity,
+                                  # rovio and openvins joint_state
+    alignment:
+      translation: [0.0, 0.0, 0.0]  # static: origin of estimator_frame in world_frame [m]
+      rpy: [0.0, 0.0, 0.0]        # static: its roll, pitch, yaw in world_frame [rad]
+      window: 2.0                 # [s] joint_state: the arm holds still this long at start
+      dof: 4                      # joint_state: ROVIO and OpenVINS are gravity-aligned: yaw and
+                                  # translation only (6 = the full pose)
+      min_samples: 3              # fewest joint states and estimates in the window
+      max_joint_spread: 0.002     # [rad] "still": no joint ranges over more than this
+      max_position_spread: 0.01   # [m] a steady estimate of a still arm stays within 1 cm
+      max_rotation_spread: 0.01   # [rad]
+      max_tilt: 0.05              # [rad] dof 4: the two frames' vertical axes agree to 3 deg,
+                                  # else the mount in arm.yaml or the frame is wrong
+    max_pose_disagreement:        # before every plan: aligned estimate vs FK at the joint state
+      position: 0.05              # [m] a wrong mount or transform is off by more; drift too
+      rotation: 0.1               # [rad]
     max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
     lead_time: 8.0                # [s] plan the next stretch when the current one has 8 s left:
                                   # more than a 200-node plan takes in closed loop, and below the

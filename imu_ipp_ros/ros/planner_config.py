@@ -30,24 +30,28 @@ from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
-from ..core.config import config_path, read_yaml
+from ..core.config import check_fields, config_path, param_field, read_yaml
 from ..core.errors import ConfigError
+from ..core.estimation.alignment_estimate import AlignmentConfig
 from ..core.estimation.forecast import Forecaster
+from ..core.estimation.odometry_belief import BeliefPrior
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
+from ..core.estimation.shadow_bias import ShadowBiasFilter
 from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.scenario import Scenario, load_scenario
 from ..core.planning.settings import PlannerSettings, make_edge_model, make_planner
 from ..core.trajectories.trajectory import Trajectory
-from .belief_input import BeliefPrior, BeliefTracker, ShadowBiasFilter
-from .conversions import CameraIntrinsics
-from .params import ParamSpec, check_no_unknown_overrides, declare_config, param_field
+from .belief_input import BeliefTracker
+from .frame_aligner import ALIGNMENT_MODES
+from .msgs import CameraIntrinsics
+from .params import check_no_unknown_overrides, declare_config
 
 __all__ = [
-    "PRIOR_SPECS",
     "CameraParams",
     "PlannerNodeConfig",
     "PlannerSetup",
+    "PoseTolerance",
     "build_receding_planner",
     "camera_params",
     "declare_planner_settings",
@@ -73,23 +77,26 @@ class CameraParams:
     height: int = param_field(480, "Image height [px]", low=1, high=100000)
     noise_std: float = param_field(1.0, "Feature pixel noise std [px]", low=1e-6, high=100.0)
 
+    def __post_init__(self) -> None:
+        check_fields(self, "camera")
 
-PRIOR_SPECS = {
-    "prior.velocity_std": ParamSpec(
-        "Velocity std when the twist covariance is unknown [m/s]", 1e-9, 10.0
-    ),
-    "prior.accel_bias_std": ParamSpec(
-        "Accelerometer bias prior std (openvins prior) [m/s^2]", 1e-9, 10.0
-    ),
-    "prior.gyro_bias_std": ParamSpec(
-        "Gyroscope bias prior std (openvins prior) [rad/s]", 1e-9, 10.0
-    ),
-    "prior.extrinsic_position_std": ParamSpec("Extrinsic lever arm std [m]", 1e-9, 10.0),
-    "prior.extrinsic_rotation_std": ParamSpec("Extrinsic rotation std [rad]", 1e-9, 10.0),
-    "prior.variance_floor": ParamSpec(
-        "Added to the assembled covariance's diagonal [unit^2]", 0.0, 1.0
-    ),
-}
+
+@dataclass(frozen=True)
+class PoseTolerance:
+    """How far the aligned estimate of the IMU pose may be from FK's before the planner refuses
+    to plan (``max_pose_disagreement.*``): a wrong mount, a wrong static transform, drift."""
+
+    position: float = param_field(
+        0.05, "Largest distance between the estimated and the FK IMU position [m]", low=1e-4,
+        high=10.0,
+    )  # fmt: skip
+    rotation: float = param_field(
+        0.1, "Largest angle between the estimated and the FK IMU orientation [rad]", low=1e-4,
+        high=3.2,
+    )  # fmt: skip
+
+    def __post_init__(self) -> None:
+        check_fields(self, "max_pose_disagreement")
 
 
 @dataclass(frozen=True)
@@ -111,7 +118,23 @@ class PlannerNodeConfig:
     shadow_position_std: float = param_field(
         0.005, "Shadow filter: floor of the position update noise [m]", low=1e-6, high=1.0
     )
-    world_frame: str = param_field("base_link", "Frame of the estimate, the map and the plan")
+    world_frame: str = param_field(
+        "base_link", "Planning frame: the UR5 base frame the joint trajectories are meant in"
+    )
+    estimator_frame: str = param_field(
+        "",
+        "Frame of the estimator's odometry and landmarks; empty: the profile's (imu_ipp "
+        "base_link, rovio world, openvins global)",
+    )
+    frame_alignment: str = param_field(
+        "auto",
+        "Pose of estimator_frame in world_frame: identity, static (alignment.translation, "
+        "alignment.rpy), joint_state (estimated while the arm is still); auto: the profile's "
+        "(imu_ipp identity, rovio and openvins joint_state)",
+        choices=ALIGNMENT_MODES,
+    )
+    alignment: AlignmentConfig = dataclasses.field(default_factory=AlignmentConfig)
+    max_pose_disagreement: PoseTolerance = dataclasses.field(default_factory=PoseTolerance)
     max_estimate_age: float = param_field(
         1.0, "An estimate older than this is stale and not planned from [s]", low=1e-3, high=3600.0
     )
@@ -156,6 +179,9 @@ class PlannerNodeConfig:
     )
     seed: int = param_field(0, "Seed of the planner's random generator", low=0, high=2**31 - 1)
     prior: BeliefPrior = dataclasses.field(default_factory=BeliefPrior)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 def declare_planner_settings(node: Node) -> PlannerSettings:
@@ -269,7 +295,7 @@ def build_receding_planner(
     """
     arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
     validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
-    forecaster = Forecaster(scenario.imu, [sensor])
+    forecaster = Forecaster(scenario.imu, [sensor], threads=settings.forecast_threads)
     model = make_edge_model(settings, forecaster, scenario.extrinsics, validator)
     b = scenario.bounds
     bounds = PoseBounds(
@@ -278,8 +304,7 @@ def build_receding_planner(
     plan = make_planner(settings, model, bounds)
 
     def convert(traj: Trajectory, q_start: Array) -> JointMotion:
-        jt = to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
-        return JointMotion(jt.times + traj.t_start, jt.positions, jt.velocities, jt.accelerations)
+        return to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
 
     def propagate(P: Array, traj: Trajectory) -> Array:
         fc = forecaster.forecast(
@@ -344,7 +369,7 @@ def declare_setup(node: Node) -> PlannerSetup:
     Raises:
         ConfigError: a missing, misspelt, mistyped or out-of-range parameter, or a bad file.
     """
-    cfg = declare_config(node, PlannerNodeConfig, specs=PRIOR_SPECS, check_unknown=False)
+    cfg = declare_config(node, PlannerNodeConfig, check_unknown=False)
     settings = declare_planner_settings(node)
     check_no_unknown_overrides(node)
     scenario, arm_settings = load_inputs(cfg)

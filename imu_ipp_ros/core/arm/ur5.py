@@ -1,18 +1,13 @@
 """The UR5 carrying the IMU: Pinocchio kinematics, closed-form IK, and coal collision checking.
 
-The robot model is the UR5 of ``example-robot-data`` (URDF, SRDF and collision meshes under the
-installed package's cmeel prefix ``share/example-robot-data/robots/ur_description/``). The arm's
+The robot model is the UR5 of ``example-robot-data`` (:mod:`.description`). The arm's
 world frame ``W`` is ``base_link``. The sensor (IMU) frame is ``tool0`` composed with the mount
 transform, ``T_W_imu(q) = T_W_tool0(q) T_tool0_imu``; it is added to the Pinocchio model as the
 operational frame ``imu`` (and the camera as ``camera``), so Pinocchio gives its placement and
 Jacobian directly.
 
-Collision geometry: the URDF's collision meshes replaced by their convex hulls (coal, qhull), which
-contain the meshes (conservative) and make a full check of all pairs a few tens of microseconds;
-the sensor payload box on the flange; the environment obstacles (``obstacles``). The SRDF's
-disabled pairs (adjacent links) are dropped with ``pin.removeCollisionPairs``, as are pairs that
-cannot change (two bodies on the same joint, a fixed link against a fixed obstacle). Every pair gets
-the configured security margin.
+Collision geometry: :mod:`.collision_model` (convex link hulls, payload, obstacles), every pair
+with the configured security margin.
 
 IK is the closed-form UR solution (``ur_ik``: all eight branches), mapped to the joint
 representation nearest the seed inside the limits, filtered for collisions and checked with
@@ -23,15 +18,10 @@ unreachable and says by how much; and it vectorizes over all poses of a trajecto
 
 from __future__ import annotations
 
-import hashlib
-import importlib.metadata
-import json
 from collections.abc import Sequence
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
@@ -40,44 +30,15 @@ from imu_ipp_ros.core.errors import ConfigError, InputError, KinematicsError, No
 
 from ..checks import Array
 from . import ur_ik
+from .collision_check import CollisionChecker
+from .collision_model import build_collision_model
 from .config import JOINT_NAMES, ArmConfig, JointLimits, check_se3
+from .description import URDF_NAME, check_description, find_ur_description, fingerprint
+from .kinematics import SerialKinematics
 from .obstacles import Box, Obstacle
-
-PACKAGE = "example-robot-data"
-"""The distribution that ships the UR5 description."""
-_DESCRIPTION = Path("cmeel.prefix/share/example-robot-data/robots/ur_description")
-URDF_NAME = "urdf/ur5_robot.urdf"
-SRDF_NAME = "srdf/ur5.srdf"
 
 # FK check of every returned IK solution [m] and [rad]; the closed form is exact to ~1e-11.
 _IK_CHECK_TOL = 1e-8
-
-
-def find_ur_description(package: str = PACKAGE) -> Path:
-    """The ``ur_description`` folder of the installed ``package`` (via its cmeel prefix).
-
-    Raises:
-        ConfigError: the package is not installed, or its UR5 URDF is missing.
-    """
-    try:
-        dist = importlib.metadata.distribution(package)
-    except importlib.metadata.PackageNotFoundError as err:
-        raise ConfigError(
-            f"package {package!r} is not installed; it provides the UR5 URDF under "
-            f"{_DESCRIPTION} (pip install {package})"
-        ) from err
-    root = Path(str(dist.locate_file(_DESCRIPTION)))
-    check_description(root, package)
-    return root
-
-
-def check_description(root: Path, package: str = PACKAGE) -> None:
-    """Check that ``root`` holds the UR5 URDF and SRDF; else a ConfigError naming both paths."""
-    for name in (URDF_NAME, SRDF_NAME):
-        if not (root / name).is_file():
-            raise ConfigError(
-                f"UR5 description of package {package!r} not found: searched {root / name}"
-            )
 
 
 def _joint_vector(q: ArrayLike, name: str = "q") -> Array:
@@ -105,33 +66,6 @@ def _poses(T: ArrayLike, name: str) -> Array:
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} has a NaN or inf")
     return arr.reshape(-1, 4, 4)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    return x
-
-
-def _add_payload(
-    geom: pin.GeometryModel, payload: Box, wrist3: int, tool0: int, T_joint_tool0: pin.SE3,
-    links: list[int],
-) -> int:  # fmt: skip
-    """Add the sensor box on the flange, paired with every link not on the wrist-3 joint."""
-    shape, T = payload.geometry()
-    pid = int(
-        geom.addGeometryObject(
-            pin.GeometryObject("payload", wrist3, tool0, T_joint_tool0 * pin.SE3(T), shape)
-        )
-    )
-    for i in links:
-        if geom.geometryObjects[i].parentJoint < wrist3:
-            geom.addCollisionPair(pin.CollisionPair(i, pid))
-    return pid
 
 
 class UR5:
@@ -197,7 +131,7 @@ class UR5:
         )
 
     def _build(self, root: Path) -> None:
-        urdf, srdf = root / URDF_NAME, root / SRDF_NAME
+        urdf = root / URDF_NAME
         model = pin.buildModelFromUrdf(str(urdf))
         names = tuple(model.names[1:])
         if names != JOINT_NAMES:
@@ -219,65 +153,23 @@ class UR5:
         self._T_base_W = np.linalg.inv(self._T_W_base)
         self._T_imu_tool0 = np.linalg.inv(self.config.T_tool0_imu)
 
-        # share/ is the package:// root the URDF's mesh paths start from.
-        geom = pin.buildGeomFromUrdf(
-            model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(root.parents[2])]
-        )
-        for obj in geom.geometryObjects:
-            if isinstance(obj.geometry, coal.BVHModelBase):
-                obj.geometry.buildConvexHull(True, "Qt")
-                obj.geometry = obj.geometry.convex
-        geom.addAllCollisionPairs()
-        pin.removeCollisionPairs(model, geom, str(srdf))
-        links = list(range(geom.ngeoms))
-        if self.config.payload is not None:
-            payload = self.config.payload
-            links.append(_add_payload(geom, payload, wrist3, tool0, T_joint_tool0, links))
-        self._add_obstacles(model, geom, links)
+        geom = build_collision_model(model, root, self.config)
         self.model = model
         self.data = model.createData()
         self.geom = geom
         self.geom_data = pin.GeometryData(geom)
         for request in self.geom_data.collisionRequests:
             request.security_margin = self.config.collision_margin
+        self.kinematics = SerialKinematics(model, self._imu)
+        self._checker = CollisionChecker(
+            model, self.data, geom, self.geom_data, self.kinematics, self.config.collision_margin
+        )
         if self.in_collision(self.config.home):
             raise ConfigError(
                 f"home {self.config.home.tolist()} is in collision: "
                 f"{self.colliding_pairs(self.config.home)}"
             )
-        self._fingerprint = self._hash(urdf, srdf)
-
-    def _add_obstacles(self, model: pin.Model, geom: pin.GeometryModel, links: list[int]) -> None:
-        """Add the obstacles, each paired with every moving body not in its ``ignore_links``."""
-        # Moving bodies by the names ignore_links uses: the URDF link, or "payload".
-        bodies = {
-            i: "payload" if geom.geometryObjects[i].name == "payload"
-            else model.frames[geom.geometryObjects[i].parentFrame].name
-            for i in links
-            if geom.geometryObjects[i].parentJoint > 0
-        }  # fmt: skip
-        known = {model.frames[geom.geometryObjects[i].parentFrame].name for i in links}
-        known |= set(bodies.values())
-        for obstacle in self.config.obstacles:
-            unknown = sorted(set(obstacle.ignore_links) - known)
-            if unknown:
-                raise ConfigError(
-                    f"obstacles.{obstacle.name}.ignore_links has unknown links {unknown}; "
-                    f"links with collision geometry: {sorted(known)}"
-                )
-            shape, T = obstacle.geometry()
-            oid = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, pin.SE3(T), shape))
-            for i, body in bodies.items():
-                if body not in obstacle.ignore_links:
-                    geom.addCollisionPair(pin.CollisionPair(i, oid))
-
-    def _hash(self, urdf: Path, srdf: Path) -> str:
-        h = hashlib.sha256()
-        h.update(urdf.read_bytes())
-        h.update(srdf.read_bytes())
-        cfg = asdict(self.config)
-        h.update(json.dumps(_jsonable(cfg), sort_keys=True).encode())
-        return h.hexdigest()
+        self._fingerprint = fingerprint(root, self.config)
 
     # Properties ------------------------------------------------------------------------------
 
@@ -343,35 +235,18 @@ class UR5:
         return pin.updateFramePlacement(self.model, self.data, self._camera).homogeneous.copy()
 
     def fk_many(self, Q: ArrayLike) -> Array:
-        """IMU poses for a batch of configurations, (N, 6) [rad] -> (N, 4, 4)."""
-        Qa = _configurations(Q)
-        out = np.empty((len(Qa), 4, 4))
-        for i, q in enumerate(Qa):
-            pin.forwardKinematics(self.model, self.data, q)
-            out[i] = pin.updateFramePlacement(self.model, self.data, self._imu).homogeneous
-        return out
+        """IMU poses for a batch of configurations, (N, 6) [rad] -> (N, 4, 4) (vectorized)."""
+        return self.kinematics.frame_poses(_configurations(Q))
 
     def jacobians(self, Q: ArrayLike) -> Array:
-        """:meth:`jacobian` for a batch of configurations, (N, 6) -> (N, 6, 6)."""
-        Qa = _configurations(Q)
-        out = np.empty((len(Qa), 6, 6))
-        for i, q in enumerate(Qa):
-            out[i] = pin.computeFrameJacobian(
-                self.model, self.data, q, self._imu, pin.LOCAL_WORLD_ALIGNED
-            )
-        return out
+        """:meth:`jacobian` for a batch of configurations, (N, 6) -> (N, 6, 6) (vectorized)."""
+        return self.kinematics.jacobians(_configurations(Q))
 
     def acceleration_drifts(self, Q: ArrayLike, Qdot: ArrayLike) -> Array:
-        """:meth:`acceleration_drift` for a batch, (N, 6) and (N, 6) -> (N, 6)."""
-        Qa, Qd = _configurations(Q), _configurations(Qdot, "Qdot")
-        out = np.empty((len(Qa), 6))
-        zero = np.zeros(6)
-        for i in range(len(Qa)):
-            pin.forwardKinematics(self.model, self.data, Qa[i], Qd[i], zero)
-            out[i] = pin.getFrameClassicalAcceleration(
-                self.model, self.data, self._imu, pin.LOCAL_WORLD_ALIGNED
-            ).vector
-        return out
+        """:meth:`acceleration_drift` for a batch, (N, 6) and (N, 6) -> (N, 6) (vectorized)."""
+        return self.kinematics.acceleration_drifts(
+            _configurations(Q), _configurations(Qdot, "Qdot")
+        )
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Jacobian of the IMU frame, ``[v_W; omega_W] = J(q) qdot``, (6, 6).
@@ -524,13 +399,22 @@ class UR5:
     def first_collision(self, Q: ArrayLike) -> int | None:
         """Index of the first colliding configuration of a batch (N, 6), ``None`` when all are free.
 
-        Stops at the first hit, so a rejected path costs only the checks up to its collision.
+        Checks every configuration with coal, in order, and stops at the first hit: the exact
+        reference that :meth:`first_collisions` reproduces with a broad phase.
         """
         args = (self.model, self.data, self.geom, self.geom_data)
         for i, q in enumerate(_configurations(Q)):
             if pin.computeCollisions(*args, q, True):
                 return i
         return None
+
+    def first_collisions(
+        self, Q: ArrayLike, starts: Sequence[int] | NDArray[np.int_]
+    ) -> list[int | None]:
+        """:meth:`first_collision` of each run ``Q[starts[e] : starts[e + 1]]`` (the last to the
+        end), the same indices, with coal only on the pairs a capsule broad phase cannot clear
+        (:mod:`.collision_check`)."""
+        return self._checker.first_collisions(_configurations(Q), starts)
 
     def colliding_pairs(self, q: ArrayLike) -> list[tuple[str, str]]:
         """Names of every pair of geometries in collision at ``q`` (empty when free)."""
@@ -545,4 +429,4 @@ class UR5:
         return out
 
 
-__all__ = ["PACKAGE", "UR5", "check_description", "find_ur_description"]
+__all__ = ["UR5"]

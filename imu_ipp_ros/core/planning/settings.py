@@ -67,6 +67,14 @@ class PlannerSettings:
     update_every: int = param_field(
         1, "Exteroceptive update every this many forecast steps", low=1, high=1000
     )
+    forecast_threads: int = param_field(
+        0,
+        "Threads of the covariance forecast: 0 = every core, n > 0 = n (at most the cores), "
+        "n < 0 = every core but |n| (-1 leaves one core to the ROS executor); the plan does not "
+        "depend on it",
+        low=-1024,
+        high=1024,
+    )
     cost: CostConfig = field(default_factory=CostConfig)
     rrt_star: RRTStarConfig = field(default_factory=RRTStarConfig)
     greedy: GreedyConfig = field(default_factory=GreedyConfig)
@@ -157,12 +165,16 @@ def make_planner(
     model: EdgeModel,
     bounds: PoseBounds,
     roadmap: PoseSampler | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> PlanFunction:
-    """The greedy planner or the belief RRT* of ``settings.planner`` over ``bounds``."""
+    """The greedy planner or the belief RRT* of ``settings.planner`` over ``bounds``;
+    ``progress`` (RRT* only) is called with the tree's node count as it grows."""
 
     def plan(start: NodeData, rng: np.random.Generator) -> PlanResult:
         if settings.planner == "greedy":
             return plan_greedy(start, model, bounds, settings.greedy, rng, roadmap)
-        return plan_rrt_star(start, model, bounds, settings.rrt_star, rng, roadmap)
+        return plan_rrt_star(
+            start, model, bounds, settings.rrt_star, rng, roadmap, progress=progress
+        )
 
     return plan
