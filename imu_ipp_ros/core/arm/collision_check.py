@@ -131,34 +131,30 @@ def _clearance_kernel(
                         x, y = (i, o) if is_box[o] else (o, i)
                         d = max(d, box_clearance(a[x], b[x], radius[x], bR[y], bc[y], box_half[y]))
                 out[n, q] = d
-            elif t == _HALFSPACE:  # exact: the hull's lowest vertex over the plane n . x = d
-                j = joint[i]
-                nl0 = (
-                    obs_R[o, 0, 0] * R[n, j, 0, 0]
-                    + obs_R[o, 1, 0] * R[n, j, 1, 0]
-                    + obs_R[o, 2, 0] * R[n, j, 2, 0]
-                )
-                nl1 = (
-                    obs_R[o, 0, 0] * R[n, j, 0, 1]
-                    + obs_R[o, 1, 0] * R[n, j, 1, 1]
-                    + obs_R[o, 2, 0] * R[n, j, 2, 1]
-                )
-                nl2 = (
-                    obs_R[o, 0, 0] * R[n, j, 0, 2]
-                    + obs_R[o, 1, 0] * R[n, j, 1, 2]
-                    + obs_R[o, 2, 0] * R[n, j, 2, 2]
-                )
-                low = np.inf
-                for v in range(vstart[i], vstart[i + 1]):
-                    low = min(
-                        low, nl0 * vertices[v, 0] + nl1 * vertices[v, 1] + nl2 * vertices[v, 2]
-                    )
-                h = (
-                    obs_R[o, 0, 0] * p[n, j, 0]
-                    + obs_R[o, 1, 0] * p[n, j, 1]
-                    + obs_R[o, 2, 0] * p[n, j, 2]
-                )
-                out[n, q] = low + h - obs_size[o, 0]
+            elif t == _HALFSPACE:  # {x : n . x <= d}; n in obs_R[o, :, 0], d in obs_size[o, 0]
+                # The capsule's lowest end first (exact for the capsule); where that is too close,
+                # the hull's lowest vertex (exact for the body).
+                ha = hb = -obs_size[o, 0]
+                for r in range(3):
+                    ha += obs_R[o, r, 0] * a[i, r]
+                    hb += obs_R[o, r, 0] * b[i, r]
+                d = min(ha, hb) - radius[i]
+                if d <= threshold:
+                    j = joint[i]
+                    nl0 = nl1 = nl2 = 0.0
+                    h = -obs_size[o, 0]
+                    for r in range(3):
+                        nl0 += obs_R[o, r, 0] * R[n, j, r, 0]
+                        nl1 += obs_R[o, r, 0] * R[n, j, r, 1]
+                        nl2 += obs_R[o, r, 0] * R[n, j, r, 2]
+                        h += obs_R[o, r, 0] * p[n, j, r]
+                    low = np.inf
+                    for v in range(vstart[i], vstart[i + 1]):
+                        low = min(
+                            low, nl0 * vertices[v, 0] + nl1 * vertices[v, 1] + nl2 * vertices[v, 2]
+                        )
+                    d = low + h
+                out[n, q] = d
             elif t == _BOX:
                 out[n, q] = box_clearance(a[i], b[i], radius[i], obs_R[o], obs_c[o], obs_size[o])
             else:

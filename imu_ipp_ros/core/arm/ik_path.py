@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from ..checks import Array
@@ -22,7 +23,7 @@ from .config import JointTrajectoryConfig
 from .edge_batch import EdgeBatch
 from .rejection import JointTrajectoryError
 from .ur5 import UR5
-from .ur_ik import wrap_angle
+from .ur_ik import nearest_one, wrap_angle
 
 __all__ = ["imu_poses", "joint_paths", "start_reference"]
 
@@ -32,18 +33,89 @@ __all__ = ["imu_poses", "joint_paths", "start_reference"]
 _IK_CHECK_TOL = 5e-6
 
 
+@njit(cache=True, nogil=True)
 def _nearest_branch(
-    ur5: UR5, q_branches: Array, valid: NDArray[np.bool_], ref: Array, i: int
-) -> Array:
-    """The valid in-limits branch of one sample nearest ``ref``, in its nearest representation."""
-    q, inside = ur5.nearest_representation(q_branches, ref)
-    ok = valid & inside
-    if not ok.any():
-        raise JointTrajectoryError(
-            "joint_limit", i, "every IK solution of the pose violates the joint limits"
-        )
-    dist = np.where(ok, np.linalg.norm(np.where(ok[:, None], q - ref, 0.0), axis=1), np.inf)
-    return q[int(np.argmin(dist))]
+    qb: Array, valid: NDArray[np.bool_], ref: Array, lo: Array, hi: Array, cand: Array, out: Array
+) -> bool:  # fmt: skip
+    """The valid in-limits branch of one sample (``qb`` (8, 6)) nearest ``ref``, in its nearest
+    representation, into ``out``; False when there is none (``cand`` (6,) is scratch)."""
+    best = np.inf
+    found = False
+    for k in range(qb.shape[0]):
+        if nearest_one(qb[k], ref, lo, hi, cand) and valid[k]:
+            d = 0.0
+            for j in range(6):
+                d += (cand[j] - ref[j]) ** 2
+            d = np.sqrt(d)
+            if d < best or not found:
+                best, found = d, True
+                out[:] = cand
+    return found
+
+
+@njit(cache=True, nogil=True)
+def _follow_kernel(
+    q: Array, valid: NDArray[np.bool_], refs: Array, starts: NDArray[np.int_],
+    lengths: NDArray[np.int_], skip: NDArray[np.bool_], lo: Array, hi: Array, max_jump: float,
+) -> tuple[Array, NDArray[np.int_]]:  # fmt: skip
+    """Each edge's configurations (M, 6) and the first sample without a valid in-limits branch
+    (E,), -1 when every sample has one (the algorithm of :func:`joint_paths`)."""
+    Q = np.full((q.shape[0], 6), np.nan)
+    failed = np.full(len(starts), -1)
+    cand, total_step = np.empty(6), np.empty(6)
+    for e in range(len(starts)):
+        a, n = starts[e], lengths[e]
+        if skip[e]:
+            continue
+        if not _nearest_branch(q[a], valid[a], refs[e], lo, hi, cand, Q[a]):
+            failed[e] = 0
+            continue
+        # The branch index whose raw angles are nearest the chosen first configuration.
+        branch, spread = 0, np.inf
+        for k in range(q.shape[1]):
+            total = 0.0
+            for j in range(6):
+                total += abs(wrap_angle(q[a, k, j] - Q[a, j]))
+            if total < spread:  # NaN (a missing branch) never wins
+                branch, spread = k, total
+        # Follow that index, each step taken modulo 2 pi, while it exists, steps by at most
+        # max_jump and stays the nearest valid in-limits branch (two branches cross near a
+        # singularity and swap labels; ties within 1e-12 rad are not a swap).
+        total_step[:] = 0.0
+        i = 1
+        while i < n:
+            m = a + i
+            big = 0.0
+            for j in range(6):
+                step = wrap_angle(q[m, branch, j] - q[m - 1, branch, j])
+                big = max(big, abs(step)) if np.isfinite(step) else np.inf
+                total_step[j] += step
+                Q[m, j] = Q[a, j] + total_step[j]  # first + cumsum(steps), as unwrapping does
+            if not big <= max_jump:
+                break
+            followed = 0.0
+            outside = False
+            for j in range(6):
+                followed += (Q[m, j] - Q[m - 1, j]) ** 2
+                outside |= not (lo[j] <= Q[m, j] <= hi[j])
+            followed = np.sqrt(followed)
+            nearest, ok_followed = np.inf, False
+            for k in range(q.shape[1]):
+                if nearest_one(q[m, k], Q[m - 1], lo, hi, cand) and valid[m, k]:
+                    d = 0.0
+                    for j in range(6):
+                        d += (cand[j] - Q[m - 1, j]) ** 2
+                    nearest = min(nearest, np.sqrt(d))
+                    ok_followed |= k == branch
+            if outside or not ok_followed or nearest < followed - 1e-12:
+                break
+            i += 1
+        # From there on, sample by sample, the branch nearest the previous configuration.
+        for k in range(i, n):
+            if not _nearest_branch(q[a + k], valid[a + k], Q[a + k - 1], lo, hi, cand, Q[a + k]):
+                failed[e] = k
+                break
+    return Q, failed
 
 
 def imu_poses(traj: Trajectory) -> Array:
@@ -109,19 +181,12 @@ def joint_paths(
         f"IMU pose at {P[a[e] + missing[e]].round(4).tolist()} m is "
         f"{sols.violation[a[e] + missing[e]]:.4f} m outside the UR5 workspace",
     ))  # fmt: skip
-    with np.errstate(invalid="ignore"):
-        Q, start = _follow_branches(ur5, sols, refs, cfg.max_jump, batch)
-    reject(np.flatnonzero(np.isnan(Q[a]).any(axis=1)), lambda e: JointTrajectoryError(
-        "joint_limit", 0, "every IK solution of the pose violates the joint limits"
+    Q, failed = _follow_kernel(
+        sols.q, sols.valid, refs, a, n, missing < n, ur5.lower, ur5.upper, cfg.max_jump
+    )
+    reject(np.flatnonzero(failed >= 0), lambda e: JointTrajectoryError(
+        "joint_limit", int(failed[e]), "every IK solution of the pose violates the joint limits"
     ))  # fmt: skip
-    for e in np.flatnonzero(start < n):
-        if out[e] is None:
-            try:
-                for i in range(int(start[e]), int(n[e])):
-                    m = a[e] + i
-                    Q[m] = _nearest_branch(ur5, sols.q[m], sols.valid[m], Q[m - 1], i)
-            except JointTrajectoryError as err:
-                out[e] = err
     # The closed form checked against the model's FK (model and DH parameters must agree).
     T_fk = ur5.fk_many(np.nan_to_num(Q))
     fk_err = np.maximum(
@@ -166,44 +231,3 @@ def joint_paths(
 
     reject(np.flatnonzero(size[a + biggest] > cfg.max_jump), jump_error)
     return [Q[a[e] : a[e] + n[e]] if o is None else o for e, o in enumerate(out)]
-
-
-def _follow_branches(
-    ur5: UR5, sols: ur_ik.IKSolutions, refs: Array, max_jump: float, batch: EdgeBatch
-) -> tuple[Array, NDArray[np.int_]]:
-    """The configurations (M, 6) of each edge's followed branch, and where each edge must switch
-    to sample-by-sample choice (E,) (its length when it need not).
-
-    An edge whose first sample has no valid in-limits branch gets NaN there.
-    """
-    M, a = len(batch.edge), batch.starts
-    cand, inside = ur5.nearest_representation(sols.q[a], refs[:, None, :])
-    ok = sols.valid[a] & inside
-    dist = np.where(ok, np.linalg.norm(np.where(ok[..., None], cand - refs[:, None], 0.0), axis=2),
-                    np.inf)  # fmt: skip
-    first = cand[np.arange(len(a)), np.argmin(dist, axis=1)]
-    first[~ok.any(axis=1)] = np.nan
-    spread = np.abs(wrap_angle(sols.q[a] - first[:, None])).sum(axis=2)
-    branch = np.argmin(np.where(np.isnan(spread), np.inf, spread), axis=1)
-    raw = sols.q[np.arange(M), branch[batch.edge]]
-    later = batch.local > 0
-    steps = np.zeros((M, 6))
-    steps[1:] = wrap_angle(np.diff(raw, axis=0))
-    steps[~later] = 0.0
-    # Per edge first + [0, cumsum(steps)], summed in the same order as edge by edge.
-    Q = first[batch.edge] + np.cumsum(batch.pad(steps, 0.0), axis=1)[batch.edge, batch.local]
-    bad = later & (~np.isfinite(steps).all(axis=1) | (np.abs(steps).max(axis=1) > max_jump))
-    start = batch.first(bad)
-    # Following one branch index is what choosing, sample by sample, the branch nearest the
-    # previous configuration gives, until two branches cross or the followed one leaves the
-    # limits; then the nearest is another index (or another representation).
-    prev = np.roll(Q, 1, axis=0)
-    cand, inside = ur5.nearest_representation(sols.q, prev[:, None, :])
-    ok = sols.valid & inside
-    dist = np.where(ok, np.linalg.norm(cand - prev[:, None], axis=2), np.inf)
-    followed = np.linalg.norm(Q - prev, axis=1)
-    outside = ((ur5.lower > Q) | (ur5.upper < Q)).any(axis=1)
-    # Ties (branches that coincide) are not a swap; 1e-12 rad is far below any solution's spread.
-    off = outside | ~ok[np.arange(M), branch[batch.edge]] | (dist.min(axis=1) < followed - 1e-12)
-    off &= later & (batch.local < start[batch.edge])
-    return Q, np.minimum(start, batch.first(off))

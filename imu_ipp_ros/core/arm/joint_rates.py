@@ -115,13 +115,15 @@ def _lu_solve(LU: Array, piv: NDArray[np.int64], b: Array, x: Array) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _bound_and_factor(J: Array, LU: Array, piv: NDArray[np.int64]) -> float:
-    """``||J||_F ||J^-1||_F`` (inf when ``J`` is exactly singular), leaving ``J``'s LU factors."""
+def _bound_and_factor(
+    J: Array, LU: Array, piv: NDArray[np.int64], col: Array, unit: Array
+) -> float:  # fmt: skip
+    """``||J||_F ||J^-1||_F`` (inf when ``J`` is exactly singular), leaving ``J``'s LU factors
+    (``col`` and ``unit``, zeros, are scratch vectors)."""
     n = J.shape[0]
     LU[:] = J
     if not _lu(LU, piv):
         return np.inf
-    col, unit = np.empty(n), np.zeros(n)
     inv2 = fro2 = 0.0
     for c in range(n):
         unit[c] = 1.0
@@ -138,8 +140,9 @@ def _frobenius_bounds(J: Array) -> Array:
     """:func:`_bound_and_factor` of each of the (M, n, n) matrices, (M,)."""
     M, n = J.shape[0], J.shape[1]
     out, LU, piv = np.empty(M), np.empty((n, n)), np.empty(n, dtype=np.int64)
+    col, unit = np.empty(n), np.zeros(n)
     for i in range(M):
-        out[i] = _bound_and_factor(J[i], LU, piv)
+        out[i] = _bound_and_factor(J[i], LU, piv, col, unit)
     return out
 
 
@@ -153,14 +156,15 @@ def _rates_kernel(
     J, bound = np.empty((M, 6, n)), np.empty(M)
     qd, qdd = np.zeros((M, n)), np.zeros((M, n))
     z, e, LU, piv = np.empty((n, 3)), np.empty(3), np.empty((6, n)), np.empty(6, dtype=np.int64)
-    drift, rhs = np.empty(6), np.empty(6)
+    drift, rhs, col, unit = np.empty(6), np.empty(6), np.empty(6), np.zeros(6)
+    work = np.empty((2 * n + 5, 3))
     for i in range(M):
         jacobian_at(R, p, i, axis, p_frame, J[i], z, e)
-        bound[i] = _bound_and_factor(J[i], LU, piv)
+        bound[i] = _bound_and_factor(J[i], LU, piv, col, unit)
         if bound[i] == np.inf:
             continue  # exactly singular: rejected, no rates
         _lu_solve(LU, piv, twist[i], qd[i])
-        drift_at(p, i, z, e, qd[i], drift)
+        drift_at(p, i, z, e, qd[i], drift, work)
         for r in range(6):
             rhs[r] = accel[i, r] - drift[r]
         _lu_solve(LU, piv, rhs, qdd[i])

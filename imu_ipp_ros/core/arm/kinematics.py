@@ -76,7 +76,6 @@ def jacobian_at(
     """Configuration ``i``'s frame Jacobian into ``J`` (6, n), its joint axes into ``z`` (n, 3) and
     the frame origin into ``e`` (3,), from the joint frames ``R, p`` of :func:`_frames`."""
     n = R.shape[1] - 1
-    t, u = np.empty(3), np.empty(3)
     for r in range(3):
         e[r] = p[i, n, r]
         for c in range(3):
@@ -84,21 +83,32 @@ def jacobian_at(
     for j in range(n):
         for r in range(3):
             z[j, r] = R[i, j + 1, r, axis[j]]
-            t[r] = e[r] - p[i, j + 1, r]
-        _cross(z[j], t, u)
+        t0, t1, t2 = e[0] - p[i, j + 1, 0], e[1] - p[i, j + 1, 1], e[2] - p[i, j + 1, 2]
+        J[0, j] = z[j, 1] * t2 - z[j, 2] * t1
+        J[1, j] = z[j, 2] * t0 - z[j, 0] * t2
+        J[2, j] = z[j, 0] * t1 - z[j, 1] * t0
         for r in range(3):
-            J[r, j] = u[r]
             J[3 + r, j] = z[j, r]
 
 
 @njit(cache=True, nogil=True)
-def drift_at(p: Array, i: int, z: Array, e: Array, qd: Array, out: Array) -> None:
+def drift_at(
+    p: Array, i: int, z: Array, e: Array, qd: Array, out: Array, work: Array
+) -> None:  # fmt: skip
     """``J̇ q̇`` (6,) of configuration ``i`` at joint rates ``qd`` into ``out``, from its joint
-    origins ``p[i]`` and the axes ``z`` and frame origin ``e`` of :func:`jacobian_at`."""
+    origins ``p[i]`` and the axes ``z`` and frame origin ``e`` of :func:`jacobian_at`; ``work``
+    is scratch space of shape (2 n + 5, 3)."""
     n = z.shape[0]
-    omega = np.zeros((n, 3))  # Ω_j
-    v = np.zeros((n, 3))  # velocity of joint j's origin (joint 1's is fixed)
-    t, u, ve, zdot, lever = np.empty(3), np.empty(3), np.empty(3), np.zeros(3), np.empty(3)
+    omega, v = work[:n], work[n : 2 * n]  # Ω_j; the velocity of joint j's origin
+    t, u, ve, zdot, lever = (
+        work[2 * n],
+        work[2 * n + 1],
+        work[2 * n + 2],
+        work[2 * n + 3],
+        work[2 * n + 4],
+    )
+    v[0] = 0.0  # joint 1's origin is fixed
+    zdot[:] = 0.0
     for j in range(n):
         for r in range(3):
             omega[j, r] = (omega[j - 1, r] if j > 0 else 0.0) + z[j, r] * qd[j]
@@ -136,11 +146,11 @@ def _rates(
     N, n = R.shape[0], R.shape[1] - 1
     J = np.empty((N, 6, n))
     out = np.zeros((N, 6))
-    z, e = np.empty((n, 3)), np.empty(3)
+    z, e, work = np.empty((n, 3)), np.empty(3), np.empty((2 * n + 5, 3))
     for i in range(N):
         jacobian_at(R, p, i, axis, p_frame, J[i], z, e)
         if drift:
-            drift_at(p, i, z, e, Qd[i], out[i])
+            drift_at(p, i, z, e, Qd[i], out[i], work)
     return J, out
 
 

@@ -294,14 +294,12 @@ class UR5:
             When the nearest representation leaves the limits, the one 2 pi the other way is used
             if it fits.
         """
-        delta = q_branches - q_ref
-        q = q_ref + ur_ik.wrap_angle(delta)
-        lo, hi = self.lower, self.upper
-        alt = q - 2.0 * np.pi * np.sign(q - q_ref)
-        q = np.where(((q < lo) | (q > hi)) & (alt >= lo) & (alt <= hi), alt, q)
-        with np.errstate(invalid="ignore"):
-            inside = np.all((q >= lo) & (q <= hi), axis=-1)
-        return q, inside
+        qb, ref = np.broadcast_arrays(np.asarray(q_branches, dtype=np.float64), q_ref)
+        q, inside = ur_ik.nearest_representation(
+            np.ascontiguousarray(qb.reshape(-1, 6)), np.ascontiguousarray(ref.reshape(-1, 6)),
+            self.lower, self.upper,
+        )  # fmt: skip
+        return q.reshape(qb.shape), inside.reshape(qb.shape[:-1])
 
     def ik_candidates(
         self, T_target: ArrayLike, q_seed: ArrayLike

@@ -11,8 +11,10 @@ checks every returned solution with Pinocchio's forward kinematics.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from ..checks import Array
@@ -53,9 +55,49 @@ class IKSolutions:
     violation: Array
 
 
-def wrap_angle(x: Array) -> Array:
-    """Angles wrapped into (-pi, pi]."""
+@njit(cache=True, nogil=True)
+def wrap_angle(x: Any) -> Any:
+    """Angles wrapped into (-pi, pi] (a scalar or an array; compiled, so kernels share it)."""
     return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+@njit(cache=True, nogil=True)
+def nearest_one(qb: Array, ref: Array, lo: Array, hi: Array, out: Array) -> bool:
+    """:func:`nearest_representation` of one configuration into ``out``; whether it is inside."""
+    inside = True
+    for k in range(len(qb)):
+        q = ref[k] + wrap_angle(qb[k] - ref[k])
+        if q < lo[k] or q > hi[k]:
+            alt = q - 2.0 * np.pi * np.sign(q - ref[k])
+            if lo[k] <= alt <= hi[k]:
+                q = alt
+        out[k] = q
+        if not (lo[k] <= q <= hi[k]):  # NaN (a missing branch) is never inside
+            inside = False
+    return inside
+
+
+@njit(cache=True, nogil=True)
+def nearest_representation(
+    q_branches: Array, q_ref: Array, lower: Array, upper: Array
+) -> tuple[Array, NDArray[np.bool_]]:
+    """Each configuration in the joint representation (angle + 2 pi k) nearest its reference.
+
+    Args:
+        q_branches: Angles (K, J) [rad] (NaN rows for missing branches).
+        q_ref: References (K, J) [rad].
+        lower, upper: Joint limits (J,) [rad].
+
+    Returns:
+        The shifted angles (K, J) and whether each row lies inside the limits (K,). When the
+        nearest representation of a joint leaves its limits, the one 2 pi the other way is used if
+        it fits.
+    """
+    out = np.empty_like(q_branches)
+    inside = np.empty(len(q_branches), dtype=np.bool_)
+    for i in range(len(q_branches)):
+        inside[i] = nearest_one(q_branches[i], q_ref[i], lower, upper, out[i])
+    return out, inside
 
 
 def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
