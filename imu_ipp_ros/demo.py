@@ -13,8 +13,16 @@ worker thread), simulated time waits for it (lock-step), so the run is faster th
 independent of the machine's speed; the real planning latency is measured and reported against the
 stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
 
-At the end the MCAP file is read back (``ros.bag``) for a figure (``<out>/demo.png``: bias and
-position standard deviations over time, the executed 3-D path) and a summary on stdout.
+Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
+on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
+every recorded joint state (``ros.tf_tree``), and ``tr(P_b)`` and the position std per estimate
+(``ros.uncertainty_topics``); ``docs/foxglove_layout.json`` lays them out. While it runs, a progress
+bar over simulated time shows the stretches, the last planning latency and ``tr(P_b)``
+(``demo_progress``).
+
+At the end the MCAP file is read back (``demo_figure``) for a figure (``<out>/demo.png``: bias and
+position standard deviations over time, the executed 3-D path), an animation (``<out>/demo.gif``,
+``demo_animation``) and a summary on stdout.
 """
 
 from __future__ import annotations
@@ -25,21 +33,18 @@ import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
 from .core import so3
 from .core.checks import Array
+from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
-from .core.planning.scenario import config_path, deep_merge, load_scenario, read_yaml
+from .core.planning.scenario import load_scenario
+from .demo_figure import plot_demo, position_error, read_series
 
 __all__ = ["DemoResult", "run_demo"]
-
-COVARIANCE_TOPIC = "/estimator/covariance"
-TRUTH_TOPIC = "/arm_sim/ground_truth"
-ODOMETRY_TOPIC = "/estimator/odometry"
-TRAJECTORY_TOPIC = "/scaled_joint_trajectory_controller/joint_trajectory"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,6 +65,9 @@ class DemoResult:
         counts: Messages recorded per topic.
         position_error: Median and largest distance between estimated and true IMU position
             from the first stretch on [m].
+        animation: The GIF (``None`` when not asked for).
+        extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
+            on the GIF after it (``gif``) [s].
     """
 
     mcap: Path
@@ -73,6 +81,8 @@ class DemoResult:
     wall_s: float
     counts: dict[str, int]
     position_error: tuple[float, float] = (np.nan, np.nan)
+    animation: Path | None = None
+    extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -117,7 +127,9 @@ class _Driver:
     Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
     all been recorded (a barrier: the recorder subscribes to everything, so they were delivered)
     and the planner is not planning; otherwise it returns at once. ``done`` completes after
-    ``steps`` steps and a short drain.
+    ``steps`` steps and a drain: until the recorder holds every message the simulation published
+    (steps that went ahead on the barrier's timeout leave a backlog on a loaded machine), at most
+    ``_FINAL_DRAIN_TIMEOUT_S``.
     """
 
     def __init__(
@@ -129,6 +141,7 @@ class _Driver:
         self.steps, self.dt, self.k = steps, dt, 0
         self.done: Future = Future()
         self._before: dict[str, int] = {}
+        self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
         self._since = time.perf_counter()
 
     def _delivered(self) -> bool:
@@ -145,11 +158,15 @@ class _Driver:
         if not self._delivered() and waited < _BARRIER_TIMEOUT_S:
             return False
         if self.k >= self.steps:
-            if waited > _DRAIN_S:
+            counts = self.recorder.counts
+            recorded = all(counts.get(t, 0) >= n for t, n in self._published.items())
+            if (recorded and waited > _DRAIN_S) or waited > _FINAL_DRAIN_TIMEOUT_S:
                 self.done.set_result(True)
             return False
         self._before = dict(self.recorder.counts)
         self.arm.advance(self.dt)
+        for t, n in self.arm.last_counts.items():
+            self._published[t] = self._published.get(t, 0) + n
         self.k += 1
         self._since = time.perf_counter()
         return True
@@ -157,6 +174,8 @@ class _Driver:
 
 _BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
+_FINAL_DRAIN_TIMEOUT_S = 10.0  # a message lost on the way must not hold the run forever
+_PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
 def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
@@ -177,9 +196,21 @@ def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
 
 
 def run_closed_loop(
-    out: Path, duration: float, seed: int, demo_file: str | Path | None = None
+    out: Path,
+    duration: float,
+    seed: int,
+    demo_file: str | Path | None = None,
+    *,
+    verbose: bool = False,
+    progress_file: TextIO | None = None,
+    animate: bool = True,
 ) -> DemoResult:
     """Run the closed loop for ``duration`` simulated seconds and record it (module docstring).
+
+    Args:
+        verbose: One progress line per published stretch.
+        progress_file: Where the progress bar goes (standard error when ``None``).
+        animate: Also write ``<out>/demo.gif``.
 
     Raises:
         ConfigError: bad demo configuration; ImuIppError from the nodes' start-up.
@@ -191,10 +222,13 @@ def run_closed_loop(
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
+    from .demo_progress import DemoProgress, loop_snapshot
     from .ros.arm_sim_node import ArmSimNode
     from .ros.estimator_node import EstimatorNode
     from .ros.mcap_recorder import McapRecorder
     from .ros.planner_node import PlannerNode
+    from .ros.tf_tree import record_robot
+    from .ros.uncertainty_topics import record_uncertainty
 
     demo = read_yaml(demo_file or config_path("demo.yaml"))
     settings = demo.get("demo") or {}
@@ -236,6 +270,8 @@ def run_closed_loop(
         )
         planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
         recorder = McapRecorder(mcap, clock=lambda: round(arm.t * 1e9), **common)
+        record_robot(recorder, arm.arm)
+        record_uncertainty(recorder)
         nodes = [arm, estimator, planner, recorder]
         executor = SingleThreadedExecutor(context=context)
         for node in nodes:
@@ -245,10 +281,20 @@ def run_closed_loop(
         time.sleep(0.3)  # DDS discovery of this process's own topics
         _call(executor, recorder.discover)
         driver = _Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate)
-        while not driver.done.done():
-            if not _call(executor, driver.tick):
-                time.sleep(2e-4)
+        progress = DemoProgress(duration, verbose=verbose, file=progress_file)
+        shown = -np.inf
+        try:
+            while not driver.done.done():
+                if not _call(executor, driver.tick):
+                    time.sleep(2e-4)
+                if time.perf_counter() - shown > _PROGRESS_PERIOD_S:
+                    progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+                    shown = time.perf_counter()
+            progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+        finally:
+            progress.close()
         _call(executor, recorder.close)
+        ur5, derive_s = arm.arm, dict(recorder.derive_s)
         segments = arm.trajectories
         planning = tuple(s.planning_s for s in planner.stretches)
         latency = tuple(planner.latencies)
@@ -264,6 +310,13 @@ def run_closed_loop(
     series = read_series(mcap)
     figure = out / "demo.png"
     plot_demo(series, figure)
+    animation, gif_s = None, np.nan
+    if animate:
+        from .demo_animation import write_demo_gif
+
+        gif_s = time.perf_counter()
+        animation = write_demo_gif(mcap, series, ur5, out / "demo.gif")
+        gif_s = time.perf_counter() - gif_s
     P_b, P_r = series["bias_trace"], series["position_var"]
     return DemoResult(
         mcap,
@@ -276,102 +329,10 @@ def run_closed_loop(
         stretch,
         wall,
         counts,
-        _position_error(series),
+        position_error(series),
+        animation,
+        {"tf": derive_s.get("/joint_states", 0.0), "gif": gif_s},
     )
-
-
-def _position_error(series: Mapping[str, Array]) -> tuple[float, float]:
-    """Median and max |p_est - p_true| [m] from the first stretch on (truth at the nearest step)."""
-    first = series["t_segments"][0] if series["t_segments"].size else -np.inf
-    keep = series["t_est"] >= first
-    t_est, p_est, t_true = series["t_est"][keep], series["p_est"][keep], series["t_truth"]
-    if not t_est.size or not t_true.size:
-        return (np.nan, np.nan)
-    k = np.clip(np.searchsorted(t_true, t_est), 0, t_true.size - 1)
-    err = np.linalg.norm(p_est - series["p_truth"][k], axis=1)
-    return float(np.median(err)), float(err.max())
-
-
-def read_series(mcap: Path) -> dict[str, Array]:
-    """Time series for the figure, read back from the recording.
-
-    Returns:
-        ``t_cov``, ``accel_bias_std`` (N, 3), ``gyro_bias_std`` (N, 3), ``position_std`` (N, 3),
-        ``bias_trace``, ``position_var`` (N,), ``t_truth``, ``p_truth`` (M, 3), ``t_est``,
-        ``p_est`` (K, 3), ``t_segments`` (S,).
-    """
-    from .ros.bag import BagReader, decode
-
-    cov: list[tuple[float, Array]] = []
-    truth: list[tuple[float, Array]] = []
-    est: list[tuple[float, Array]] = []
-    seg: list[float] = []
-    with BagReader(mcap) as bag:
-        for m in bag.messages([COVARIANCE_TOPIC, TRUTH_TOPIC, ODOMETRY_TOPIC, TRAJECTORY_TOPIC]):
-            t = m.log_time_ns * 1e-9
-            msg = decode(m)
-            if m.topic == COVARIANCE_TOPIC:
-                cov.append((t, np.diag(np.asarray(msg.data).reshape(21, 21))))
-            elif m.topic == TRAJECTORY_TOPIC:
-                seg.append(t)
-            else:
-                pos = msg.pose.pose.position
-                (truth if m.topic == TRUTH_TOPIC else est).append(
-                    (t, np.array([pos.x, pos.y, pos.z]))
-                )
-    d = np.array([c for _, c in cov]).reshape(-1, 21)
-    return {
-        "t_cov": np.array([t for t, _ in cov]),
-        "accel_bias_std": np.sqrt(d[:, 9:12]),
-        "gyro_bias_std": np.sqrt(d[:, 12:15]),
-        "position_std": np.sqrt(d[:, 0:3]),
-        "bias_trace": d[:, 9:15].sum(axis=1),
-        "position_var": d[:, 0:3].sum(axis=1),
-        "t_truth": np.array([t for t, _ in truth]),
-        "p_truth": np.array([p for _, p in truth]).reshape(-1, 3),
-        "t_est": np.array([t for t, _ in est]),
-        "p_est": np.array([p for _, p in est]).reshape(-1, 3),
-        "t_segments": np.array(seg),
-    }
-
-
-def plot_demo(series: Mapping[str, Array], path: Path) -> None:
-    """The demo figure: bias stds, position stds (segment starts marked) and the 3-D path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(13, 4.5))
-    t = series["t_cov"]
-    axes = [
-        fig.add_subplot(1, 3, 1),
-        fig.add_subplot(1, 3, 2),
-        fig.add_subplot(1, 3, 3, projection="3d"),
-    ]
-    for k, axis in enumerate("xyz"):
-        axes[0].semilogy(t, series["accel_bias_std"][:, k], label=f"accel b_{axis} [m/s²]")
-        axes[0].semilogy(t, series["gyro_bias_std"][:, k], "--", label=f"gyro b_{axis} [rad/s]")
-        axes[1].plot(t, series["position_std"][:, k] * 1e3, label=f"σ_{axis}")
-    for ax in axes[:2]:
-        for ts in series["t_segments"]:
-            ax.axvline(ts, color="0.8", lw=0.8, zorder=0)
-        ax.set_xlabel("simulated time [s]")
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    axes[0].set_title("IMU bias standard deviations")
-    axes[1].set_title("position standard deviation [mm]")
-    # Estimates from the first stretch on (before it the filter is still being initialised).
-    first = series["t_segments"][0] if series["t_segments"].size else -np.inf
-    p, q = series["p_truth"], series["p_est"][series["t_est"] >= first]
-    axes[2].plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label="executed (truth)")
-    if len(q):
-        axes[2].plot(q[:, 0], q[:, 1], q[:, 2], lw=0.8, alpha=0.7, label="estimated")
-    axes[2].set_title("executed IMU path in base_link [m]")
-    axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def summary(result: DemoResult) -> str:
@@ -396,11 +357,23 @@ def summary(result: DemoResult) -> str:
         f"  recording: {result.mcap} ({sum(result.counts.values())} messages, {len(result.counts)} topics)",
         f"  figure: {result.figure}",
     ]
+    if result.animation is not None:
+        size = result.animation.stat().st_size / 1e6
+        lines.append(f"  animation: {result.animation} ({size:.1f} MB)")
+    if result.extras_s:
+        extra = result.extras_s
+        lines.append(
+            f"  extra wall time: /tf from FK {extra.get('tf', np.nan):.2f} s during the loop, "
+            f"GIF {extra.get('gif', np.nan):.1f} s after it"
+        )
     return "\n".join(lines)
 
 
 def run_demo(args: Any) -> int:
-    """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``)."""
-    result = run_closed_loop(Path(args.out), float(args.duration), int(args.seed))
+    """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
+    ``args.verbose``)."""
+    result = run_closed_loop(
+        Path(args.out), float(args.duration), int(args.seed), verbose=bool(args.verbose)
+    )
     print(summary(result))
     return 0

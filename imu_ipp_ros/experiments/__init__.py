@@ -1,0 +1,14 @@
+"""The paper's simulation studies and the offline tools around the core (``imu-ipp experiment``,
+``bench plan``, the estimator demo).
+
+A study's configuration (``config``) names the methods; ``methods`` says what each runs and sets up
+what every run shares, ``planners`` builds the greedy, RRT* and waypoint planners through
+:mod:`imu_ipp_ros.core.planning.settings`, ``simulate`` flies one Monte Carlo run with the ESKF,
+``runner`` runs a study on an executor (``executors``) and streams its records (``study_files``),
+``metrics``, ``table`` and ``plots`` summarise it and ``cli`` is the command; ``streams`` seeds every
+run's random draws. Modules here may import :mod:`imu_ipp_ros.core`, NumPy, SciPy, matplotlib
+(imported lazily, in ``plots`` and ``estimator_demo``), tqdm and Dask (``runner``, ``executors``),
+never ``ros``; the imports run one way (``config`` <- ``methods`` <- ``planners`` <- ``simulate`` <-
+``runner`` <- ``cli``). This ``__init__`` re-exports nothing, so importing one module loads only
+what it needs.
+"""

@@ -5,12 +5,16 @@ A run of method ``m`` with index ``i``:
 1. draws its truth from the per-run streams (:mod:`.streams`, shared by every method): the initial
    biases and their random walk (eqs. 8–9) on the whole IMU time grid, the IMU white noise, the
    range noise and the filter's initial estimation error;
-2. flies the identical prior exploration trajectory (:func:`prior_trajectory`) with the ESKF running
+2. flies the identical prior exploration trajectory (:func:`.methods.prior_trajectory`) with the ESKF running
    on the simulated IMU (eqs. 3–4) and range measurements to the known landmarks (the map);
 3. from the prior's end, plans with method ``m`` from the filter's covariance, executes the plan
    (perfect tracking: the executed motion is the planned one), keeps the ESKF running on the
    measurements along it, and replans when the plan runs out, until the run's duration;
-4. records ‖r̂ − r‖, ‖b̂_f − b_f‖ and ‖b̂_w − b_w‖ over time.
+4. records ‖r̂ − r‖, ‖b̂_f − b_f‖ and ‖b̂_w − b_w‖ over time, the NEES of the position and bias
+   blocks (:mod:`.consistency`), the bias uncertainty ``δ`` and when it crossed ``λ``, the share of
+   range epochs of the planned part that had a landmark in reach, and, in a study whose greedy
+   methods differ in their cost, at which decisions the costs chose differently
+   (:mod:`.diagnostics`).
 
 The measurements are the paper's models evaluated on pre-drawn streams — ``f̃ = R_WIᵀ(a − g) + b_f +
 η_f`` and ``ω̃ = ω + b_ω + η_ω`` at the grid times ``k / rate`` — so that run ``i`` of every method
@@ -19,12 +23,9 @@ sees the same biases and the same noise samples at the same instants, whatever i
 
 from __future__ import annotations
 
-import functools
-import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,74 +34,25 @@ from ..core import so3
 from ..core.checks import Array
 from ..core.errors import ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
-from ..core.estimation.imu import ImuNoise
-from ..core.estimation.sensors import Measurement, RangeSensor
-from ..core.trajectories.connectors import BoundaryConnector, ConnectorConfig
-from ..core.trajectories.gp import GPConfig, GPConnector
-from ..core.trajectories.trajectory import KinematicState, Trajectory
-from .config import ExperimentConfig, PlanningConfig, PriorConfig
+from ..core.estimation.sensors import Measurement
+from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
+from ..core.planning.cost import bias_uncertainty
+from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
+from .config import ExperimentConfig
+from .consistency import nees
+from .diagnostics import DecisionLog, lambda_crossing_s
+from .methods import (
+    filter_noise,
+    imu_step_noise_std,
+    initial_covariance,
+    prior_map,
+    prior_trajectory,
+    range_sensor,
+)
+from .planners import compared_costs, method_planner
 from .streams import run_generator
 
-__all__ = [
-    "METHOD_SPECS",
-    "MethodSpec",
-    "RunNoise",
-    "RunSimulator",
-    "draw_run_noise",
-    "make_connector",
-    "prior_trajectory",
-    "simulate_run",
-]
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """How a method chooses its motion.
-
-    Attributes:
-        planner: ``"greedy"``, ``"rrt_star"`` or ``"waypoints"`` (a fixed random waypoint sequence,
-            the same for every method of the run: the GP-vs-min-snap study).
-        cost_mode: the planner's cost (``"adaptive"`` trace or ``"position"`` trace); ``None`` for
-            waypoints.
-        connector: ``"gp"`` or ``"minsnap"``.
-    """
-
-    planner: Literal["greedy", "rrt_star", "waypoints"]
-    cost_mode: Literal["adaptive", "position"] | None
-    connector: Literal["gp", "minsnap"]
-
-
-METHOD_SPECS = {
-    "adaptive": MethodSpec("greedy", "adaptive", "gp"),
-    "position_trace": MethodSpec("greedy", "position", "gp"),
-    "rrt_star": MethodSpec("rrt_star", "adaptive", "gp"),
-    "greedy": MethodSpec("greedy", "adaptive", "gp"),
-    "gp": MethodSpec("waypoints", None, "gp"),
-    "minsnap": MethodSpec("waypoints", None, "minsnap"),
-}
-"""Every method name of :data:`.config.METHODS` and what it runs."""
-
-
-def prior_trajectory(cfg: PriorConfig, rate_hz: float) -> Trajectory:
-    """The prior exploration: a Lissajous loop with a sinusoidal attitude wobble, in closed form.
-
-    ``p(t) = c + A ⊙ sin(w t)``, ``v``, ``a`` its derivatives; ``R(t) = Exp(φ(t))`` with
-    ``φ(t) = B ⊙ sin(w t)`` and body rate ``ω = J_r(φ) φ̇`` (Solà et al. 2018, eq. 143); ``w`` =
-    2π / period per axis. Sampled at ``rate_hz`` over ``duration_s`` rounded to the grid.
-    """
-    n = round(cfg.duration_s * rate_hz)
-    t = np.arange(n + 1) / rate_hz
-    w = 2 * np.pi / np.asarray(cfg.period_s)
-    amp = np.asarray(cfg.amplitude_m)
-    att = np.asarray(cfg.attitude_amplitude_rad)
-    s, c = np.sin(t[:, None] * w), np.cos(t[:, None] * w)
-    p = np.asarray(cfg.center) + amp * s
-    v = amp * w * c
-    a = -amp * w**2 * s
-    phi = att * s
-    dphi = att * w * c
-    omega = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
-    return Trajectory(t, p, v, a, so3.exp(phi), omega)
+__all__ = ["RunNoise", "RunSimulator", "draw_run_noise", "simulate_run"]
 
 
 @dataclass(frozen=True)
@@ -147,10 +99,11 @@ def draw_run_noise(config: ExperimentConfig, seed: int, run_index: int) -> RunNo
     init_std = np.repeat([pc.position_std, pc.velocity_std, pc.attitude_std], 3)
     init_error = truth.standard_normal(9) * init_std
     imu = run_generator(seed, run_index, "imu_noise")
-    accel_noise = imu.standard_normal((n + 1, 3)) * config.sensors.accel_noise_std
-    gyro_noise = imu.standard_normal((n + 1, 3)) * config.sensors.gyro_noise_std
+    accel_std, gyro_std = imu_step_noise_std(config)
+    accel_noise = imu.standard_normal((n + 1, 3)) * accel_std
+    gyro_noise = imu.standard_normal((n + 1, 3)) * gyro_std
     ranges = run_generator(seed, run_index, "range_noise")
-    n_landmarks = len(config.landmarks.positions)
+    n_landmarks = len(prior_map(config))
     range_noise = ranges.standard_normal((n + 1, n_landmarks)) * config.sensors.range_noise_std
     return RunNoise(
         rate_hz=rate,
@@ -161,44 +114,6 @@ def draw_run_noise(config: ExperimentConfig, seed: int, run_index: int) -> RunNo
         range_noise=range_noise,
         init_error=init_error,
     )
-
-
-def filter_noise(config: ExperimentConfig) -> ImuNoise:
-    """The filter's (and the forecast's) IMU noise model: the true one (a consistent filter)."""
-    return ImuNoise(
-        accel_noise_std=config.sensors.accel_noise_std,
-        gyro_noise_std=config.sensors.gyro_noise_std,
-        accel_bias_rw_std=config.truth.accel_bias_rw_std,
-        gyro_bias_rw_std=config.truth.gyro_bias_rw_std,
-        rate_hz=config.sensors.imu_rate_hz,
-    )
-
-
-def range_sensor(config: ExperimentConfig) -> RangeSensor:
-    """The range sensor over the configured landmark map."""
-    return RangeSensor(
-        np.asarray(config.landmarks.positions),
-        noise_std=config.sensors.range_noise_std,
-        max_range=config.sensors.max_range_m,
-    )
-
-
-def initial_covariance(config: ExperimentConfig) -> Array:
-    """The filter's initial covariance (21, 21): diagonal, matching how the truth is drawn."""
-    pc, tc = config.prior, config.truth
-    std = np.repeat(
-        [
-            pc.position_std,
-            pc.velocity_std,
-            pc.attitude_std,
-            tc.accel_bias_std,
-            tc.gyro_bias_std,
-            pc.extrinsic_position_std,
-            pc.extrinsic_rotation_std,
-        ],
-        3,
-    )
-    return np.diag(std**2)
 
 
 class RunSimulator:
@@ -217,15 +132,22 @@ class RunSimulator:
         self.lever_arm = np.asarray(config.sensors.lever_arm_m)
         self.rate_hz = noise.rate_hz
         n = noise.steps
+        self.record_every = max(1, round(self.rate_hz / config.study.record_rate_hz))
         self.position_error = np.zeros(n + 1)
         self.accel_bias_error = np.zeros(n + 1)
         self.gyro_bias_error = np.zeros(n + 1)
+        # δ of the cost (every step: the λ crossing), NEES of the position and bias blocks (on the
+        # record grid only: a Cholesky each).
+        self.bias_uncertainty = np.zeros(n + 1)
+        self.position_nees = np.full(n + 1, np.nan)
+        self.bias_nees = np.full(n + 1, np.nan)
+        self.range_epochs = 0
         self.range_updates = 0
         e = noise.init_error
         state = NominalState(
-            r=start.p + e[0:3],
-            v=start.v + e[3:6],
-            R=start.R @ so3.exp(e[6:9]),
+            r=start.p + e[POSITION],
+            v=start.v + e[VELOCITY],
+            R=start.R @ so3.exp(e[ATTITUDE]),
             c=self.lever_arm,
         )
         accel0, gyro0 = self._imu(np.array([0]), start.R[None], start.a[None], start.omega[None])
@@ -235,7 +157,7 @@ class RunSimulator:
             filter_noise(config),
             imu0=(accel0[0], gyro0[0]),
         )
-        self._record(0, start.p, state)
+        self._record(0, start.p)
         self.k = 0
 
     @property
@@ -250,18 +172,25 @@ class RunSimulator:
 
     def _imu(self, ks: NDArray[np.int_], R: Array, a: Array, omega: Array) -> tuple[Array, Array]:
         """Accelerometer and gyroscope readings at grid indices ``ks`` (eqs. 3–4)."""
-        from ..core.trajectories.trajectory import GRAVITY_W
-
         f = np.einsum("nji,nj->ni", R, a - GRAVITY_W)
         nz = self.noise
         return f + nz.accel_bias[ks] + nz.accel_noise[ks], omega + nz.gyro_bias[ks] + nz.gyro_noise[
             ks
         ]
 
-    def _record(self, k: int, p_true: Array, state: NominalState) -> None:
-        self.position_error[k] = np.linalg.norm(state.r - p_true)
-        self.accel_bias_error[k] = np.linalg.norm(state.b_f - self.noise.accel_bias[k])
-        self.gyro_bias_error[k] = np.linalg.norm(state.b_w - self.noise.gyro_bias[k])
+    def _record(self, k: int, p_true: Array) -> None:
+        state, P = self.filter.state, self.filter.P
+        e_r = state.r - p_true
+        e_b = np.concatenate(
+            [state.b_f - self.noise.accel_bias[k], state.b_w - self.noise.gyro_bias[k]]
+        )
+        self.position_error[k] = np.linalg.norm(e_r)
+        self.accel_bias_error[k] = np.linalg.norm(e_b[:3])
+        self.gyro_bias_error[k] = np.linalg.norm(e_b[3:])
+        self.bias_uncertainty[k] = bias_uncertainty(P, self.config.cost.delta)[0]
+        if k % self.record_every == 0 or k == self.noise.steps:
+            self.position_nees[k] = nees(e_r, P[POSITION, POSITION])
+            self.bias_nees[k] = nees(e_b, P[BIAS, BIAS])
 
     def execute(self, traj: Trajectory) -> None:
         """Fly ``traj`` from the current time to its end (or the run's end), filtering along it.
@@ -288,16 +217,18 @@ class RunSimulator:
         for j, k in enumerate(ks):
             self.filter.predict(accel[j], gyro[j], dt)
             seen = visible[j]
-            if k % every == 0 and seen.any():
-                self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
-                self.range_updates += 1
-            self._record(int(k), truth.p[j], self.filter.state)
+            if k % every == 0:
+                self.range_epochs += 1
+                if seen.any():
+                    self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
+                    self.range_updates += 1
+            self._record(int(k), truth.p[j])
         self.k = k_end
 
-    def series(self, record_rate_hz: float) -> dict[str, list[float]]:
-        """The error series on the record grid (every ``rate / record_rate`` steps, end included)."""
-        step = max(1, round(self.rate_hz / record_rate_hz))
-        idx = np.arange(0, self.noise.steps + 1, step)
+    def series(self) -> dict[str, list[float]]:
+        """The recorded series on the record grid (every ``record_every`` steps, end included):
+        the error norms, the NEES of the position and bias blocks and ``δ``."""
+        idx = np.arange(0, self.noise.steps + 1, self.record_every)
         if idx[-1] != self.noise.steps:
             idx = np.append(idx, self.noise.steps)
         return {
@@ -305,101 +236,16 @@ class RunSimulator:
             "position_error_m": self.position_error[idx].tolist(),
             "accel_bias_error": self.accel_bias_error[idx].tolist(),
             "gyro_bias_error": self.gyro_bias_error[idx].tolist(),
+            "position_nees": self.position_nees[idx].tolist(),
+            "bias_nees": self.bias_nees[idx].tolist(),
+            "bias_uncertainty": self.bias_uncertainty[idx].tolist(),
         }
 
-
-def make_connector(name: str, config: ExperimentConfig) -> BoundaryConnector:
-    """The ``gp`` or ``minsnap`` connector, both with the study's sampling and limits.
-
-    Connectors are stateless apart from their cache of weight matrices, so one instance per
-    configuration and thread is shared by all the runs a worker executes (per thread: the cache is
-    a plain dict, and a Dask worker may run several threads).
-    """
-    if name not in ("gp", "minsnap"):
-        raise ExperimentError(f"unknown connector {name!r}; valid connectors: ['gp', 'minsnap']")
-    return _connector(name, config.connector, config.gp, threading.get_ident())
-
-
-@functools.lru_cache(maxsize=16)
-def _connector(
-    name: str, connector: ConnectorConfig, gp: GPConfig, thread: int
-) -> BoundaryConnector:
-    if name == "gp":
-        return GPConnector(connector, gp)
-    from ..core.trajectories.minsnap import MinSnapConnector
-
-    return MinSnapConnector(connector)
-
-
-def _random_rotations(rng: np.random.Generator, n: int, max_angle: float) -> Array:
-    """``n`` rotations with uniformly random axes and angles uniform in [0, max_angle], (n, 3, 3)."""
-    axis = rng.standard_normal((n, 3))
-    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    return so3.exp(axis * rng.uniform(0.0, max_angle, (n, 1)))
-
-
-def next_waypoint(
-    rng: np.random.Generator, p: Array, R: Array, cfg: PlanningConfig
-) -> tuple[Array, Array]:
-    """A pose within ``step_radius_m`` and ``rotation_step_rad`` of ``(p, R)``, inside the bounds."""
-    direction = rng.standard_normal(3)
-    direction /= np.linalg.norm(direction)
-    step = direction * cfg.step_radius_m * rng.uniform(0.5, 1.0)
-    goal_p = np.clip(p + step, cfg.bounds_min, cfg.bounds_max)
-    goal_R = R @ _random_rotations(rng, 1, cfg.rotation_step_rad)[0]
-    return goal_p, goal_R
-
-
-Planner = Callable[[KinematicState, RunSimulator], Trajectory]
-"""Plans the next stretch from the executed state and the filter: returns a trajectory to fly."""
-
-
-def waypoint_planner(
-    config: ExperimentConfig, spec: MethodSpec, seed: int, run_index: int
-) -> Planner:
-    """The GP-vs-min-snap study: connect a fixed random waypoint sequence (same for both)."""
-    connector = make_connector(spec.connector, config)
-    rng = run_generator(seed, run_index, "waypoints")
-    pose: list[Array] = []
-
-    def plan(start: KinematicState, sim: RunSimulator) -> Trajectory:
-        # Waypoints follow the previous waypoint, not the flown state, so they are identical for
-        # every connector; the first leaves from the prior's end.
-        p, R = (start.p, start.R) if not pose else (pose[0], pose[1])
-        parts = []
-        state = start
-        for _ in range(config.planning.waypoint_segments):
-            p, R = next_waypoint(rng, p, R, config.planning)
-            seg = connector.connect(state, p, R)
-            parts.append(seg)
-            state = seg.final_state
-        pose[:] = [p, R]
-        return Trajectory.concatenate(parts)
-
-    return plan
-
-
-def make_planner(
-    config: ExperimentConfig,
-    method: str,
-    seed: int,
-    run_index: int,
-    shared_path: Trajectory | None = None,
-) -> Planner:
-    """The planner of ``method``; ``shared_path`` is the study's RRT* path when already grown
-    (:func:`.planners.shared_rrt_star_path`, which grows it otherwise).
-
-    Raises:
-        ExperimentError: for an unknown method name.
-    """
-    if method not in METHOD_SPECS:
-        raise ExperimentError(f"unknown method {method!r}; valid methods: {list(METHOD_SPECS)}")
-    spec = METHOD_SPECS[method]
-    if spec.planner == "waypoints":
-        return waypoint_planner(config, spec, seed, run_index)
-    from .planners import information_planner
-
-    return information_planner(config, spec, seed, run_index, shared_path)
+    def lambda_crossing_s(self, plan_start_s: float) -> float | None:
+        """When (after ``plan_start_s``) the filter's ``δ`` first fell below ``λ`` [s], at the
+        filter rate; ``None`` if it never did."""
+        t = np.arange(self.noise.steps + 1) / self.rate_hz
+        return lambda_crossing_s(t, self.bias_uncertainty, self.config.cost.threshold, plan_start_s)
 
 
 def simulate_run(
@@ -415,17 +261,20 @@ def simulate_run(
         ExperimentError: for an unknown method; estimation errors of the filter propagate.
     """
     started, cpu_started = time.perf_counter(), time.process_time()
-    plan = make_planner(config, method, seed, run_index, shared_path)
+    costs = compared_costs(config)
+    log = DecisionLog(costs) if costs is not None else None
+    plan = method_planner(config, method, seed, run_index, shared_path, decision_log=log)
     noise = draw_run_noise(config, seed, run_index)
     prior = prior_trajectory(config.prior, config.connector.rate_hz)
     sim = RunSimulator(config, noise, prior.state_at(0))
     sim.execute(prior)
     plan_start = sim.t
+    prior_epochs, prior_updates = sim.range_epochs, sim.range_updates
     state = prior.final_state
     executed: list[Trajectory] = []
     calls = 0
     while not sim.done:
-        traj = plan(state, sim)
+        traj = plan(state, sim.filter.P)
         calls += 1
         sim.execute(traj)
         executed.append(traj)
@@ -435,11 +284,16 @@ def simulate_run(
         "run": run_index,
         "seed": seed,
         "plan_start_s": plan_start,
-        **sim.series(config.study.record_rate_hz),
+        **sim.series(),
         "filter_steps": noise.steps,
         "range_updates": sim.range_updates,
         "planner_calls": calls,
+        "lambda_crossing_s": sim.lambda_crossing_s(plan_start),
     }
+    epochs = sim.range_epochs - prior_epochs
+    record["aided_fraction"] = (sim.range_updates - prior_updates) / epochs if epochs else None
+    if log is not None and log.picks:
+        record["decisions"] = log.record()
     flown = Trajectory.concatenate(executed)
     keep = flown.t <= config.study.duration_s + 1e-9
     accel = flown.a[keep]

@@ -15,6 +15,7 @@ import numpy as np
 
 from imu_ipp_ros.core.errors import ConfigError
 
+from .. import so3
 from ..checks import Array
 
 
@@ -30,23 +31,10 @@ def _vector(value: Any, name: str, size: int = 3) -> Array:
     return arr
 
 
-def rotation_from_rpy(rpy: Array) -> Array:
-    """Rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (URDF convention), shape (3, 3)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
 def placement(center: Array, rpy: Array) -> Array:
     """The pose (4, 4) in ``base_link`` of a body at ``center`` [m] turned by URDF ``rpy`` [rad]."""
     T = np.eye(4)
-    T[:3, :3] = rotation_from_rpy(rpy)
+    T[:3, :3] = so3.matrix_from_rpy(rpy)
     T[:3, 3] = center
     return T
 
