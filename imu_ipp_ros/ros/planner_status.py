@@ -10,15 +10,12 @@ rejection counts by kind, the last warning, the alignment and the latest plannin
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from ..core.planning.receding import RecedingPlanner
 from .diagnostics import ERROR, OK, WARN, Status
-
-if TYPE_CHECKING:
-    from .planner_node import PlannerNode
 
 __all__ = ["PlannerStatus"]
 
@@ -36,7 +33,7 @@ class PlannerStatus:
         disagreement: The last pose disagreement ``(distance [m], angle [rad])`` checked.
     """
 
-    def __init__(self, node: PlannerNode) -> None:
+    def __init__(self, node: Any) -> None:  # the PlannerNode (importing it would be a cycle)
         self.node = node
         self.reason: str | None = None
         self.disagreement: tuple[float, float] | None = None
