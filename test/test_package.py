@@ -48,37 +48,15 @@ def _modules() -> dict[str, Path]:
     return out
 
 
-def _is_type_checking(node: ast.AST) -> bool:
-    """``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``): a block that never runs."""
-    test = node.test if isinstance(node, ast.If) else None
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
-    )
-
-
-def _import_nodes(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
-    """Every import statement that can run: module level and function-local ones, not those
-    under ``if TYPE_CHECKING:`` (annotations only, e.g. a node helper typed by its node)."""
-    found: list[ast.Import | ast.ImportFrom] = []
-    stack = [tree]
-    while stack:
-        node = stack.pop()
-        if isinstance(node, ast.Import | ast.ImportFrom):
-            found.append(node)
-        elif not _is_type_checking(node):
-            stack.extend(ast.iter_child_nodes(node))
-    return found
-
-
 def _imports(name: str, path: Path, modules: Collection[str]) -> set[str]:
-    """The package modules ``name`` imports anywhere in its source (function-local imports
-    included: a cycle hidden in a function is still a cycle)."""
+    """The package modules ``name`` imports anywhere in its source (function-local and
+    ``TYPE_CHECKING`` imports included: a cycle hidden in a function is still a cycle)."""
     is_package = path.name == "__init__.py"
     found: set[str] = set()
-    for node in _import_nodes(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
-        else:
+        elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = name.split(".")
                 base = base[: len(base) - node.level + (1 if is_package else 0)]
@@ -90,6 +68,8 @@ def _imports(name: str, path: Path, modules: Collection[str]) -> set[str]:
                 f"{module}.{alias.name}" if f"{module}.{alias.name}" in modules else module
                 for alias in node.names
             ]
+        else:
+            continue
         found.update(t for t in targets if t in modules and t != name)
     return found
 
@@ -168,22 +148,9 @@ def _cycle(graph: Mapping[str, Collection[str]]) -> list[str] | None:
 
 
 def test_cycle_finder_finds_a_cycle_and_accepts_a_dag() -> None:
-    """The checker itself: a three-module ring is reported, a diamond is not; a function-local
-    import counts, an ``if TYPE_CHECKING:`` one does not."""
+    """The checker itself: a three-module ring is reported, a diamond is not."""
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b", "c"}, "b": {"d"}, "c": {"d"}, "d": set()}) is None
-    source = (
-        "from typing import TYPE_CHECKING\n"
-        "if TYPE_CHECKING:\n    from . import hidden\n"
-        "def f():\n    from . import local\n"
-    )
-    names = {
-        alias.name
-        for node in _import_nodes(ast.parse(source))
-        if isinstance(node, ast.ImportFrom)
-        for alias in node.names
-    }
-    assert names == {"TYPE_CHECKING", "local"}
 
 
 def test_no_import_cycle_among_the_package_modules() -> None:
