@@ -43,6 +43,7 @@ from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.planning.scenario import load_scenario
 from .demo_figure import plot_demo, position_error, read_series
+from .ros import topics
 
 __all__ = ["DemoResult", "run_demo"]
 
@@ -331,7 +332,7 @@ def run_closed_loop(
         counts,
         position_error(series),
         animation,
-        {"tf": derive_s.get("/joint_states", 0.0), "gif": gif_s},
+        {"tf": derive_s.get(topics.JOINT_STATES, 0.0), "gif": gif_s},
     )
 
 

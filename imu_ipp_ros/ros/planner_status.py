@@ -10,17 +10,52 @@ rejection counts by kind, the last warning, the alignment and the latest plannin
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections import deque
+from typing import Any, Protocol
 
 import numpy as np
+from rclpy.clock import Clock
+from rclpy.publisher import Publisher
 
+from ..core.arm.joint_motion import JointMotion
 from ..core.planning.receding import RecedingPlanner
+from .callback_guard import CallbackGuard
 from .diagnostics import ERROR, OK, WARN, Status
+from .frame_aligner import FrameAligner
+from .planner_config import PlannerNodeConfig
+from .planner_inputs import PlannerInputs
 
-if TYPE_CHECKING:
-    from .planner_node import PlannerNode
+__all__ = ["PlannerStatus", "PlannerView"]
 
-__all__ = ["PlannerStatus"]
+
+class PlannerView(Protocol):
+    """What :class:`PlannerStatus` reads of the planner node (``PlannerNode`` is one); a protocol,
+    so that this module does not import planner_node, which imports it."""
+
+    config: PlannerNodeConfig
+    inputs: PlannerInputs
+    aligner: FrameAligner
+    guard: CallbackGuard
+    warnings: deque[str]
+    pub_traj: Publisher
+    estimator_frame: str
+    landmarks: Any
+    receding: RecedingPlanner | None
+    published: list[JointMotion]
+    latencies: list[float]
+    paused: bool
+    stopped: bool
+
+    @property
+    def busy(self) -> bool: ...
+    def now(self) -> float: ...
+    def get_parameter(self, name: str) -> Any: ...
+    def get_clock(self) -> Clock: ...
+    def get_logger(self) -> Any: ...
+    def get_name(self) -> str: ...
+    def get_namespace(self) -> str: ...
+    def get_publishers_info_by_topic(self, topic_name: str) -> list[Any]: ...
+
 
 _NO_CLOCK = "waiting for /clock (use_sim_time is true)"
 
@@ -29,14 +64,14 @@ class PlannerStatus:
     """The planner node's checks and report (module docstring).
 
     Args:
-        node: The planner node.
+        node: The planner node (:class:`PlannerView`).
 
     Attributes:
         reason: Why the node did not plan at its last tick (``None``: it could).
         disagreement: The last pose disagreement ``(distance [m], angle [rad])`` checked.
     """
 
-    def __init__(self, node: PlannerNode) -> None:
+    def __init__(self, node: PlannerView) -> None:
         self.node = node
         self.reason: str | None = None
         self.disagreement: tuple[float, float] | None = None
