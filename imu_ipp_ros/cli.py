@@ -18,6 +18,7 @@ EXPERIMENTS = (
     "rrt-vs-greedy",
     "gp-vs-minsnap",
     "all",
+    "arm",
     "sensitivity",
     "calibrate",
 )
@@ -55,6 +56,15 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("name", choices=EXPERIMENTS)
     exp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (paper: 50)")
     exp.add_argument("--duration", type=float, default=None, help="seconds (paper: 600/390/300)")
+    exp.add_argument(
+        "--segments", type=int, default=None, help="arm: executed segments per run (paper: 58)"
+    )
+    exp.add_argument(
+        "--nodes",
+        type=int,
+        default=None,
+        help="arm: RRT* node budget (default: rrt_star.max_nodes of config/planner.yaml)",
+    )
     exp.add_argument(
         "--seed",
         type=int,

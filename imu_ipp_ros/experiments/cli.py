@@ -1,11 +1,12 @@
-"""``imu-ipp experiment {adaptive-vs-position,rrt-vs-greedy,gp-vs-minsnap,all,sensitivity,calibrate}``.
+"""``imu-ipp experiment {adaptive-vs-position,rrt-vs-greedy,gp-vs-minsnap,all,arm,sensitivity,calibrate}``.
 
 Everything that can be wrong is checked before the first run: the configs (unknown keys, runs < 1, a
 duration not longer than the prior exploration, unknown methods), the output folders (no silent
 overwrite; a resume must match), the seed and worker count, and the Dask scheduler's reachability.
 Then each study runs (:func:`.runner.run_study`) and leaves in its folder ``runs.jsonl``,
 ``summary.json``, ``study.json``, ``timing.json``, its figures and ``table.md``; ``all`` puts each
-study in a subfolder and writes a combined ``table.md``.
+study in a subfolder and writes a combined ``table.md`` (``all`` is the three free-flying
+studies; the arm study, ``arm``, runs on its own with ``--segments`` and ``--nodes``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from concurrent.futures import Executor
 from pathlib import Path
 
 from ..core.errors import ExperimentError
+from .arm_config import ARM_STUDY, AnyStudyConfig, load_arm_study_config
 from .calibration import (
     CALIBRATION_RUNS,
     CALIBRATION_SEED,
@@ -30,7 +32,7 @@ from .calibration import (
     load_candidates,
     run_calibration,
 )
-from .config import STUDY_FILES, ExperimentConfig, load_study_config
+from .config import STUDY_FILES, load_study_config
 from .executors import connect_scheduler, local_executor
 from .metrics import method_series
 from .plots import write_figures
@@ -106,19 +108,14 @@ def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -
     if args.name in MAP_COMMANDS:
         return _run_map_command(args, progress)
     names = list(STUDY_FILES) if args.name == "all" else [args.name]
-    if args.name != "all" and args.name not in STUDY_FILES:
+    if args.name not in (*STUDY_FILES, "all", ARM_STUDY):
         raise ExperimentError(
             f"unknown experiment {args.name!r}; valid experiments: "
-            f"{[*STUDY_FILES, 'all', *MAP_COMMANDS]}"
+            f"{[*STUDY_FILES, 'all', ARM_STUDY, *MAP_COMMANDS]}"
         )
     args.seed = STUDIES_SEED if getattr(args, "seed", None) is None else args.seed
     _check_common(args)
-    configs: dict[str, ExperimentConfig] = {
-        name: load_study_config(
-            name, override_file=args.config, runs=args.runs, duration_s=args.duration
-        )
-        for name in names
-    }
+    configs = {name: _load_config(name, args) for name in names}
     root = Path(args.out)
     dirs = {name: root / name if len(names) > 1 else root for name in names}
     for name in names:
@@ -153,6 +150,34 @@ def run_experiment_command(args: argparse.Namespace, *, progress: bool = True) -
     return 0
 
 
+def _load_config(name: str, args: argparse.Namespace) -> AnyStudyConfig:
+    """The configuration of study ``name`` with the command's overrides.
+
+    Raises:
+        ExperimentError: an option that does not apply to the study (``--duration`` to the arm
+            study, whose length is ``--segments``; ``--segments`` or ``--nodes`` to the others).
+    """
+    segments, nodes = getattr(args, "segments", None), getattr(args, "nodes", None)
+    if name == ARM_STUDY:
+        if args.duration is not None:
+            raise ExperimentError(
+                f"--duration does not apply to the arm study (got {args.duration}); its length "
+                "is --segments"
+            )
+        return load_arm_study_config(
+            override_file=args.config, runs=args.runs, segments=segments, nodes=nodes
+        )
+    for option, value in (("--segments", segments), ("--nodes", nodes)):
+        if value is not None:
+            raise ExperimentError(
+                f"{option} applies to the arm study only (got {value} for {name}); the other "
+                "studies take --duration and their config's rrt_star.max_nodes"
+            )
+    return load_study_config(
+        name, override_file=args.config, runs=args.runs, duration_s=args.duration
+    )
+
+
 def _append_timing(path: Path, result: StudyResult, args: argparse.Namespace) -> None:
     """Add this invocation's wall time to ``timing.json`` (a resume adds to the first run's)."""
     entries = []
@@ -181,10 +206,15 @@ def _print_summary(result: StudyResult) -> None:
         f"({result.executed} executed in {result.wall_time_s:.1f} s)"
     )
     for name, m in s["methods"].items():
+        trace = (
+            f"; final tr(P_r) {m['final_position_trace']:.4g} m^2 (median)"
+            if "final_position_trace" in m
+            else ""
+        )
         print(
-            f"  {name:>15}: final pos RMSE {m['final_position_rmse_m']:.4g} m, "
+            f"  {name:>16}: final pos RMSE {m['final_position_rmse_m']:.4g} m, "
             f"mean {m['mean_position_rmse_m']:.4g} m; final accel bias RMSE "
-            f"{m['final_accel_bias_rmse']:.4g} m/s^2, mean {m['mean_accel_bias_rmse']:.4g}"
+            f"{m['final_accel_bias_rmse']:.4g} m/s^2, mean {m['mean_accel_bias_rmse']:.4g}{trace}"
         )
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "method_series",
     "method_summary",
     "paired_wilcoxon",
+    "segment_summary",
 ]
 
 
@@ -118,6 +119,46 @@ def _per_run_rms(series: MethodSeries, name: str) -> Array:
     """Each run's RMS error over its planned part, (n,)."""
     values = series.errors[name][:, series.planned]
     return np.sqrt(np.mean(values**2, axis=1))
+
+
+def segment_summary(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The arm study's per-segment entries of one method (records carry ``position_trace`` and
+    ``bias_trace`` per segment, segment 0 being the start).
+
+    * ``per_segment_position_trace``: the median over runs of the filter's ``tr(P_r)`` [m^2] at
+      each segment (the paper's "localization trace"), with the quartiles
+      (``..._q25``, ``..._q75``); ``final_position_trace`` its last value and
+      ``per_run_final_position_trace`` each run's;
+    * the same for ``tr(P_b)`` (``bias_trace``);
+    * ``mean_visible_features``: features in view per frame, averaged over runs;
+      ``lambda_crossing_segment``: the median segment at which ``δ`` fell below ``λ``.
+
+    Raises:
+        ExperimentError: when there are no records or their segment counts differ.
+    """
+    if not records:
+        raise ExperimentError("no completed runs to summarise")
+    ordered = sorted(records, key=lambda r: int(r["run"]))
+    out: dict[str, Any] = {}
+    for name in ("position_trace", "bias_trace"):
+        lengths = {len(r[name]) for r in ordered}
+        if len(lengths) != 1:
+            raise ExperimentError(f"runs record different numbers of segments: {sorted(lengths)}")
+        values = np.array([r[name] for r in ordered], dtype=np.float64)
+        q25, median, q75 = np.quantile(values, [0.25, 0.5, 0.75], axis=0)
+        out[f"per_segment_{name}"] = median.tolist()
+        out[f"per_segment_{name}_q25"] = q25.tolist()
+        out[f"per_segment_{name}_q75"] = q75.tolist()
+        out[f"final_{name}"] = float(median[-1])
+        out[f"per_run_final_{name}"] = values[:, -1].tolist()
+    visible = [r["mean_visible_features"] for r in ordered if r.get("mean_visible_features")]
+    out["mean_visible_features"] = float(np.mean(visible)) if visible else None
+    crossings = [r.get("lambda_crossing_segment") for r in ordered]
+    finite = np.array([np.inf if c is None else float(c) for c in crossings])
+    median_crossing = float(np.median(finite)) if finite.size else np.inf
+    out["lambda_crossing_segment"] = median_crossing if np.isfinite(median_crossing) else None
+    out["per_run_lambda_crossing_segment"] = crossings
+    return out
 
 
 def paired_wilcoxon(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:

@@ -8,6 +8,8 @@
   (Fig. acc_3_axes_comparison).
 * ``nees``: the NEES of the position and bias blocks averaged over runs, per method, with the 95 %
   χ² band of a consistent filter's run average (not in the paper; :mod:`.consistency`).
+* ``position_trace``: the arm study's ``tr(P_r)`` (and ``tr(P_b)``) against the segment index,
+  median and quartiles over runs, per method (Fig. localization_trace).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ FIGURE_FILES = {
     "bias_error": "fig_bias_error.png",
     "acceleration_profiles": "fig_acceleration_profiles.png",
     "nees": "fig_nees.png",
+    "position_trace": "fig_position_trace.png",
 }
 """Figure name → PNG file name in the study's output folder."""
 
@@ -135,6 +138,34 @@ def _nees(path: Path, records: Sequence[Mapping[str, Any]], methods: Sequence[st
     plt.close(fig)
 
 
+def _segment_traces(
+    path: Path, records: Sequence[Mapping[str, Any]], methods: Sequence[str]
+) -> None:
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for method in methods:
+        mine = [r for r in records if r["method"] == method and "position_trace" in r]
+        if not mine:
+            continue
+        segment = np.asarray(mine[0]["t"])
+        for ax, key in zip(axes, ("position_trace", "bias_trace"), strict=True):
+            values = np.array([r[key] for r in mine], dtype=np.float64)
+            q25, median, q75 = np.quantile(values, [0.25, 0.5, 0.75], axis=0)
+            style = "-" if method.endswith("_gp") else "--"
+            (line,) = ax.plot(segment, median, style, label=f"{method} (n={len(mine)})")
+            ax.fill_between(segment, q25, q75, color=line.get_color(), alpha=0.15)
+    axes[0].set_ylabel("localization trace tr(P_r) [m²]")
+    axes[1].set_ylabel("bias trace tr(P_b)")
+    axes[1].set_xlabel("segment (median over runs; band: quartiles)")
+    for ax in axes:
+        ax.set_yscale("log")
+    axes[0].set_title("Localization trace vs segment (UR5 + camera, simulated)", fontsize=10)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def write_figures(
     out_dir: Path,
     figures: Sequence[str],
@@ -160,6 +191,8 @@ def write_figures(
             _bias(path, series, title)
         elif name == "nees":
             _nees(path, records, list(series))
+        elif name == "position_trace":
+            _segment_traces(path, records, list(series))
         else:
             _profiles(path, records, next(iter(series.values())).plan_start_s)
         paths.append(path)

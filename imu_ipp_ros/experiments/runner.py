@@ -25,11 +25,13 @@ from tqdm import tqdm
 from ..core.config import from_mapping
 from ..core.errors import ExperimentError
 from ..core.trajectories.trajectory import Trajectory
+from .arm_config import ARM_STUDY, AnyStudyConfig, ArmStudyConfig
+from .arm_simulate import simulate_arm_run
 from .config import ExperimentConfig
 from .diagnostics import UNINFORMATIVE_BELOW, decisions_differ_fraction, method_diagnostics
 from .executors import SerialExecutor
 from .methods import METHOD_SPECS, prior_map
-from .metrics import method_series, method_summary
+from .metrics import method_series, method_summary, segment_summary
 from .planners import shared_rrt_star_path, uses_shared_path
 from .simulate import simulate_run
 from .studies import STUDIES
@@ -71,8 +73,12 @@ class RunTask:
 
 def execute_task(task: RunTask) -> dict[str, Any]:
     """Run one task in a worker (a top-level function, so processes and Dask can ship it)."""
-    config = from_mapping(ExperimentConfig, task.config)
-    record = simulate_run(config, task.method, task.run_index, task.seed, task.shared_path)
+    if task.experiment == ARM_STUDY:
+        arm = from_mapping(ArmStudyConfig, task.config)
+        record = simulate_arm_run(arm, task.method, task.run_index, task.seed)
+    else:
+        config = from_mapping(ExperimentConfig, task.config)
+        record = simulate_run(config, task.method, task.run_index, task.seed, task.shared_path)
     record["experiment"] = task.experiment
     return record
 
@@ -109,7 +115,7 @@ def _in_order(
     executor: cf.Executor,
     task_fn: Callable[[RunTask], dict[str, Any]],
     tasks: Sequence[RunTask],
-    config: ExperimentConfig,
+    config: AnyStudyConfig,
     plain: Mapping[str, Any],
     seed: int,
     note: Callable[[str], None],
@@ -119,10 +125,14 @@ def _in_order(
     The path is grown once, as one task on the executor (so on a cluster it runs on a worker and
     every run flies the very same path), while the other runs proceed; then its runs follow.
     """
-    later = [t for t in tasks if uses_shared_path(config, t.method)]
-    now = [t for t in tasks if not uses_shared_path(config, t.method)]
+    later = (
+        [t for t in tasks if uses_shared_path(config, t.method)]
+        if isinstance(config, ExperimentConfig)
+        else []
+    )
+    now = [t for t in tasks if t not in later]
     path_future = None
-    if later:
+    if later and isinstance(config, ExperimentConfig):
         note(
             f"growing the shared RRT* path ({config.rrt_star.max_nodes}-node trees up to "
             f"{config.study.duration_s:g} s) on one worker; its {len(later)} runs follow"
@@ -165,15 +175,39 @@ class StudyResult:
     executed: int
 
 
+def _study_header(config: AnyStudyConfig) -> dict[str, Any]:
+    """What ``summary.json`` says about the study's extent: its length, when planning starts, and
+    the map (the free-flying studies' landmarks the prior observed, or the arm study's features,
+    its segments and the RRT* tree size it ran with)."""
+    if isinstance(config, ArmStudyConfig):
+        return {
+            "duration_s": None,
+            "segments": config.study.segments,
+            "max_nodes": config.planner.rrt_star.max_nodes,
+            "plan_start_s": 0.0,
+            "map_landmarks": config.features.rows * config.features.cols,
+        }
+    return {
+        "duration_s": config.study.duration_s,
+        "plan_start_s": config.prior.duration_s,
+        "map_landmarks": len(prior_map(config)),
+    }
+
+
 def build_summary(
     experiment: str,
-    config: ExperimentConfig,
+    config: AnyStudyConfig,
     seed: int,
     records: Sequence[Mapping[str, Any]],
 ) -> dict[str, Any]:
-    """The ``summary.json`` content from whatever records exist (partial when some are missing)."""
+    """The ``summary.json`` content from whatever records exist (partial when some are missing).
+
+    An arm study's method entries add the per-segment traces (:func:`.metrics.segment_summary`).
+    """
     runs = config.study.runs
-    plan_start = config.prior.duration_s
+    header = _study_header(config)
+    plan_start = header["plan_start_s"]
+    arm = isinstance(config, ArmStudyConfig)
     methods: dict[str, Any] = {}
     completed: dict[str, int] = {}
     kept = [r for r in records if int(r["run"]) < runs]
@@ -184,23 +218,22 @@ def build_summary(
             methods[method] = {
                 **method_summary(method_series(mine)),
                 **method_diagnostics(mine, plan_start),
+                **(segment_summary(mine) if arm else {}),
             }
     return {
         "experiment": experiment,
         "runs": runs,
-        "duration_s": config.study.duration_s,
         "seed": seed,
         "partial": any(n < runs for n in completed.values()),
         "completed_runs": completed,
-        "plan_start_s": plan_start,
-        "map_landmarks": len(prior_map(config)),
+        **header,
         "methods": methods,
         "comparisons": _comparisons(experiment, config, kept),
     }
 
 
 def _comparisons(
-    experiment: str, config: ExperimentConfig, records: Sequence[Mapping[str, Any]]
+    experiment: str, config: AnyStudyConfig, records: Sequence[Mapping[str, Any]]
 ) -> dict[str, Any]:
     """Per compared pair of the study (its paired tests), how differently the two act:
     ``decisions_differ_fraction`` over both methods' recorded greedy decisions (``None`` when the
@@ -225,7 +258,7 @@ def _comparisons(
 
 def run_study(
     experiment: str,
-    config: ExperimentConfig,
+    config: AnyStudyConfig,
     *,
     seed: int,
     out_dir: str | Path,

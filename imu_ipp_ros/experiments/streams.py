@@ -13,9 +13,10 @@ from ..core.errors import ExperimentError
 
 __all__ = ["STREAMS", "run_generator"]
 
-STREAMS = ("truth", "imu_noise", "range_noise", "waypoints", "planner")
+STREAMS = ("truth", "imu_noise", "range_noise", "waypoints", "planner", "camera_noise", "map")
 """Stream names: true initial biases and their walk, IMU white noise, range noise, the waypoints of
-the GP-vs-min-snap study, and the planners' own sampling."""
+the GP-vs-min-snap study, the planners' own sampling, and the arm study's pixel noise and
+feature-map errors (appended: the earlier streams keep their keys)."""
 
 
 def run_generator(seed: int, run_index: int, stream: str) -> np.random.Generator:

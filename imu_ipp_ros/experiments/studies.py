@@ -7,6 +7,8 @@
 * ``gp-vs-minsnap`` (§GP regression trajectories vs minimal snap trajectory): same waypoints, the
   same peak acceleration, 300 s; Table 1 and Fig. acc_3_axes_comparison; with the paper's
   block-form GP (``gp_block``) as a third method.
+* ``arm`` (§Hardware experiment, in simulation): the UR5 with a camera, adaptive trace + GP against
+  position trace + min snap (and the two mixed ones), 58 segments; Fig. localization_trace.
 """
 
 from __future__ import annotations
@@ -162,6 +164,58 @@ STUDIES = {
             ),
         ),
         figures=("acceleration_profiles", "bias_error", "localization_error", "nees"),
+    ),
+    "arm": StudyDefinition(
+        name="arm",
+        title="The hardware experiment in simulation: UR5 + camera, adaptive trace + GP vs "
+        "position trace + min snap (paper §Hardware experiment, Fig. localization_trace)",
+        paper=(
+            PaperNumber(
+                "adaptive_gp",
+                "final_position_trace",
+                0.704,
+                "localization trace tr(P_r) after the last segment (paper: 58; unit not stated)",
+            ),
+            PaperNumber(
+                "position_minsnap",
+                "final_position_trace",
+                2.540,
+                "localization trace tr(P_r) after the last segment (paper: 58; unit not stated)",
+            ),
+        ),
+        tests=(
+            PairedTest(
+                "adaptive_gp",
+                "position_minsnap",
+                "per_run_final_position_trace",
+                "final localization trace tr(P_r) [m^2]",
+            ),
+            PairedTest(
+                "adaptive_gp",
+                "position_minsnap",
+                "per_run_final_position_error_m",
+                "final localization error [m]",
+            ),
+            PairedTest(
+                "adaptive_gp",
+                "position_minsnap",
+                "per_run_final_accel_bias_error",
+                "final accelerometer bias error [m/s^2]",
+            ),
+            PairedTest(
+                "adaptive_minsnap",
+                "position_minsnap",
+                "per_run_final_position_trace",
+                "final tr(P_r), the cost alone (both min snap) [m^2]",
+            ),
+            PairedTest(
+                "adaptive_gp",
+                "adaptive_minsnap",
+                "per_run_final_position_trace",
+                "final tr(P_r), the connector alone (both adaptive) [m^2]",
+            ),
+        ),
+        figures=("position_trace",),
     ),
 }
 """Every study, by its ``imu-ipp experiment`` name."""

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ExperimentError
-from .config import ExperimentConfig
+from .arm_config import AnyStudyConfig
 
 __all__ = [
     "MANIFEST_FILE",
@@ -31,7 +31,7 @@ SUMMARY_FILE = "summary.json"
 MANIFEST_FILE = "study.json"
 
 
-def study_manifest(experiment: str, config: ExperimentConfig, seed: int) -> dict[str, Any]:
+def study_manifest(experiment: str, config: AnyStudyConfig, seed: int) -> dict[str, Any]:
     """What ``study.json`` holds: the study, the seed and the configuration without ``runs``."""
     plain = config.to_dict()
     plain["study"].pop("runs")
@@ -68,7 +68,7 @@ def read_records(path: Path) -> list[dict[str, Any]]:
 
 
 def check_out_dir(
-    experiment: str, config: ExperimentConfig, seed: int, out_dir: str | Path, resume: bool
+    experiment: str, config: AnyStudyConfig, seed: int, out_dir: str | Path, resume: bool
 ) -> None:
     """Check, without writing anything, that a study can start (or resume) in ``out_dir``.
 

@@ -36,12 +36,20 @@ def study_table(
     methods = summary["methods"]
     lines = [f"## {study.title}", ""]
     state = "PARTIAL: " if summary.get("partial") else ""
-    lines.append(
-        f"{state}{summary['runs']} runs x {summary['duration_s']:g} s, seed {summary['seed']}, "
-        f"completed {summary.get('completed_runs')}; planning starts at "
-        f"{summary.get('plan_start_s', 0):g} s; the map holds "
-        f"{_fmt(summary.get('map_landmarks'))} landmarks (those the prior could observe)."
-    )
+    if summary.get("segments") is not None:
+        lines.append(
+            f"{state}{summary['runs']} runs x {summary['segments']} segments, seed "
+            f"{summary['seed']}, completed {summary.get('completed_runs')}; RRT* of "
+            f"{summary.get('max_nodes')} nodes; {_fmt(summary.get('map_landmarks'))} features on "
+            "the board."
+        )
+    else:
+        lines.append(
+            f"{state}{summary['runs']} runs x {summary['duration_s']:g} s, seed "
+            f"{summary['seed']}, completed {summary.get('completed_runs')}; planning starts at "
+            f"{summary.get('plan_start_s', 0):g} s; the map holds "
+            f"{_fmt(summary.get('map_landmarks'))} landmarks (those the prior could observe)."
+        )
     lines += ["", "| method | quantity | ours | paper |", "|---|---|---|---|"]
     for number in study.paper:
         ours = methods.get(number.method, {}).get(number.metric)
@@ -61,6 +69,7 @@ def study_table(
             f"{_fmt(m['final_accel_bias_rmse'])} | {_fmt(m['mean_accel_bias_rmse'])} | "
             f"{_fmt(m['final_gyro_bias_rmse'])} | {_fmt(m['mean_gyro_bias_rmse'])} |"
         )
+    lines += _segment_traces(summary)
     lines += _diagnostics(summary)
     comparisons = summary.get("comparisons", {})
     lines += [
@@ -154,6 +163,32 @@ def _diagnostics(summary: Mapping[str, Any]) -> list[str]:
             )
             + "; a difference carried by these runs is the filter's, not the planner's.",
         ]
+    return lines
+
+
+def _segment_traces(summary: Mapping[str, Any]) -> list[str]:
+    """The arm study's traces (median and quartiles over runs at the last segment) and when the
+    bias uncertainty converged and how many features each frame saw (none for other studies)."""
+    methods = {n: m for n, m in summary["methods"].items() if "per_segment_position_trace" in m}
+    if not methods:
+        return []
+    lines = [
+        "",
+        "At the last segment, median [quartiles] over runs; λ crossing = median segment at which "
+        "δ = sqrt(tr P_b) fell below λ; features = features in view per frame:",
+        "",
+        "| method | tr(P_r) [m^2] | tr(P_b) | λ crossing [segment] | features |",
+        "|---|---|---|---|---|",
+    ]
+    for name, m in methods.items():
+        cells = []
+        for key in ("position_trace", "bias_trace"):
+            q25, q75 = m[f"per_segment_{key}_q25"][-1], m[f"per_segment_{key}_q75"][-1]
+            cells.append(f"{_fmt(m[f'final_{key}'], 3)} [{q25:.3g}, {q75:.3g}]")
+        lines.append(
+            f"| {name} | {cells[0]} | {cells[1]} | {_fmt(m.get('lambda_crossing_segment'))} | "
+            f"{_fmt(m.get('mean_visible_features'), 3)} |"
+        )
     return lines
 
 

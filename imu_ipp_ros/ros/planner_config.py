@@ -10,9 +10,9 @@ Two groups of ROS parameters, both in ``config/planner.yaml`` (``planner_node: r
 :func:`declare_setup` declares both groups and loads the scenario and the arm
 (:class:`PlannerSetup`); the node-side helpers (:func:`initial_map`, :func:`camera_params`,
 :func:`make_belief_tracker`) keep planner_node to ROS glue. :func:`build_receding_planner`
-assembles the ROS-free pipeline: arm model, edge validator, the edge model and the planner of the
-settings (:mod:`imu_ipp_ros.core.planning.settings`, on the scenario's noise and extrinsics and the
-node's sensor model) over the pose bounds, and the receding-horizon stitcher.
+assembles the ROS-free pipeline (:func:`~imu_ipp_ros.core.planning.arm_pipeline.arm_receding_planner`,
+the one the arm study simulates too) on the scenario's noise, extrinsics and pose bounds and the
+node's sensor model and timing.
 """
 
 from __future__ import annotations
@@ -25,23 +25,19 @@ from rclpy.node import Node
 
 from ..core import so3
 from ..core.arm.config import ArmSettings, load_arm_settings
-from ..core.arm.joint_motion import JointMotion
-from ..core.arm.joint_trajectory import to_joint_trajectory
 from ..core.arm.ur5 import UR5
-from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
 from ..core.config import check_fields, config_path, param_field, read_yaml
 from ..core.errors import ConfigError
 from ..core.estimation.alignment_estimate import AlignmentConfig
-from ..core.estimation.forecast import Forecaster
 from ..core.estimation.odometry_belief import BeliefPrior
 from ..core.estimation.sensors import PinholeCamera, RangeSensor, Sensor
 from ..core.estimation.shadow_bias import ShadowBiasFilter
-from ..core.planning.receding import RecedingConfig, RecedingPlanner, SafetyLimits
+from ..core.planning.arm_pipeline import arm_receding_planner
+from ..core.planning.receding import RecedingConfig, RecedingPlanner
 from ..core.planning.sampling import PoseBounds
 from ..core.planning.scenario import Scenario, load_scenario
-from ..core.planning.settings import PlannerSettings, make_edge_model, make_planner
-from ..core.trajectories.trajectory import Trajectory
+from ..core.planning.settings import PlannerSettings
 from .belief_input import BeliefTracker
 from .frame_aligner import ALIGNMENT_MODES
 from .msgs import CameraIntrinsics
@@ -294,30 +290,13 @@ def build_receding_planner(
         ur5: An arm model to reuse (built from ``arm_settings`` when ``None``).
     """
     arm = UR5.from_config(arm_settings.arm) if ur5 is None else ur5
-    validator = ArmEdgeValidator(arm, arm_settings.joint_trajectory)
-    forecaster = Forecaster(scenario.imu, [sensor], threads=settings.forecast_threads)
-    model = make_edge_model(settings, forecaster, scenario.extrinsics, validator)
     b = scenario.bounds
     bounds = PoseBounds(
         b.lower, b.upper, b.R_ref if R_ref is None else so3.normalize_rotation(R_ref), b.max_angle
     )
-    plan = make_planner(settings, model, bounds)
-
-    def convert(traj: Trajectory, q_start: Array) -> JointMotion:
-        return to_joint_trajectory(arm, traj, q_start, arm_settings.joint_trajectory)
-
-    def propagate(P: Array, traj: Trajectory) -> Array:
-        fc = forecaster.forecast(
-            P, [traj], update_every=settings.update_every, extrinsics=scenario.extrinsics
-        )
-        return np.asarray(fc.P[0])
-
-    limits = arm_settings.arm.limits
-    safety = SafetyLimits(
-        limits.lower, limits.upper, limits.velocity, limits.acceleration, arm.in_collision
-    )
     receding = RecedingConfig(lead_time=cfg.lead_time, start_tolerance=cfg.start_tolerance)
-    return RecedingPlanner(arm, plan, convert, propagate, safety, receding), arm
+    args = (settings, arm_settings, arm, scenario.imu, sensor, scenario.extrinsics, bounds)
+    return arm_receding_planner(*args, receding), arm
 
 
 @dataclass(frozen=True)

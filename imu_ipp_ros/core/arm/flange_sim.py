@@ -1,4 +1,4 @@
-"""A simulated UR5 with an IMU and a range sensor on its flange (ROS-free core of arm_sim_node).
+"""A simulated UR5 with an IMU and a landmark sensor on its flange (ROS-free core of arm_sim_node).
 
 :class:`FlangeSimulator` executes timed joint motions as the UR driver does (a new trajectory
 replaces the current one from its start time on; between waypoints the quintic of
@@ -9,8 +9,9 @@ replaces the current one from its start time on; between waypoints the quintic o
   the arm's kinematics (:func:`~.joint_motion.imu_motion`, exact ``v``, ``a``, ``ω``) →
   :func:`~.imu.simulate_imu` (eqs. 3-4 with random-walk biases, eqs. 8-9), chained across steps so
   the bias random walk is continuous;
-* ranges to the scenario's landmarks at ``range_rate_hz`` from the sensor origin ``r + R c``
-  (:meth:`~.sensors.RangeSensor.measure`), and the true IMU pose for ground truth.
+* measurements of the landmarks at ``range_rate_hz`` through the extrinsics ``(c, R_IS)``
+  (``measure`` of the sensor: ranges to the scenario's beacons for arm_sim_node, the pixels of the
+  features in view for the arm study's camera), and the true IMU pose for ground truth.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from numpy.typing import ArrayLike
 from ..checks import Array
 from ..errors import ConfigError, InputError
 from ..estimation.imu import ImuNoise, ImuSamples, simulate_imu
-from ..estimation.sensors import Measurement, RangeSensor
+from ..estimation.sensors import LandmarkSensor, Measurement
 from .joint_motion import JointMotion, KinematicArm, imu_motion
 
 __all__ = ["FlangeSimulator", "SimStep"]
@@ -38,7 +39,7 @@ class SimStep:
         t_joints: Driver ticks in ``(t_prev, t]``, (K,) [s] (K may be 0).
         q: Executed joint positions at those ticks, (K, J) [rad]; qd: velocities, (K, J) [rad/s].
         imu: New IMU samples in ``(t_prev, t]`` (with their true biases), or ``None``.
-        ranges: New range measurements ``(t_k, Measurement)`` in ``(t_prev, t]``.
+        ranges: New landmark measurements ``(t_k, Measurement)`` in ``(t_prev, t]``.
         p: True IMU position at ``t``, (3,) [m]; R: true ``R_WI``, (3, 3).
     """
 
@@ -58,22 +59,25 @@ class FlangeSimulator:
     Args:
         arm: Kinematics of the IMU frame.
         noise: IMU noise; ``noise.rate_hz`` is the IMU rate.
-        sensor: Range sensor over the landmark map.
-        extrinsics: ``(c (3,) [m], R_IS (3, 3))`` of the range sensor in the IMU frame.
-        rng: Random generator (IMU noise, bias walk, range noise).
+        sensor: Landmark sensor over the map (range sensor or camera).
+        extrinsics: ``(c (3,) [m], R_IS (3, 3))`` of that sensor in the IMU frame.
+        rng: Random generator (IMU noise, bias walk, and the measurement noise unless
+            ``measurement_rng`` is given).
         q0: Initial configuration, (J,) [rad].
         t0: Initial time [s].
         accel_bias0: True initial accelerometer bias, (3,) [m/s^2].
         gyro_bias0: True initial gyroscope bias, (3,) [rad/s].
-        range_rate_hz: Rate of the range measurements [Hz], > 0.
+        range_rate_hz: Rate of the landmark measurements [Hz], > 0.
         joint_rate_hz: Rate of the joint states (the driver's) [Hz], > 0.
+        measurement_rng: Random generator of the measurement noise (``None``: ``rng``); a
+            separate one keeps the IMU noise independent of how many landmarks were measured.
     """
 
     def __init__(
         self,
         arm: KinematicArm,
         noise: ImuNoise,
-        sensor: RangeSensor,
+        sensor: LandmarkSensor,
         extrinsics: tuple[ArrayLike, ArrayLike],
         rng: np.random.Generator,
         q0: ArrayLike,
@@ -83,6 +87,7 @@ class FlangeSimulator:
         gyro_bias0: ArrayLike = (0.0, 0.0, 0.0),
         range_rate_hz: float = 20.0,
         joint_rate_hz: float = 125.0,
+        measurement_rng: np.random.Generator | None = None,
     ) -> None:
         for name, value in (("range_rate_hz", range_rate_hz), ("joint_rate_hz", joint_rate_hz)):
             if not (np.isfinite(value) and value > 0):
@@ -94,6 +99,7 @@ class FlangeSimulator:
         self.c = np.asarray(extrinsics[0], dtype=np.float64)
         self.R_IS = np.asarray(extrinsics[1], dtype=np.float64)
         self.rng = rng
+        self.measurement_rng = rng if measurement_rng is None else measurement_rng
         self.range_rate_hz = float(range_rate_hz)
         self.t = float(t0)
         # (switch time, motion): each motion runs from its switch time until the next one's.
@@ -178,7 +184,9 @@ class FlangeSimulator:
                 ranges.append(
                     (
                         float(tk),
-                        self.sensor.measure(T[:3, 3], T[:3, :3], self.c, self.R_IS, self.rng),
+                        self.sensor.measure(
+                            T[:3, 3], T[:3, :3], self.c, self.R_IS, self.measurement_rng
+                        ),
                     )
                 )
             self._range_k = r_new
