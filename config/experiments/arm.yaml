@@ -8,9 +8,8 @@
 # gives its reason.
 
 study:
-  methods: [adaptive_gp, position_minsnap, adaptive_minsnap, position_gp]
-                           # paper: the first two; the other two separate the cost from the
-                           # connector (which of the two makes a difference)
+  methods: [adaptive_gp, position_minsnap, adaptive_minsnap, position_gp]  # paper: the first two;
+                           # the other two separate the cost from the connector (which one matters)
   runs: 20                 # the issue's default (the paper ran the arm once per method)
   segments: 58             # paper: 58 segments; a segment is one planned edge (waypoint to
                            # waypoint) of the executed trajectory, as the paper's "segments added
@@ -23,12 +22,12 @@ study:
                            # looking at the board's centre (IK nearest to home)
 
 camera:                    # the D455 colour stream (paper: 20 Hz global-shutter RGB)
-  fx: 390.0                # D455 colour intrinsics at 640x480 (as planner.yaml's camera.*)
-  fy: 390.0
-  cx: 320.0
-  cy: 240.0
-  width: 640
-  height: 480
+  fx: 390.0                # [px] D455 colour intrinsics at 640x480 (as planner.yaml's camera.*)
+  fy: 390.0                # [px] square pixels
+  cx: 320.0                # [px] principal point at the image centre
+  cy: 240.0                # [px]
+  width: 640               # [px] the D455 colour stream at 640x480 (about 79 x 63 deg at 390 px)
+  height: 480              # [px]
   rate_hz: 20.0            # paper: 20 Hz images (= the forecast's update rate, update_every 1)
   noise_std: 1.0           # [px] not in the paper: a tracked corner to about a pixel (as planner.yaml)
   min_depth: 0.1           # [m] nearer than this a feature is out of focus
@@ -36,7 +35,7 @@ camera:                    # the D455 colour stream (paper: 20 Hz global-shutter
 
 features:                  # the features of the textured board (arm.yaml obstacles.feature_board)
   rows: 5                  # 5 x 5 = 25 features: ROVIO tracks 25 features by default
-  cols: 5
+  cols: 5                  # a square grid over the 1.2 m x 1 m face
   margin_m: 0.05           # [m] outer features 5 cm inside the board's edge
   map_std_m: 0.005         # [m] not in the paper: the map's feature positions are off by 5 mm per
                            # axis (drawn per run). The position is then only observable relative to
