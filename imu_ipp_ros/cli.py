@@ -36,6 +36,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--verbose", action="store_true", help="one line per published stretch above the bar"
     )
     demo.add_argument(
+        "--cost",
+        choices=("adaptive", "position"),
+        default=None,
+        help="planner cost: adaptive trace or position trace (default: planner.yaml's)",
+    )
+    demo.add_argument(
+        "--connector",
+        choices=("gp", "minsnap"),
+        default=None,
+        help="planner connector: GP or minimum snap (default: planner.yaml's)",
+    )
+    demo.add_argument(
+        "--compare",
+        action="store_true",
+        help="run adaptive+gp and position+minsnap with the same seed; both traces in one figure",
+    )
+    demo.add_argument(
         "--estimator-only",
         action="store_true",
         help="no ROS: only the ESKF on a simulated excited trajectory (fast)",

@@ -23,6 +23,11 @@ bar over simulated time shows the stretches, the last planning latency and ``tr(
 At the end the MCAP file is read back (``demo_figure``) for a figure (``<out>/demo.png``: bias and
 position standard deviations over time, the executed 3-D path), an animation (``<out>/demo.gif``,
 ``demo_animation``) and a summary on stdout.
+
+The planner runs planner.yaml's cost and connector unless ``--cost {adaptive,position}`` or
+``--connector {gp,minsnap}`` say otherwise; ``--compare`` runs the paper's two configurations
+(:data:`COMPARED`: adaptive trace + GP, position trace + min snap) with the same seed, each in its
+own folder, and draws their traces in ``<out>/compare.png``.
 """
 
 from __future__ import annotations
@@ -42,10 +47,13 @@ from .core.checks import Array
 from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.planning.scenario import load_scenario
-from .demo_figure import plot_demo, position_error, read_series
+from .demo_figure import plot_compare, plot_demo, position_error, read_series
 from .ros import topics
 
-__all__ = ["DemoResult", "run_demo"]
+__all__ = ["COMPARED", "DemoResult", "planner_overrides", "run_compare", "run_demo"]
+
+COMPARED = (("adaptive", "gp"), ("position", "minsnap"))
+"""``--compare``: the paper's hardware configurations, (cost mode, connector)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,6 +204,24 @@ def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
     }
 
 
+def planner_overrides(cost: str | None, connector: str | None) -> dict[str, Any]:
+    """planner_node parameters that set the cost mode and the connector (``None``: planner.yaml's).
+
+    Raises:
+        ConfigError: for a cost other than adaptive/position or a connector other than gp/minsnap.
+    """
+    out: dict[str, Any] = {}
+    if cost is not None:
+        if cost not in ("adaptive", "position"):
+            raise ConfigError(f"--cost must be 'adaptive' or 'position', got {cost!r}")
+        out["cost"] = {"mode": cost}
+    if connector is not None:
+        if connector not in ("gp", "minsnap"):
+            raise ConfigError(f"--connector must be 'gp' or 'minsnap', got {connector!r}")
+        out["connector_kind"] = connector
+    return out
+
+
 def run_closed_loop(
     out: Path,
     duration: float,
@@ -205,6 +231,8 @@ def run_closed_loop(
     verbose: bool = False,
     progress_file: TextIO | None = None,
     animate: bool = True,
+    cost: str | None = None,
+    connector: str | None = None,
 ) -> DemoResult:
     """Run the closed loop for ``duration`` simulated seconds and record it (module docstring).
 
@@ -212,6 +240,8 @@ def run_closed_loop(
         verbose: One progress line per published stretch.
         progress_file: Where the progress bar goes (standard error when ``None``).
         animate: Also write ``<out>/demo.gif``.
+        cost: The planner's cost mode, ``adaptive`` or ``position`` (planner.yaml's when ``None``).
+        connector: Its connector, ``gp`` or ``minsnap`` (planner.yaml's when ``None``).
 
     Raises:
         ConfigError: bad demo configuration; ImuIppError from the nodes' start-up.
@@ -240,6 +270,7 @@ def run_closed_loop(
     if not (np.isfinite(rate) and rate > 0):
         raise ConfigError(f"demo.step_hz must be > 0 [Hz], got {rate!r}")
     planner_base = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+    planner_base = deep_merge(planner_base, planner_overrides(cost, connector))
     scenario = load_scenario()
     out.mkdir(parents=True, exist_ok=True)
     mcap = out / "demo.mcap"
@@ -370,11 +401,38 @@ def summary(result: DemoResult) -> str:
     return "\n".join(lines)
 
 
+def run_compare(
+    out: Path, duration: float, seed: int, *, verbose: bool = False
+) -> tuple[dict[str, DemoResult], Path]:
+    """``--compare``: each configuration of :data:`COMPARED` in ``<out>/<cost>_<connector>`` with
+    the same seed (the same truth, noise and planner draws), then both traces in
+    ``<out>/compare.png``. Returns the results by label and the figure."""
+    results: dict[str, DemoResult] = {}
+    for cost, connector in COMPARED:
+        label = f"{cost}_{connector}"
+        results[label] = run_closed_loop(
+            out / label, duration, seed, verbose=verbose, animate=False, cost=cost,
+            connector=connector,
+        )  # fmt: skip
+    figure = out / "compare.png"
+    plot_compare({label: read_series(r.mcap) for label, r in results.items()}, figure)
+    return results, figure
+
+
 def run_demo(args: Any) -> int:
     """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
-    ``args.verbose``)."""
-    result = run_closed_loop(
-        Path(args.out), float(args.duration), int(args.seed), verbose=bool(args.verbose)
-    )
+    ``args.verbose``, ``args.cost``, ``args.connector``, ``args.compare``)."""
+    out, duration, seed = Path(args.out), float(args.duration), int(args.seed)
+    verbose = bool(args.verbose)
+    if getattr(args, "compare", False):
+        if args.cost is not None or args.connector is not None:
+            raise ConfigError("--compare runs both configurations; drop --cost and --connector")
+        results, figure = run_compare(out, duration, seed, verbose=verbose)
+        for label, result in results.items():
+            print(f"[{label}] " + summary(result))
+        print(f"comparison figure: {figure}")
+        return 0
+    cost, connector = getattr(args, "cost", None), getattr(args, "connector", None)
+    result = run_closed_loop(out, duration, seed, verbose=verbose, cost=cost, connector=connector)
     print(summary(result))
     return 0

@@ -2,7 +2,8 @@
 
 :func:`read_series` decodes the estimator's covariance, the estimated and true IMU positions and the
 trajectory publication times from ``demo.mcap`` (``ros.bag``); :func:`plot_demo` draws the bias and
-position standard deviations over time and the executed 3-D path; :func:`position_error` is the
+position standard deviations over time and the executed 3-D path; :func:`plot_compare` draws the
+traces of several runs (``imu-ipp demo --compare``) in one figure; :func:`position_error` is the
 estimate's distance from the truth.
 """
 
@@ -17,7 +18,7 @@ from .core.checks import Array
 from .core.estimation.state import ACCEL_BIAS, BIAS, GYRO_BIAS, POSITION, STATE_DIM
 from .ros import topics
 
-__all__ = ["plot_demo", "position_error", "read_series"]
+__all__ = ["plot_compare", "plot_demo", "position_error", "read_series"]
 
 
 def position_error(series: Mapping[str, Array]) -> tuple[float, float]:
@@ -110,6 +111,33 @@ def plot_demo(series: Mapping[str, Array], path: Path) -> None:
         axes[2].plot(q[:, 0], q[:, 1], q[:, 2], lw=0.8, alpha=0.7, label="estimated")
     axes[2].set_title("executed IMU path in base_link [m]")
     axes[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_compare(runs: Mapping[str, Mapping[str, Array]], path: Path) -> None:
+    """``tr(P_r)`` and ``tr(P_b)`` of the estimator over time, one line per run (``--compare``),
+    each run's trajectory publications marked on its own line's colour."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for label, series in runs.items():
+        t = series["t_cov"]
+        (line,) = axes[0].semilogy(t, series["position_var"], label=label)
+        axes[1].semilogy(t, series["bias_trace"], color=line.get_color(), label=label)
+        for ts in series["t_segments"]:
+            axes[0].axvline(ts, color=line.get_color(), lw=0.6, alpha=0.3, zorder=0)
+    axes[0].set_ylabel("localization trace tr(P_r) [m²]")
+    axes[1].set_ylabel("bias trace tr(P_b)")
+    axes[1].set_xlabel("simulated time [s] (thin lines: trajectories published)")
+    axes[0].set_title("Closed loop, same seed: the estimator's traces", fontsize=10)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
