@@ -18,9 +18,11 @@ A run of method ``m`` with index ``i``:
    features in view at 20 Hz), with the ESKF predicting on every IMU sample and updating on every
    frame with the map camera (the same :class:`~imu_ipp_ros.core.estimation.sensors.PinholeCamera`
    the forecast uses);
-5. records, at the start and at the end of each executed segment (a planned edge), ``tr(P_r)``,
-   ``tr(P_b)``, ‖r̂ − r‖, ‖b̂_f − b_f‖, ‖b̂_ω − b_ω‖ and the NEES of the position and bias blocks,
-   until ``study.segments`` segments have been executed.
+5. records, at the start and at the end of each executed segment (a planned edge; at the first IMU
+   sample at or after its end), ``tr(P_r)``, ``tr(P_b)``, ‖r̂ − r‖, ‖b̂_f − b_f‖, ‖b̂_ω − b_ω‖ (the
+   true biases of the last sample of that 50 ms simulation step: within 2e-5 m/s² of the
+   instant's at scenario.yaml's bias random walk) and the NEES of the position and bias blocks, until
+   ``study.segments`` segments have been executed.
 
 The record's ``t`` is the segment index (0 = the start), so the study's statistics are per segment.
 The IMU white noise and bias walk come from one stream consumed on the same 50 ms grid by every
