@@ -127,7 +127,8 @@ def _diagnostics(summary: Mapping[str, Any]) -> list[str]:
         "bias uncertainty δ fell below λ (never: runs that did not cross); NEES averaged over "
         "runs and the planned part (consistent: 3 and 6, in the 95 % band of the run average); "
         "diverged = runs whose planned-part NEES exceeds the 99.9 % χ² quantile; aided = share "
-        "of the planned part's range epochs with a landmark in reach.",
+        "of the planned part's measurement epochs (range epochs; camera frames in the arm study) "
+        "with a landmark in reach (in view).",
         "",
         "| method | λ crossing [s] (never) | position NEES [band] | bias NEES [band] | "
         "diverged runs | aided |",
