@@ -6,11 +6,12 @@ forecast (``belief``), the belief RRT* (``rrt_star``, with its node storage ``tr
 ``near``, rewiring ``rewire`` and subtree re-propagation ``repropagate``), the greedy baseline
 (``greedy``), what a planner returns (``result``), the planner's settings and the one place that
 builds its connector, edge model and planner from them (``settings``), the default scenario
-(``scenario``) and the receding-horizon planner that stitches plans onto the executing arm motion
-(``receding``). It may import NumPy, SciPy, the foundation modules, ``estimation`` and
-``trajectories``; ``receding`` also imports ``arm`` (the joint motion it stitches), so it,
-``settings`` and ``scenario`` (config files) are imported from their modules rather than
-re-exported here: importing ``planning`` loads no arm model. Never ``experiments`` or ``ros``.
+(``scenario``), the receding-horizon planner that stitches plans onto the executing arm motion
+(``receding``) and the arm's whole pipeline that planner_node and the arm study build
+(``arm_pipeline``). It may import NumPy, SciPy, the foundation modules, ``estimation`` and
+``trajectories``; ``receding`` and ``arm_pipeline`` also import ``arm`` (the joint motion, the
+validator), so they, ``settings`` and ``scenario`` (config files) are imported from their modules
+rather than re-exported here: importing ``planning`` loads no arm model. Never ``experiments`` or ``ros``.
 """
 
 from .belief import BeliefEdgeModel, Edge, EdgeModel, NodeData, check_belief_covariance
