@@ -173,10 +173,6 @@ class ArmStudyConfig:
         """A plain, JSON-serialisable dict that :func:`from_mapping` turns back into this config."""
         return _plain(dataclasses.asdict(self))
 
-    def with_study(self, **changes: Any) -> ArmStudyConfig:
-        """A copy with study fields replaced (e.g. ``runs``, ``segments``), validated again."""
-        return dataclasses.replace(self, study=dataclasses.replace(self.study, **changes))
-
 
 AnyStudyConfig = ExperimentConfig | ArmStudyConfig
 """The configuration of any study the runner runs: the free-flying studies' or the arm study's."""

@@ -93,6 +93,7 @@ class ArmRun:
     def __init__(self, config: ArmStudyConfig, method: str, run_index: int, seed: int) -> None:
         self.config = config
         self.method = method
+        self.run_index, self.seed = run_index, seed
         self.settings = method_settings(config, method)
         study = config.study
         self.scene: ArmScene = arm_scene(study.arm_file, study.start, config.features)
@@ -264,7 +265,8 @@ class ArmRun:
             self._filter(out.imu.t, out.imu.accel, out.imu.gyro, out.ranges)
         record: dict[str, Any] = {
             "method": self.method,
-            "run": None,
+            "run": self.run_index,
+            "seed": self.seed,
             "plan_start_s": 0.0,
             "t": list(range(self.config.study.segments + 1)),
             **{key: list(values) for key, values in self.series.items()},
@@ -313,7 +315,4 @@ def simulate_arm_run(
     Raises:
         ExperimentError: for an unknown method; planning and estimation errors propagate.
     """
-    record = ArmRun(config, method, run_index, seed).run()
-    record["run"] = run_index
-    record["seed"] = seed
-    return record
+    return ArmRun(config, method, run_index, seed).run()
