@@ -60,12 +60,17 @@ def launch(threads: int, steps: int, *args: object) -> None:
     serial: Any = forecast_slot  # numba's dispatchers check the argument types
     parallel: Any = forecast_parallel
     # A read-only or non-contiguous array is another numba type: another 30 s compilation.
-    args = tuple(
-        np.require(a, requirements=("C", "W")) if isinstance(a, np.ndarray) else a for a in args
-    )
+    args = tuple(_kernel_array(a) if isinstance(a, np.ndarray) else a for a in args)
     if threads == 1 or steps < PARALLEL_MIN_STEPS:
         serial(0, 1, *args)
         return
     with _LAUNCH_LOCK:
         numba.set_num_threads(threads)
         parallel(threads, *args)
+
+
+def _kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` itself when it is C-contiguous and writeable (the usual case, checked by two flag
+    reads), else a copy that is: ``np.require`` costs ~20 µs per array, per call."""
+    flags = a.flags
+    return a if flags.c_contiguous and flags.writeable else np.array(a, order="C")

@@ -47,10 +47,11 @@ class Tree:
 
     def ancestors(self, i: int) -> set[int]:
         """Node ``i`` and every node on its branch up to the start."""
+        parent = self.parent
         out = set()
         while i >= 0:
             out.add(i)
-            i = int(self.parent[i])
+            i = parent.item(i)  # a Python int, without a numpy scalar per step
         return out
 
     def snapshot(self) -> TreeSnapshot:

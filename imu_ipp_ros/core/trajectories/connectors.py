@@ -337,31 +337,36 @@ class BoundaryConnector(ABC):
         )
         R_all = R0[owner] @ so3.exp(phi)
         omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
-        out: list[Trajectory | None] = [None] * B
-        offset = 0
+        # Every sample of every group laid end to end in ``owner`` order: one validation for all.
+        times, pos_flat, vel_flat, acc_flat, lengths = [], [], [], [], []
+        with_std = all(W.position_std is not None for _, W, _, _ in groups)
+        stds: list[list[Array]] = [[], [], []]
         for idx, W, P, _ in groups:
             Tg = T[idx]
             g, n = idx.size, W.s.size
-            flat = slice(offset, offset + g * n)
-            offset += g * n
             scale = Tg[:, None, None]
-            stds: dict[str, Array] = {}
-            if W.position_std is not None:
-                shape = (g, n, 3)
-                for o, name in enumerate(("p_std", "v_std", "a_std")):
-                    stds[name] = np.broadcast_to(W.position_std[o][None, :, None] / scale**o, shape)
-            group = Trajectory.batch(
-                t0[idx, None] + Tg[:, None] * W.s,
-                p0[idx, None] + P[0],
-                P[1] / scale,
-                P[2] / scale**2,
-                R_all[flat].reshape(g, n, 3, 3),
-                omega_all[flat].reshape(g, n, 3),
-                **stds,
-            )
-            for b, traj in zip(idx, group, strict=True):
-                out[b] = traj
-        return [traj for traj in out if traj is not None]
+            times.append((t0[idx, None] + Tg[:, None] * W.s).reshape(-1))
+            pos_flat.append((p0[idx, None] + P[0]).reshape(-1, 3))
+            vel_flat.append((P[1] / scale).reshape(-1, 3))
+            acc_flat.append((P[2] / scale**2).reshape(-1, 3))
+            lengths.append(np.full(g, n))
+            if with_std:
+                for o in range(3):
+                    std = W.position_std[o][None, :, None] / scale**o  # type: ignore[index]
+                    stds[o].append(np.broadcast_to(std, (g, n, 3)).reshape(-1, 3))
+        made = Trajectory.ragged(
+            np.concatenate(lengths),
+            np.concatenate(times),
+            np.concatenate(pos_flat),
+            np.concatenate(vel_flat),
+            np.concatenate(acc_flat),
+            R_all,
+            omega_all,
+            *((np.concatenate(s) for s in stds) if with_std else ()),
+        )
+        # Back from group order to the callers' order.
+        order = np.argsort(np.concatenate([idx for idx, *_ in groups]))
+        return [made[i] for i in order.tolist()]
 
     # -- weights --------------------------------------------------------------------------------
     def _weights(self, duration: float) -> BoundaryWeights:

@@ -177,6 +177,39 @@ def test_batch_equals_individual_construction_and_names_the_bad_segment() -> Non
         Trajectory.batch(t, p, v, a[:, :2], R, w)
 
 
+def test_ragged_equals_individual_construction_and_names_the_bad_segment() -> None:
+    """Trajectory.ragged splits flat samples into segments of different lengths, each equal to the
+    constructor's; times may go back across a segment boundary but not inside one."""
+    rng = np.random.default_rng(6)
+    lengths = [3, 1, 5]
+    parts = [np.cumsum(rng.uniform(0.1, 0.2, n)) for n in lengths]  # each restarts near 0
+    t = np.concatenate(parts)
+    N = t.size
+    p, v, a, w = (rng.normal(size=(N, 3)) for _ in range(4))
+    R = so3.exp(rng.normal(size=(N, 3)))
+    out = Trajectory.ragged(lengths, t, p, v, a, R, w, v_std=np.abs(v))
+    lo = 0
+    for traj, n in zip(out, lengths, strict=True):
+        sl = slice(lo, lo + n)
+        ref = Trajectory(t[sl], p[sl], v[sl], a[sl], R[sl], w[sl], v_std=np.abs(v[sl]))
+        for name in ("t", "p", "v", "a", "R", "omega", "v_std"):
+            np.testing.assert_array_equal(getattr(traj, name), getattr(ref, name))
+        assert traj.p_std is None and not traj.R.flags.writeable
+        lo += n
+    t_bad = t.copy()
+    t_bad[6] = t_bad[5]  # segment 2, samples 1 and 2
+    with pytest.raises(TimestampError, match=r"segment 2 has t\[1\] = .* t\[2\] = "):
+        Trajectory.ragged(lengths, t_bad, p, v, a, R, w)
+    w_bad = w.copy()
+    w_bad[3, 2] = np.inf
+    with pytest.raises(NonFiniteError, match="omega has a NaN or inf at segment 1, sample 0"):
+        Trajectory.ragged(lengths, t, p, v, a, R, w_bad)
+    with pytest.raises(TrajectoryError, match=r"t must hold sum\(lengths\) = 8 times, got \(9,\)"):
+        Trajectory.ragged([3, 1, 4], t, p, v, a, R, w)
+    with pytest.raises(TrajectoryError, match="at least one sample"):
+        Trajectory.ragged([3, 0, 6], t, p, v, a, R, w)
+
+
 def test_specific_force_of_a_still_imu_is_minus_gravity_in_the_imu_frame() -> None:
     """At rest the accelerometer reads R_WIᵀ (0 - g) = R_WIᵀ (0, 0, 9.81)."""
     R = so3.exp([0.3, -0.2, 1.0])
