@@ -319,7 +319,7 @@ class Trajectory:
             raise TrajectoryError(f"t must have shape (B, N >= 1), got {tt.shape}")
         B, n = tt.shape
         flat: dict[str, Array | None] = {}
-        values = {"p": p, "v": v, "a": a, "omega": omega, "R": R}
+        values: dict[str, ArrayLike | None] = {"p": p, "v": v, "a": a, "omega": omega, "R": R}
         values |= {"p_std": p_std, "v_std": v_std, "a_std": a_std}
         for name, value in values.items():
             if value is None:
@@ -391,7 +391,7 @@ class Trajectory:
             )
         tt.setflags(write=False)
         fields: dict[str, Array] = {"t": tt}
-        values = {"p": p, "v": v, "a": a, "omega": omega, "R": R}
+        values: dict[str, ArrayLike | None] = {"p": p, "v": v, "a": a, "omega": omega, "R": R}
         values |= {"p_std": p_std, "v_std": v_std, "a_std": a_std}
         for name, value in values.items():
             if value is None:
