@@ -35,6 +35,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--verbose", action="store_true", help="one line per published stretch above the bar"
     )
     demo.add_argument(
+        "--pace",
+        choices=("realtime", "lockstep"),
+        default="realtime",
+        help="while the planner plans, simulated time runs at most at wall-clock speed, as a real "
+        "arm moves (realtime, default), or waits for the plan (lockstep: the same on any machine)",
+    )
+    demo.add_argument(
         "--estimator-only",
         action="store_true",
         help="no ROS: only the ESKF on a simulated excited trajectory (fast)",

@@ -9,9 +9,12 @@ The simulation is stepped in 40 ms steps (each publishing the 125 Hz joint state
 samples and 20 Hz ranges it spans), as fast as the nodes keep up: a steady-clock timer in the
 executor (rclpy's EventsExecutor, whose cost does not grow with the number of entities) takes the
 next step once everything the previous one published has been delivered. While the planner plans (in its
-worker thread), simulated time waits for it (lock-step), so the run is faster than real time and
-independent of the machine's speed; the real planning latency is measured and reported against the
-stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
+worker thread), simulated time passes at most as fast as wall time (``pace="realtime"``, the
+``imu-ipp demo`` default: the arm keeps moving as a real one would, and a plan later than
+``lead_time`` makes it wait, which the summary counts) or stops until the plan is published
+(``"lockstep"``: the run is then the same on any machine; the tests and
+``bench/bench_planner_latency.py`` use it). Between plans it runs as fast as the nodes keep up. The
+real planning latency is measured and reported against the stretch durations and ``lead_time``.
 
 Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
 on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
@@ -69,6 +72,9 @@ class DemoResult:
         animation: The GIF (``None`` when not asked for).
         extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
             on the GIF after it (``gif``) [s].
+        pace: How simulated time passed while planning (:data:`PACES`).
+        lead_s: The planner's ``lead_time`` [s]: a plan with a longer latency made the arm wait
+            (``realtime`` pace).
     """
 
     mcap: Path
@@ -84,6 +90,8 @@ class DemoResult:
     position_error: tuple[float, float] = (np.nan, np.nan)
     animation: Path | None = None
     extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
+    pace: str = "lockstep"
+    lead_s: float = np.nan
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -123,23 +131,32 @@ def _call(executor: Any, fn: Any, *args: Any) -> Any:
 
 
 class _Driver:
-    """Steps the simulation, lock-step with the planner; :meth:`tick` runs on the executor's thread.
+    """Steps the simulation at ``pace`` (:data:`PACES`); :meth:`tick` runs on the executor's thread.
 
     Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
     all been recorded (a barrier: the recorder subscribes to everything, so they were delivered)
-    and the planner is not planning; otherwise it returns at once. ``done`` completes after
+    and, while the planner plans, when the pace allows it; otherwise it returns at once. ``done`` completes after
     ``steps`` steps and a drain: until the recorder holds every message the simulation published
     (steps that went ahead on the barrier's timeout leave a backlog on a loaded machine), at most
     ``_FINAL_DRAIN_TIMEOUT_S``.
     """
 
     def __init__(
-        self, arm: Any, estimator: Any, planner: Any, recorder: Any, steps: int, dt: float
+        self,
+        arm: Any,
+        estimator: Any,
+        planner: Any,
+        recorder: Any,
+        steps: int,
+        dt: float,
+        pace: str = "realtime",
     ) -> None:
         from rclpy.task import Future
 
+        if pace not in PACES:
+            raise ConfigError(f"pace must be one of {PACES}, got {pace!r}")
         self.arm, self.estimator, self.planner, self.recorder = arm, estimator, planner, recorder
-        self.steps, self.dt, self.k = steps, dt, 0
+        self.steps, self.dt, self.k, self.pace = steps, dt, 0, pace
         self.done: Future = Future()
         self._before: dict[str, int] = {}
         self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
@@ -153,9 +170,11 @@ class _Driver:
 
     def tick(self) -> bool:
         """One step if the barrier allows; returns whether it stepped."""
-        if self.done.done() or self.planner.busy:
+        if self.done.done():
             return False
         waited = time.perf_counter() - self._since
+        if self.planner.busy and (self.pace == "lockstep" or waited < self.dt):
+            return False  # realtime: while a plan is computed, the arm moves at its real pace
         if not self._delivered() and waited < _BARRIER_TIMEOUT_S:
             return False
         if self.k >= self.steps:
@@ -173,6 +192,12 @@ class _Driver:
         return True
 
 
+PACES = ("realtime", "lockstep")
+"""How simulated time passes while the planner plans: ``realtime`` — at most as fast as wall time,
+as a real arm keeps moving (a plan later than ``lead_time`` makes the arm wait at the end of its
+stretch, as it would on the rig); ``lockstep`` — it stops until the plan is published, so the run
+is the same on any machine (tests, ``bench_planner_latency``). Otherwise it runs as fast as the
+nodes keep up."""
 _BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
 _FINAL_DRAIN_TIMEOUT_S = 10.0  # a message lost on the way must not hold the run forever
@@ -205,6 +230,8 @@ def run_closed_loop(
     verbose: bool = False,
     progress_file: TextIO | None = None,
     animate: bool = True,
+    pace: str = "lockstep",
+    domain_id: int | None = None,
 ) -> DemoResult:
     """Run the closed loop for ``duration`` simulated seconds and record it (module docstring).
 
@@ -212,6 +239,10 @@ def run_closed_loop(
         verbose: One progress line per published stretch.
         progress_file: Where the progress bar goes (standard error when ``None``).
         animate: Also write ``<out>/demo.gif``.
+        pace: ``realtime`` or ``lockstep`` (:data:`PACES`).
+        domain_id: The DDS domain the four nodes talk in; ``None`` = one of this process
+            (:func:`own_domain_id`), never ``ROS_DOMAIN_ID``: the demo's simulated arm must not
+            command, nor listen to, a real arm on the same network.
 
     Raises:
         ConfigError: bad demo configuration; ImuIppError from the nodes' start-up.
@@ -245,7 +276,9 @@ def run_closed_loop(
     mcap = out / "demo.mcap"
     sim_time = {"use_sim_time": True}
     context = Context()
-    rclpy.init(context=context, args=[])
+    rclpy.init(
+        context=context, args=[], domain_id=own_domain_id() if domain_id is None else domain_id
+    )
     nodes: list[Any] = []
     executor: Any = None
     tic = time.perf_counter()
@@ -281,7 +314,9 @@ def run_closed_loop(
         spinner.start()
         time.sleep(0.3)  # DDS discovery of this process's own topics
         _call(executor, recorder.discover)
-        driver = _Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate)
+        driver = _Driver(
+            arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace
+        )
         progress = DemoProgress(duration, verbose=verbose, file=progress_file)
         shown = -np.inf
         try:
@@ -333,7 +368,15 @@ def run_closed_loop(
         position_error(series),
         animation,
         {"tf": derive_s.get(topics.JOINT_STATES, 0.0), "gif": gif_s},
+        pace,
+        float(plan_params["lead_time"]),
     )
+
+
+def own_domain_id() -> int:
+    """A DDS domain for this process's demo: 1-101 (the range every platform supports) from the
+    process id, so concurrent demos and a robot on the default domain 0 stay apart."""
+    return 1 + os.getpid() % 101
 
 
 def summary(result: DemoResult) -> str:
@@ -351,9 +394,16 @@ def summary(result: DemoResult) -> str:
     if lat.size:
         lines.append(
             f"  planning latency (estimate -> published trajectory): mean {lat.mean():.2f} s, "
-            f"max {lat.max():.2f} s; stretches {stretch.min():.1f}-{stretch.max():.1f} s "
-            "(simulated time waits for the planner)"
+            f"max {lat.max():.2f} s; stretches {stretch.min():.1f}-{stretch.max():.1f} s"
         )
+        if result.pace == "lockstep":
+            lines.append("  (lockstep: simulated time waited for every plan)")
+        else:
+            late = int(np.sum(lat > result.lead_s))
+            lines.append(
+                f"  (realtime: the arm moved while planning; {late} of {lat.size} plans took "
+                f"longer than lead_time {result.lead_s:.1f} s, and the arm waited for those)"
+            )
     lines += [
         f"  recording: {result.mcap} ({sum(result.counts.values())} messages, {len(result.counts)} topics)",
         f"  figure: {result.figure}",
@@ -374,7 +424,11 @@ def run_demo(args: Any) -> int:
     """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
     ``args.verbose``)."""
     result = run_closed_loop(
-        Path(args.out), float(args.duration), int(args.seed), verbose=bool(args.verbose)
+        Path(args.out),
+        float(args.duration),
+        int(args.seed),
+        verbose=bool(args.verbose),
+        pace=str(args.pace),
     )
     print(summary(result))
     return 0
