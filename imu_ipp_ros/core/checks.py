@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import ConfigError, CovarianceError, InputError, NonFiniteError
 
-__all__ = ["Array", "check_array", "check_covariance", "check_positive"]
+__all__ = ["Array", "check_array", "check_covariance", "check_positive", "check_vector"]
 
 Array = NDArray[np.float64]
 """A float64 NumPy array (shapes are given in each docstring)."""
@@ -100,4 +100,20 @@ def check_positive(name: str, value: Any, unit: str = "") -> float:
         ) from err
     if not (np.isfinite(v) and v > 0.0):
         raise ConfigError(f"{name} must be a finite number > 0{unit and ' ' + unit}, got {value!r}")
+    return v
+
+
+def check_vector(name: str, value: Any, size: int = 3) -> Array:
+    """A configuration vector as a read-only finite float64 array of ``size`` entries.
+
+    Raises:
+        ConfigError: naming ``name``, the value and the expected size.
+    """
+    try:
+        v = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be {size} numbers, got {value!r}") from err
+    if v.size != size or not np.all(np.isfinite(v)):
+        raise ConfigError(f"{name} must be {size} finite numbers, got {value!r}")
+    v.setflags(write=False)
     return v

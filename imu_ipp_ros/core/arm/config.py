@@ -16,9 +16,9 @@ import numpy as np
 
 from imu_ipp_ros.core.errors import ConfigError, RotationError
 
-from ..checks import Array
-from ..config import check_keys, from_mapping, read_yaml
-from .obstacles import Box, Obstacle, _vector, obstacle_from_dict
+from ..checks import Array, check_vector
+from ..config import check_fields, check_keys, from_mapping, param_field, read_yaml
+from .obstacles import Box, Obstacle, obstacle_from_dict
 
 JOINT_NAMES = (
     "shoulder_pan_joint",
@@ -28,7 +28,7 @@ JOINT_NAMES = (
     "wrist_2_joint",
     "wrist_3_joint",
 )
-"""The UR joint names in driver order (DESIGN.md)."""
+"""The UR joint names in the order of the UR driver's ``/joint_states`` and joint trajectories."""
 
 _TWO_PI = 2.0 * np.pi
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
@@ -62,13 +62,6 @@ def check_se3(T: Any, name: str, tol: float = 1e-6) -> Array:
     return M
 
 
-def _positive(value: Any, name: str, unit: str) -> float:
-    x = float(value)
-    if not np.isfinite(x) or x <= 0.0:
-        raise ConfigError(f"{name} must be > 0 {unit}, got {value!r}")
-    return x
-
-
 @dataclass(frozen=True)
 class JointLimits:
     """Joint position, velocity and acceleration limits.
@@ -90,8 +83,8 @@ class JointLimits:
     def __post_init__(self) -> None:
         for key in ("lower", "upper", "velocity", "acceleration"):
             raw = getattr(self, key)
-            value = np.broadcast_to(np.asarray(raw, dtype=np.float64), (6,)).copy()
-            object.__setattr__(self, key, _vector(value, f"limits.{key}", 6))
+            value = np.broadcast_to(np.asarray(raw, dtype=np.float64), (6,))
+            object.__setattr__(self, key, check_vector(f"limits.{key}", value, 6))
         if np.any(self.lower >= self.upper):
             raise ConfigError(
                 f"limits.lower must be < limits.upper per joint, got lower {self.lower.tolist()}, "
@@ -99,7 +92,9 @@ class JointLimits:
             )
         for key in ("velocity", "acceleration"):
             if np.any(getattr(self, key) <= 0.0):
-                raise ConfigError(f"limits.{key} must be > 0, got {getattr(self, key).tolist()}")
+                raise ConfigError(
+                    f"limits.{key} must be > 0 per joint, got {getattr(self, key).tolist()}"
+                )
 
 
 @dataclass(frozen=True)
@@ -133,7 +128,7 @@ class ArmConfig:
         if not np.isfinite(margin) or margin < 0.0:
             raise ConfigError(f"collision_margin must be >= 0 [m], got {self.collision_margin!r}")
         object.__setattr__(self, "collision_margin", margin)
-        home = _vector(self.home, "home", 6)
+        home = check_vector("home", self.home, 6)
         if np.any(home < self.limits.lower) or np.any(home > self.limits.upper):
             raise ConfigError(f"home must lie inside the joint limits, got {home.tolist()}")
         object.__setattr__(self, "home", home)
@@ -158,40 +153,21 @@ class JointTrajectoryConfig:
         singular_cond: Jacobian condition number above which a sample counts as singular.
     """
 
-    max_jump: float = 0.5
-    substeps: int = 4
-    collision_step: float = 0.05
-    retime: bool = False
-    max_time_scale: float = 3.0
-    singular_cond: float = 1e6
+    max_jump: float = param_field(
+        0.5, "Largest change of any joint between samples [rad]", low=0.0, low_open=True
+    )
+    substeps: int = param_field(4, "Points per interval where limits are checked", low=1)
+    collision_step: float = param_field(
+        0.05, "Largest joint step between collision checks [rad]", low=0.0, low_open=True
+    )
+    retime: bool = param_field(False, "Slow down instead of rejecting a limit violation")
+    max_time_scale: float = param_field(3.0, "Largest slow-down factor when retiming", low=1.0)
+    singular_cond: float = param_field(
+        1e6, "Jacobian condition number above which a sample is singular", low=1.0, low_open=True
+    )
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "max_jump", _positive(self.max_jump, "joint_trajectory.max_jump", "[rad]")
-        )
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ConfigError(
-                f"joint_trajectory.substeps must be an integer >= 1, got {self.substeps!r}"
-            )
-        object.__setattr__(self, "substeps", int(self.substeps))
-        object.__setattr__(
-            self,
-            "collision_step",
-            _positive(self.collision_step, "joint_trajectory.collision_step", "[rad]"),
-        )
-        object.__setattr__(self, "retime", bool(self.retime))
-        scale = float(self.max_time_scale)
-        if not np.isfinite(scale) or scale < 1.0:
-            raise ConfigError(
-                f"joint_trajectory.max_time_scale must be >= 1, got {self.max_time_scale!r}"
-            )
-        object.__setattr__(self, "max_time_scale", scale)
-        cond = float(self.singular_cond)
-        if not np.isfinite(cond) or cond <= 1.0:
-            raise ConfigError(
-                f"joint_trajectory.singular_cond must be > 1, got {self.singular_cond!r}"
-            )
-        object.__setattr__(self, "singular_cond", cond)
+        check_fields(self, "joint_trajectory")
 
 
 @dataclass(frozen=True)
@@ -218,12 +194,18 @@ class RoadmapConfig:
         cache_dir: Folder of cached roadmaps (``None``: ``$XDG_CACHE_HOME/imu_ipp_ros``).
     """
 
-    n_vertices: int = 2000
-    k: int = 10
-    rotation_weight: float = 0.4
-    scale: float | None = None
-    distortion: float = 0.5
-    edge_checks: int = 3
+    n_vertices: int = param_field(2000, "Collision-free sampled poses before pruning", low=2)
+    k: int = param_field(10, "Nearest neighbours tried per vertex", low=1)
+    rotation_weight: float = param_field(
+        0.4, "Length one radian counts as in the task distance [m/rad]", low=0.0, low_open=True
+    )
+    scale: float | None = param_field(
+        None, "Joint-per-task distance scale [rad/m] (None: fitted)", low=0.0, low_open=True
+    )
+    distortion: float = param_field(
+        0.5, "Allowed additive distortion |d_q - lambda d_x| [rad]", low=0.0, low_open=True
+    )
+    edge_checks: int = param_field(3, "Collision-checked configurations per edge", low=1)
     q_lower: Array = field(
         default_factory=lambda: np.array([-np.pi, -np.pi, -np.pi, -np.pi, -np.pi, -np.pi])
     )
@@ -232,31 +214,21 @@ class RoadmapConfig:
     )
     workspace_lower: Array = field(default_factory=lambda: np.array([-0.8, -0.8, 0.05]))
     workspace_upper: Array = field(default_factory=lambda: np.array([0.8, 0.8, 0.9]))
-    position_noise: float = 0.01
-    rotation_noise: float = 0.02
-    edge_fraction: float = 0.5
-    seed: int = 0
-    cache_dir: str | None = None
+    position_noise: float = param_field(
+        0.01, "Std of the sampled poses' position noise [m]", low=0.0
+    )
+    rotation_noise: float = param_field(
+        0.02, "Std of the sampled poses' rotation noise [rad]", low=0.0
+    )
+    edge_fraction: float = param_field(0.5, "Share of samples drawn along edges", low=0.0, high=1.0)
+    seed: int = param_field(0, "Seed of the build's random generator")
+    cache_dir: str | None = param_field(None, "Folder of cached roadmaps (None: the user cache)")
 
     def __post_init__(self) -> None:
-        for key, minimum in (("n_vertices", 2), ("k", 1), ("edge_checks", 1)):
-            value = getattr(self, key)
-            if int(value) != value or value < minimum:
-                raise ConfigError(f"roadmap.{key} must be an integer >= {minimum}, got {value!r}")
-            object.__setattr__(self, key, int(value))
-        object.__setattr__(
-            self,
-            "rotation_weight",
-            _positive(self.rotation_weight, "roadmap.rotation_weight", "[m/rad]"),
-        )
-        if self.scale is not None:
-            object.__setattr__(self, "scale", _positive(self.scale, "roadmap.scale", "[rad/m]"))
-        object.__setattr__(
-            self, "distortion", _positive(self.distortion, "roadmap.distortion", "[rad]")
-        )
+        check_fields(self, "roadmap")
         for lo, hi, size in (("q_lower", "q_upper", 6), ("workspace_lower", "workspace_upper", 3)):
-            a = _vector(getattr(self, lo), f"roadmap.{lo}", size)
-            b = _vector(getattr(self, hi), f"roadmap.{hi}", size)
+            a = check_vector(f"roadmap.{lo}", getattr(self, lo), size)
+            b = check_vector(f"roadmap.{hi}", getattr(self, hi), size)
             if np.any(a >= b):
                 raise ConfigError(
                     f"roadmap.{lo} must be < roadmap.{hi} per entry, got {a.tolist()} and "
@@ -264,18 +236,6 @@ class RoadmapConfig:
                 )
             object.__setattr__(self, lo, a)
             object.__setattr__(self, hi, b)
-        for key in ("position_noise", "rotation_noise"):
-            value = float(getattr(self, key))
-            if not np.isfinite(value) or value < 0.0:
-                raise ConfigError(f"roadmap.{key} must be >= 0, got {getattr(self, key)!r}")
-            object.__setattr__(self, key, value)
-        fraction = float(self.edge_fraction)
-        if not 0.0 <= fraction <= 1.0:
-            raise ConfigError(
-                f"roadmap.edge_fraction must be in [0, 1], got {self.edge_fraction!r}"
-            )
-        object.__setattr__(self, "edge_fraction", fraction)
-        object.__setattr__(self, "seed", int(self.seed))
 
     def fingerprint(self) -> dict[str, Any]:
         """The fields that change the built roadmap (everything but ``cache_dir``), JSON-ready."""

@@ -16,19 +16,7 @@ import numpy as np
 from imu_ipp_ros.core.errors import ConfigError
 
 from .. import so3
-from ..checks import Array
-
-
-def _vector(value: Any, name: str, size: int = 3) -> Array:
-    """A read-only finite float64 vector of ``size`` entries, else ConfigError naming ``name``."""
-    try:
-        arr = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"{name} must be {size} numbers, got {value!r}") from err
-    if arr.size != size or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name} must be {size} finite numbers, got {value!r}")
-    arr.setflags(write=False)
-    return arr
+from ..checks import Array, check_vector
 
 
 def placement(center: Array, rpy: Array) -> Array:
@@ -42,8 +30,10 @@ def placement(center: Array, rpy: Array) -> Array:
 def _freeze_placement(obstacle: Box | Cylinder) -> None:
     """Check and freeze the centre, orientation and ignored links of a placed obstacle."""
     name = obstacle.name
-    object.__setattr__(obstacle, "center", _vector(obstacle.center, f"obstacles.{name}.center"))
-    object.__setattr__(obstacle, "rpy", _vector(obstacle.rpy, f"obstacles.{name}.rpy"))
+    object.__setattr__(
+        obstacle, "center", check_vector(f"obstacles.{name}.center", obstacle.center)
+    )
+    object.__setattr__(obstacle, "rpy", check_vector(f"obstacles.{name}.rpy", obstacle.rpy))
     object.__setattr__(obstacle, "ignore_links", tuple(obstacle.ignore_links))
 
 
@@ -66,7 +56,7 @@ class Box:
     ignore_links: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        size = _vector(self.size, f"obstacles.{self.name}.size")
+        size = check_vector(f"obstacles.{self.name}.size", self.size)
         if np.any(size <= 0.0):
             raise ConfigError(
                 f"obstacles.{self.name}.size must be positive edge lengths [m], got {size.tolist()}"
@@ -129,7 +119,7 @@ class HalfSpace:
     ignore_links: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        normal = _vector(self.normal, f"obstacles.{self.name}.normal")
+        normal = check_vector(f"obstacles.{self.name}.normal", self.normal)
         norm = float(np.linalg.norm(normal))
         if norm < 1e-9:
             raise ConfigError(f"obstacles.{self.name}.normal must be non-zero, got {normal}")

@@ -6,7 +6,8 @@ integration (``imu``), the exteroceptive sensor models with their Jacobians (``s
 initialisation (``static_init``), the accelerometer/gyroscope stream pairing (``imu_sync``), the
 start belief assembled from another estimator's odometry (``odometry_belief``) with a bias-only
 shadow filter (``shadow_bias``), and the batched covariance forecast along planned trajectories
-(``forecast``). It may import NumPy, SciPy,
+(``forecast``; compiled in ``forecast_kernel``, prediction, and ``forecast_update``, measurement
+rows and update; launched by ``forecast_threads``). It may import NumPy, SciPy, Numba,
 the foundation modules (``so3``, ``errors``, ``checks``) and ``trajectories.trajectory`` (the
 trajectory type the forecast runs along); never ``planning``, ``arm``, ``experiments`` or ``ros``.
 """

@@ -18,9 +18,9 @@ Per trajectory and per filter step the kernel does, in place on one 21×21 ``P``
    of their information ``Wᵀ W`` (an eigendecomposition), so ``L`` is at most ``len(c)`` square.
 
 Each changed block is mirrored (or averaged with its transpose) after the step, so ``P`` stays
-exactly symmetric. The sensor rows are compiled here for :class:`~.sensors.RangeSensor` and
-:class:`~.sensors.PinholeCamera` (their ``_compact`` models' formulas; the forecast equals the
-ESKF, which uses those models, in the tests), so no per-step work is left to numpy.
+exactly symmetric. Step 4's sensor rows and update are compiled in :mod:`.forecast_update` (for
+:class:`~.sensors.RangeSensor` and :class:`~.sensors.PinholeCamera`), so no per-step work is left
+to numpy.
 
 :func:`forecast_slot` forecasts every ``slots``-th trajectory of the batch sorted by length;
 :func:`forecast_parallel` runs ``slots`` of them in parallel (one per thread: balanced, and a
@@ -36,17 +36,14 @@ import numpy as np
 from numba import njit, prange
 
 from ..checks import Array
+from .forecast_update import FASTMATH, camera_rows, range_rows, update
 from .state import STATE_DIM
 
-# Reassociation and contraction let LLVM vectorize the small products (sums in another order:
-# rounding-level differences, far inside the 1e-9 the tests require); no "nnan"/"ninf", so the
-# positive-definiteness test of the update still sees a NaN.
-_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 STATUS_OK = 0
 STATUS_NOT_PD = 1  # the innovation covariance of an update was not positive definite (NaN input)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _rotation_step(w: Array, k: int, dt: float, small: float, Phi: Array, J: Array) -> None:
     """``Φ = Exp(φ)`` and ``J = J_r(φ)`` of ``φ = (ω_k + ω_k+1) dt / 2`` into ``Phi``, ``J``
     (so3.py's closed forms, with the same series below the angle ``small``). Samples are read by
@@ -69,7 +66,7 @@ def _rotation_step(w: Array, k: int, dt: float, small: float, Phi: Array, J: Arr
     _series(p0, p1, p2, 1.0 - C * theta2, -B, C, J)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _series(p0: float, p1: float, p2: float, a: float, b: float, c: float, out: Array) -> None:
     """``out = a I + b [φ]× + c φφᵀ`` (so3._series)."""
     out[0, 0] = c * p0 * p0 + a
@@ -83,7 +80,7 @@ def _series(p0: float, p1: float, p2: float, a: float, b: float, c: float, out: 
     out[2, 2] = c * p2 * p2 + a
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _mat3(A: Array, B: Array, out: Array) -> None:
     """``out = A B`` for 3×3 matrices (explicit loops: no BLAS call, no allocation)."""
     for i in range(3):
@@ -91,14 +88,14 @@ def _mat3(A: Array, B: Array, out: Array) -> None:
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _accel(R: Array, f: Array, k: int, gravity: Array, out: Array) -> None:
     """World acceleration ``R f_k + g`` of the nominal state [m/s^2]."""
     for i in range(3):
         out[i] = R[i, 0] * f[k, 0] + R[i, 1] * f[k, 1] + R[i, 2] * f[k, 2] + gravity[i]
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _transition(
     R: Array, R1: Array, Phi: Array, J: Array, f: Array, k: int, dt: float, D: Array, C: Array
 ) -> None:
@@ -138,7 +135,7 @@ def _transition(
             D[6 + i, 6 + j] = -J[i, j] * dt
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _predict(
     P: Array, D: Array, dt: float, sigma: Array, q_bias: Array, FP: Array, DG: Array
 ) -> None:
@@ -194,163 +191,6 @@ def _predict(
         P[9 + k, 9 + k] += q_bias[k]
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
-def _range_rows(r: Array, R: Array, c: Array, beacons: Array, cols: Array, W: Array, v: int) -> int:
-    """Append the whitened rows of the beacons in range of ``(r, R)`` to ``W`` from row ``v``;
-    returns the new row count. ``beacons`` rows: x, y, z [m], 1/σ [1/m], max range [m]; ``cols``
-    maps ``δr, δθ, δc`` to ``W``'s columns. As ``RangeSensor._compact``: ``ρ = |r + R c - l|``,
-    ``u = (r + R c - l) / ρ``, rows ``(uᵀ, c × Rᵀu, Rᵀu) / σ``."""
-    o0 = r[0] + R[0, 0] * c[0] + R[0, 1] * c[1] + R[0, 2] * c[2]
-    o1 = r[1] + R[1, 0] * c[0] + R[1, 1] * c[1] + R[1, 2] * c[2]
-    o2 = r[2] + R[2, 0] * c[0] + R[2, 1] * c[1] + R[2, 2] * c[2]
-    for m in range(beacons.shape[0]):
-        d0, d1, d2 = o0 - beacons[m, 0], o1 - beacons[m, 1], o2 - beacons[m, 2]
-        rho = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        if not (rho <= beacons[m, 4] and rho > 1e-9):
-            continue
-        d0, d1, d2 = d0 / rho, d1 / rho, d2 / rho
-        u0 = d0 * R[0, 0] + d1 * R[1, 0] + d2 * R[2, 0]
-        u1 = d0 * R[0, 1] + d1 * R[1, 1] + d2 * R[2, 1]
-        u2 = d0 * R[0, 2] + d1 * R[1, 2] + d2 * R[2, 2]
-        w = beacons[m, 3]
-        for k in range(W.shape[1]):
-            W[v, k] = 0.0
-        W[v, cols[0]], W[v, cols[1]], W[v, cols[2]] = w * d0, w * d1, w * d2
-        W[v, cols[3]] = w * (c[1] * u2 - c[2] * u1)
-        W[v, cols[4]] = w * (c[2] * u0 - c[0] * u2)
-        W[v, cols[5]] = w * (c[0] * u1 - c[1] * u0)
-        W[v, cols[6]], W[v, cols[7]], W[v, cols[8]] = w * u0, w * u1, w * u2
-        v += 1
-    return v
-
-
-@njit(cache=True, nogil=True, fastmath=_FAST)
-def _camera_rows(
-    r: Array, R: Array, c: Array, R_IS: Array, features: Array, cols: Array, W: Array, v: int
-) -> int:
-    """Append the whitened pixel rows of the features the camera sees from ``(r, R)`` (as
-    ``PinholeCamera._compact``) to ``W`` from row ``v``; returns the new row count. ``features``
-    rows: x, y, z [m], fx, fy, cx, cy, width, height [px], 1/σ [1/px], min and max depth [m];
-    ``cols`` maps ``δr, δθ, δc, δz`` to ``W``'s columns."""
-    wI = np.empty(3)
-    q = np.empty(3)
-    Jp = np.zeros((2, 3))
-    JpRt = np.empty((2, 3))
-    Rm = np.empty(3)
-    for m in range(features.shape[0]):
-        fx, fy, cx, cy = features[m, 3], features[m, 4], features[m, 5], features[m, 6]
-        width, height, w = features[m, 7], features[m, 8], features[m, 9]
-        lo, hi = features[m, 10], features[m, 11]
-        for i in range(3):
-            wI[i] = (
-                R[0, i] * (features[m, 0] - r[0])
-                + R[1, i] * (features[m, 1] - r[1])
-                + R[2, i] * (features[m, 2] - r[2])
-            )
-        for i in range(3):
-            q[i] = (
-                R_IS[0, i] * (wI[0] - c[0])
-                + R_IS[1, i] * (wI[1] - c[1])
-                + R_IS[2, i] * (wI[2] - c[2])
-            )
-        depth = q[2]
-        safe = depth if abs(depth) > 1e-9 else 1e-9
-        u = fx * q[0] / safe + cx
-        vv = fy * q[1] / safe + cy
-        if not (lo <= depth <= hi and 0.0 <= u < width and 0.0 <= vv < height):
-            continue
-        Jp[0, 0] = fx / safe
-        Jp[1, 1] = fy / safe
-        Jp[0, 2] = -fx * q[0] / (safe * safe)
-        Jp[1, 2] = -fy * q[1] / (safe * safe)
-        for row in range(2):
-            for j in range(3):
-                JpRt[row, j] = (
-                    Jp[row, 0] * R_IS[j, 0] + Jp[row, 1] * R_IS[j, 1] + Jp[row, 2] * R_IS[j, 2]
-                )
-        for row in range(2):
-            for k in range(W.shape[1]):
-                W[v, k] = 0.0
-            mr = JpRt[row]
-            jr = Jp[row]
-            for j in range(3):
-                Rm[j] = R[j, 0] * mr[0] + R[j, 1] * mr[1] + R[j, 2] * mr[2]
-            for i in range(3):
-                W[v, cols[i]] = -w * Rm[i]
-                W[v, cols[6 + i]] = -w * mr[i]
-            # Row vectors times [x]×: m [x]× = m × x.
-            W[v, cols[3]] = w * (mr[1] * wI[2] - mr[2] * wI[1])
-            W[v, cols[4]] = w * (mr[2] * wI[0] - mr[0] * wI[2])
-            W[v, cols[5]] = w * (mr[0] * wI[1] - mr[1] * wI[0])
-            W[v, cols[9]] = w * (jr[1] * q[2] - jr[2] * q[1])
-            W[v, cols[10]] = w * (jr[2] * q[0] - jr[0] * q[2])
-            W[v, cols[11]] = w * (jr[0] * q[1] - jr[1] * q[0])
-            v += 1
-    return v
-
-
-@njit(cache=True, nogil=True, fastmath=_FAST)
-def _update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool:
-    """``P ← P - Zᵀ Z``, ``Z = L⁻¹ W P[c, :]``, ``L Lᵀ = I + W P_cc Wᵀ`` over the first ``v`` rows of
-    ``W`` (module docstring). Returns False when ``L`` does not exist (a non-finite ``P``)."""
-    m = cols.size
-    n = STATE_DIM
-    if v > m:
-        # Square root of the information: the same Wᵀ W with m rows.
-        Y = np.zeros((m, m))
-        for a in range(v):
-            for k in range(m):
-                for j in range(m):
-                    Y[k, j] += W[a, k] * W[a, j]
-        lam, vec = np.linalg.eigh(Y)
-        for k in range(m):
-            s = np.sqrt(max(lam[k], 0.0))
-            for j in range(m):
-                W[k, j] = s * vec[j, k]
-        v = m
-    for a in range(v):
-        for j in range(n):
-            V[a, j] = 0.0
-        for k in range(m):
-            coef = W[a, k]
-            row = cols[k]
-            for j in range(n):
-                V[a, j] += coef * P[row, j]
-    # S = I + V[:, c] Wᵀ, factored in place (lower Cholesky).
-    for a in range(v):
-        for b in range(a + 1):
-            s = 1.0 if a == b else 0.0
-            for k in range(m):
-                s += V[a, cols[k]] * W[b, k]
-            for k in range(b):
-                s -= S[a, k] * S[b, k]
-            if a == b:
-                if not s > 0.0:
-                    return False
-                S[a, a] = np.sqrt(s)
-            else:
-                S[a, b] = s / S[b, b]
-    # Z = L⁻¹ V in place of V (forward substitution), then P -= Zᵀ Z (full rows: fixed trip
-    # counts vectorize better than the triangle), the lower triangle mirrored.
-    for a in range(v):
-        for k in range(a):
-            coef = S[a, k]
-            for j in range(n):
-                V[a, j] -= coef * V[k, j]
-        inv = 1.0 / S[a, a]
-        for j in range(n):
-            V[a, j] *= inv
-    for i in range(n):
-        for a in range(v):
-            z = V[a, i]
-            for j in range(n):
-                P[i, j] -= z * V[a, j]
-    for i in range(n):
-        for j in range(i):
-            P[j, i] = P[i, j]
-    return True
-
-
 @njit(cache=True, nogil=True, parallel=True)
 def forecast_parallel(slots: int, *args: Any) -> None:
     """:func:`forecast_slot` ``(slot, slots, *args)`` for every slot, one per thread (the parallel
@@ -359,7 +199,7 @@ def forecast_parallel(slots: int, *args: Any) -> None:
         forecast_slot(slot, slots, *args)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def forecast_slot(
     slot: int,
     slots: int,
@@ -388,11 +228,12 @@ def forecast_slot(
     variances: Array,
     status: Array,
 ) -> None:
-    """Forecast trajectories ``order[slot::slots]`` (module docstring): samples ``t, R, f, w`` of all trajectories
-    concatenated (trajectory ``i`` at ``offsets[i]``, ``lengths[i]`` samples, starting at
-    ``p0[i], v0[i]``), ``P0`` (1 or B, 21, 21), ``noise`` = ``Σ_ε`` of a 1 s step (12,), sensors
-    as :func:`_range_rows` / :func:`_camera_rows`, ``cols`` the columns their rows touch. Writes
-    ``P_out`` (B, 21, 21), ``variances`` (B, N, 21) and ``status`` (B,)."""
+    """Forecast trajectories ``order[slot::slots]`` (module docstring): samples ``t, R, f, w`` of
+    all trajectories concatenated (trajectory ``i`` at ``offsets[i]``, ``lengths[i]`` samples,
+    starting at ``p0[i], v0[i]``), ``P0`` (1 or B, 21, 21), ``noise`` = ``Σ_ε`` of a 1 s step
+    (12,), sensors as :func:`~.forecast_update.range_rows` / :func:`~.forecast_update.camera_rows`,
+    ``cols`` the columns their rows touch. Writes ``P_out`` (B, 21, 21), ``variances`` (B, N, 21)
+    and ``status`` (B,)."""
     B = lengths.size
     n_max = variances.shape[1]
     m = cols.size
@@ -447,9 +288,9 @@ def forecast_slot(
                 for jj in range(3):
                     Rn[j, jj] = R1[j, jj]
             if m > 0 and (k + 1) % update_every == 0:
-                nv = _range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
-                nv = _camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
-                if nv > 0 and not _update(P, W, nv, cols, V, S):
+                nv = range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
+                nv = camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
+                if nv > 0 and not update(P, W, nv, cols, V, S):
                     status[i] = STATUS_NOT_PD
                     break
             for j in range(STATE_DIM):

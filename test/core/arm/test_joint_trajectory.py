@@ -164,9 +164,15 @@ def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: SineMotion) -> N
     traj = motion.trajectory(np.linspace(0, 1, 5))
     with pytest.raises(InputError, match="q_start must be 6 finite joint angles"):
         to_joint_trajectory(arm, traj, np.zeros(5))
-    with pytest.raises(ConfigError, match=r"joint_trajectory.max_jump must be > 0 \[rad\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"joint_trajectory\.max_jump = -0\.1 is out of range: allowed \(0, inf\) .*\[rad\]",
+    ):
         JointTrajectoryConfig(max_jump=-0.1)
-    with pytest.raises(ConfigError, match=r"joint_trajectory\.max_time_scale must be >= 1"):
+    with pytest.raises(
+        ConfigError,
+        match=r"joint_trajectory\.max_time_scale = 0\.5 is out of range: allowed \[1, inf\)",
+    ):
         JointTrajectoryConfig(max_time_scale=0.5)
 
 

@@ -129,7 +129,10 @@ def test_build_is_deterministic_for_a_seed(arm: UR5, small_config: RoadmapConfig
 
 def test_bad_roadmap_config_and_sample_count_are_rejected(small: Roadmap) -> None:
     """Negative distortion, inverted boxes and a negative sample count raise clear errors."""
-    with pytest.raises(ConfigError, match=r"roadmap.distortion must be > 0 \[rad\], got -0.1"):
+    with pytest.raises(
+        ConfigError,
+        match=r"roadmap\.distortion = -0\.1 is out of range: allowed \(0, inf\) .*\[rad\]",
+    ):
         RoadmapConfig(distortion=-0.1)
     with pytest.raises(
         ConfigError, match=r"roadmap\.workspace_lower must be < roadmap\.workspace_upper"
