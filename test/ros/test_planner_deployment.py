@@ -1,5 +1,11 @@
 """planner_node on a rig as a user has it: an estimator in its own frame, ~/stop and ~/pause while
-the arm moves, simulated time going back, a second commander, a flood of bad input, parameters."""
+the arm moves, simulated time going back, a second commander, a flood of bad input, parameters.
+
+No result here depends on the machine's speed: every plan is a 4-node tree (``FAST`` of
+test_planner_node, or 30 nodes where a plan must be caught in progress), the kernels are compiled
+before the first test (``planner_compiled``), every wait is for an event with a generous timeout
+(a loaded machine only makes it return later), and "nothing follows" is checked after the event it
+would have followed (the cancelled plan finished, the stop motion executed)."""
 
 from __future__ import annotations
 
@@ -15,7 +21,7 @@ from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_planner_node import Feeder, planner_params
+from test_planner_node import Feeder, planner_compiled, planner_params  # noqa: F401 (a fixture)
 from trajectory_msgs.msg import JointTrajectory
 
 from imu_ipp_ros.core import so3
@@ -120,7 +126,7 @@ def test_a_rovio_frame_estimate_is_aligned_and_the_plan_starts_at_fk(
     paths: list[Path] = []
     ros.node("path_listener").create_subscription(Path, topics.PLANNER_PATH, paths.append, 10)
     planner = _start(ros, estimator_frame="", frame_alignment="auto", alignment={"window": 1.0})
-    assert ros.wait_for(lambda: bool(rig.trajectories) and bool(paths), 90.0), list(
+    assert ros.wait_for(lambda: bool(rig.trajectories) and bool(paths), 300.0), list(
         planner.warnings
     )
     a = planner.aligner.alignment
@@ -146,19 +152,21 @@ def test_a_wrong_static_transform_is_refused_with_the_disagreement(
         alignment={"translation": [0.5, -0.2, 0.1], "rpy": [0.0, 0.0, 0.7]},
     )  # fmt: skip
     pattern = r"disagrees with FK at the joint state by 0\.200 m and 0\.000 rad.*estimate at"
-    assert ros.wait_for(lambda: any(re.search(pattern, w) for w in planner.warnings), 30.0), list(
+    assert ros.wait_for(lambda: any(re.search(pattern, w) for w in planner.warnings), 300.0), list(
         planner.warnings
     )
-    time.sleep(1.0)
-    assert rig.trajectories == [] and not planner.busy
+    # refused at every tick: it is the reason the planner gives, and it never starts a plan
+    assert not ros.wait_for(lambda: planner.busy or bool(rig.trajectories), 2.0)
+    assert ros.wait_for(lambda: "disagrees with FK" in (planner.status.reason or ""), 60.0)
 
 
 def test_stop_during_a_stretch_decelerates_to_rest_within_the_limits_and_nothing_follows(
     ros: RosHarness, arm: UR5
 ) -> None:
-    """~/stop while the arm moves: the next trajectory starts where the committed motion is,
-    brings every joint to rest within its acceleration limit (the planner's independent safety
-    check passes) in about |v|/a_max, and no trajectory follows until ~/resume."""
+    """~/stop while the arm moves: the next trajectory starts where the committed motion is when
+    the stop is handled, brings every joint to rest within its acceleration limit (the planner's
+    independent safety check passes) in about |v|/a_max, and no trajectory follows until ~/resume,
+    though the stop motion has ended and a running planner would plan again (as after ~/resume)."""
     rig = Rig(ros, arm)
     planner = _start(ros)
 
@@ -167,15 +175,15 @@ def test_stop_during_a_stretch_decelerates_to_rest_within_the_limits_and_nothing
             return False
         return float(np.max(np.abs(rig.joints(rig.now())[1]))) > 0.05
 
-    assert ros.wait_for(moving, 90.0), list(planner.warnings)
+    assert ros.wait_for(moving, 300.0), list(planner.warnings)
     n = len(rig.trajectories)
     stopped_at = rig.now()
     res = ros.trigger("/planner_node/stop")
     assert res.success, res.message
-    assert ros.wait_for(lambda: len(rig.trajectories) > n, 5.0)
-    stop = rig.trajectories[n][1]
+    assert ros.wait_for(lambda: len(rig.trajectories) > n, 60.0)
+    received_at, stop = rig.trajectories[n]
     committed = rig.trajectories[n - 1][1]
-    q, qd, _ = committed.evaluate([stop.t[0]])
+    q, qd, qdd0 = committed.evaluate([stop.t[0]])
     np.testing.assert_allclose(stop.q[0], q[0], atol=1e-6)
     np.testing.assert_allclose(stop.qd[0], qd[0], atol=1e-6)
     np.testing.assert_allclose(stop.qd[-1], 0.0, atol=1e-12)
@@ -184,26 +192,35 @@ def test_stop_during_a_stretch_decelerates_to_rest_within_the_limits_and_nothing
     )
     _, _, qdd = stop.evaluate(np.linspace(stop.t[0], stop.t[-1], 500))
     assert np.all(np.abs(qdd) <= LIMITS.acceleration + 1e-9)
-    assert stop.t[-1] - stop.t[0] <= float(np.max(np.abs(qd[0]) / LIMITS.acceleration)) / 0.98 + 0.1
-    assert abs(stop.t[0] - stopped_at) < 1.0
-    time.sleep(3.0)  # lead_time is 1 s: a stretch would have been planned by now
-    assert len(rig.trajectories) == n + 1
-    assert planner.status.reason is not None and planner.status.reason.startswith("stopped")
+    # No stop is faster than bang-bang at the limit, |v|/a_max; this one ramps its acceleration
+    # over r = 40 ms at both ends and brakes at 98 % of the limit (core/arm/braking.py).
+    duration, r, a_max = stop.t[-1] - stop.t[0], 0.04, LIMITS.acceleration
+    assert duration >= float(np.max(np.abs(qd[0]) / a_max))
+    v_ramped = np.abs(qd[0] + qdd0[0] * r / 2)
+    assert duration <= max(float(np.max(v_ramped / (0.98 * a_max))), 2 * r) + r + 1e-9
+    assert stopped_at <= stop.t[0] <= received_at  # braking from where the arm was at the stop
+    # The stop motion executed and lead_time (1 s) past its end: a running planner is due again.
+    assert ros.wait_for(lambda: rig.now() > stop.t[-1] + 1.5, 60.0)
+    assert ros.wait_for(lambda: (planner.status.reason or "").startswith("stopped"), 60.0)
+    assert len(rig.trajectories) == n + 1 and not planner.busy
     assert ros.trigger("/planner_node/resume").success
-    assert ros.wait_for(lambda: len(rig.trajectories) > n + 1, 60.0)
+    assert ros.wait_for(lambda: len(rig.trajectories) > n + 1, 300.0)
     np.testing.assert_allclose(rig.trajectories[-1][1].q[0], stop.q[-1], atol=0.05)
 
 
 def test_pause_cancels_a_plan_in_progress(ros: RosHarness, arm: UR5) -> None:
-    """~/pause while a stretch is being planned: that plan is dropped (before, it was published
-    26 s later); nothing is published until ~/resume."""
+    """~/pause while a stretch is being planned: that plan is dropped when it is done (before, it
+    was published 26 s later); nothing is published until ~/resume."""
     rig = Rig(ros, arm)
     planner = _start(ros, rrt_star={"max_nodes": 30})
-    assert ros.wait_for(lambda: planner.busy, 60.0), list(planner.warnings)
+    assert ros.wait_for(lambda: planner.busy, 300.0), list(planner.warnings)
     assert ros.trigger("/planner_node/pause").success
     assert not planner.busy
-    time.sleep(6.0)
-    assert rig.trajectories == []
+    # The planning thread runs one job at a time: this one ends after the cancelled plan has.
+    planner._worker.submit(lambda: None).result(timeout=300.0)
+    assert not ros.wait_for(lambda: bool(rig.trajectories) or bool(planner.published), 2.0)
+    assert not planner.busy and planner.status.reason is not None
+    assert planner.status.reason.startswith("paused")
 
 
 def test_clock_going_back_resets_the_receding_state(ros: RosHarness, arm: UR5) -> None:
@@ -212,18 +229,18 @@ def test_clock_going_back_resets_the_receding_state(ros: RosHarness, arm: UR5) -
     rig = Rig(ros, arm)
     rig.clock_offset, rig.publish_clock = time.time() - 1000.0, True
     planner = _start(ros, use_sim_time=True)
-    assert ros.wait_for(lambda: bool(rig.trajectories), 90.0), list(planner.warnings)
+    assert ros.wait_for(lambda: bool(rig.trajectories), 300.0), list(planner.warnings)
     rig.clock_offset += 500.0
     jumped = rig.now()
     assert ros.wait_for(
         lambda: any(re.search(r"the clock went back by 4\d\d\.\d+ s", w) for w in planner.warnings),
-        10.0,
+        60.0,
     ), list(planner.warnings)
     assert planner.receding is not None and not planner.receding.executing(planner.now())
-    assert ros.wait_for(lambda: rig.trajectories[-1][0] > jumped, 60.0)
+    assert ros.wait_for(lambda: rig.trajectories[-1][0] > jumped, 300.0)
     for received, motion in rig.trajectories:
-        if received > jumped:
-            assert abs(motion.t[0] - received) < 5.0, (motion.t[0], received)
+        if received > jumped:  # on the new clock: the old one is 500 s ahead
+            assert jumped - 1.0 <= motion.t[0] <= received + 1.0, (motion.t[0], received)
 
 
 def test_sim_time_without_clock_says_it_waits(ros: RosHarness, arm: UR5) -> None:
@@ -235,7 +252,8 @@ def test_sim_time_without_clock_says_it_waits(ros: RosHarness, arm: UR5) -> None
     Feeder(ros, arm)
     _start(ros, use_sim_time=True)
     assert ros.wait_for(
-        lambda: any(s.message == "waiting for /clock (use_sim_time is true)" for s in statuses), 20
+        lambda: any(s.message == "waiting for /clock (use_sim_time is true)" for s in statuses),
+        60.0,
     )
 
 
@@ -253,20 +271,22 @@ def test_a_second_commander_makes_the_planner_refuse(ros: RosHarness, arm: UR5) 
         lambda: any(
             "another node commands the arm: /rogue_commander" in w for w in planner.warnings
         ),
-        20.0,
+        60.0,
     )
-    assert ros.wait_for(lambda: any(s.message.startswith("another node") for s in statuses), 10)
+    assert ros.wait_for(lambda: any(s.message.startswith("another node") for s in statuses), 60)
     bad = [s for s in statuses if s.message.startswith("another node")]
     assert bad[-1].level == DiagnosticStatus.ERROR
-    time.sleep(2.0)
-    assert rig.trajectories == []
+    # everything else is ready (joints, estimate, alignment): only the other commander blocks it
+    assert planner.status.reason is not None and planner.status.reason.startswith("another node")
+    assert not ros.wait_for(lambda: planner.busy or bool(rig.trajectories), 2.0)
 
 
 def test_a_flood_of_bad_input_is_logged_about_once_a_second_per_cause(
     ros: RosHarness, arm: UR5
 ) -> None:
-    """NaN covariances at 20 Hz for 4 s: rejected at every tick, logged at most once a second
-    with the count of suppressed repeats (before: 55-128 lines a second)."""
+    """NaN covariances at 20 Hz: 40 of them rejected, logged at most once a second of the time
+    that took (plus the first line), with the count of suppressed repeats (before: 55-128 lines a
+    second)."""
     lines: list[str] = []
     planner = _start(ros)
 
@@ -276,10 +296,12 @@ def test_a_flood_of_bad_input_is_logged_about_once_a_second_per_cause(
 
     planner.guard._logger = Counting()
     Feeder(ros, arm, nan=True)
-    time.sleep(4.0)
+    tic = time.monotonic()
+    assert ros.wait_for(lambda: planner.guard.rejected.get(topics.ODOMETRY, 0) >= 40, 300.0)
+    elapsed = time.monotonic() - tic
     rejected = planner.guard.rejected.get(topics.ODOMETRY, 0)
     nan_lines = [x for x in lines if "contains NaN" in x]
-    assert rejected >= 20 and 1 <= len(nan_lines) <= 5, (rejected, lines)
+    assert 1 <= len(nan_lines) <= elapsed + 2, (rejected, elapsed, lines)
     assert any("repeats suppressed" in x for x in nan_lines[1:]) or len(nan_lines) == 1
 
 

@@ -59,6 +59,23 @@ def arm() -> UR5:
     return UR5.from_config(load_arm_settings(config_path("arm.yaml")).arm)
 
 
+@pytest.fixture(scope="module", autouse=True)
+def planner_compiled(arm: UR5) -> None:
+    """One plan of a planner_node of its own before a module's tests (modules that import this
+    fixture too): the first plan in a process compiles the forecast, GP and arm kernels, a minute
+    or more on a cold numba cache and longer on a loaded machine. With that paid here, a test's
+    wait covers a 4-node plan, not the compiler; the waits below are generous all the same."""
+    harness = RosHarness()
+    try:
+        planner = harness.add(
+            PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio")
+        )
+        feeder = Feeder(harness, arm)
+        assert harness.wait_for(lambda: bool(feeder.trajectories), 1800.0), list(planner.warnings)
+    finally:
+        harness.close()
+
+
 class Feeder:
     """Publishes ROVIO-style odometry + biases and joint states at 20 Hz (wall-clock stamps)."""
 
@@ -104,7 +121,7 @@ def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
     the UR5 limits, first point at the joint state, header stamp near now; path and tree too."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     feeder = Feeder(ros, arm)
-    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 60.0), list(planner.warnings)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 300.0), list(planner.warnings)
     msg = feeder.trajectories[0]
     traj = msgs.joint_trajectory_from_msg(msg)
     t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
