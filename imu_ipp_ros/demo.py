@@ -15,7 +15,7 @@ stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
 
 Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
 on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
-every recorded joint state (``ros.tf_tree``), and ``tr(P_b)`` and the position std per estimate
+every recorded joint state (``ros.tf_tree``, made when the recorder closes), and ``tr(P_b)`` and the position std per estimate
 (``ros.uncertainty_topics``); ``docs/foxglove_layout.json`` lays them out. While it runs, a progress
 bar over simulated time shows the stretches, the last planning latency and ``tr(P_b)``
 (``demo_progress``).
@@ -67,8 +67,8 @@ class DemoResult:
         position_error: Median and largest distance between estimated and true IMU position
             from the first stretch on [m].
         animation: The GIF (``None`` when not asked for).
-        extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
-            on the GIF after it (``gif``) [s].
+        extras_s: Wall time spent on ``/tf`` from the joint states when the recording closed
+            (``tf``) and on the GIF after it (``gif``) [s].
     """
 
     mcap: Path
@@ -126,10 +126,11 @@ class _Driver:
     """Steps the simulation, lock-step with the planner; :meth:`tick` runs on the executor's thread.
 
     Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
-    all been recorded (a barrier: the recorder subscribes to everything, so they were delivered)
-    and the planner is not planning; otherwise it returns at once. ``done`` completes after
-    ``steps`` steps and a drain: until the recorder holds every message the simulation published
-    (steps that went ahead on the barrier's timeout leave a backlog on a loaded machine), at most
+    all been recorded and the estimator has taken every IMU sample of it (a barrier: the recorder
+    subscribes to everything, so they were delivered) and the planner is not planning; otherwise it
+    returns at once. So the estimator sees the same samples however slow the machine is, and the
+    recording and the estimate do not depend on its load. ``done`` completes after ``steps`` steps
+    and a drain: until the recorder holds every message the simulation published, at most
     ``_FINAL_DRAIN_TIMEOUT_S``.
     """
 
@@ -142,13 +143,15 @@ class _Driver:
         self.steps, self.dt, self.k = steps, dt, 0
         self.done: Future = Future()
         self._before: dict[str, int] = {}
+        self._imu_before = 0  # IMU samples the estimator had taken before the last step
         self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
         self._since = time.perf_counter()
 
     def _delivered(self) -> bool:
-        counts = self.recorder.counts
-        return all(
-            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in self.arm.last_counts.items()
+        counts, last = self.recorder.counts, self.arm.last_counts
+        taken = self.estimator.imu_stats.received - self._imu_before
+        return taken >= last.get(topics.IMU, 0) and all(
+            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in last.items()
         )
 
     def tick(self) -> bool:
@@ -165,6 +168,7 @@ class _Driver:
                 self.done.set_result(True)
             return False
         self._before = dict(self.recorder.counts)
+        self._imu_before = self.estimator.imu_stats.received
         self.arm.advance(self.dt)
         for t, n in self.arm.last_counts.items():
             self._published[t] = self._published.get(t, 0) + n
@@ -173,9 +177,11 @@ class _Driver:
         return True
 
 
-_BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
+# A step whose messages have not all arrived by then goes ahead anyway: only a message lost on the
+# way can keep them that long (DDS on this host, reliable, deep queues), never a slow machine.
+_BARRIER_TIMEOUT_S = 10.0
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
-_FINAL_DRAIN_TIMEOUT_S = 10.0  # a message lost on the way must not hold the run forever
+_FINAL_DRAIN_TIMEOUT_S = 30.0  # a message lost on the way must not hold the run forever
 _PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
@@ -364,8 +370,8 @@ def summary(result: DemoResult) -> str:
     if result.extras_s:
         extra = result.extras_s
         lines.append(
-            f"  extra wall time: /tf from FK {extra.get('tf', np.nan):.2f} s during the loop, "
-            f"GIF {extra.get('gif', np.nan):.1f} s after it"
+            f"  extra wall time after the loop: /tf from FK {extra.get('tf', np.nan):.2f} s, "
+            f"GIF {extra.get('gif', np.nan):.1f} s"
         )
     return "\n".join(lines)
 

@@ -11,7 +11,11 @@ Topics nobody publishes over DDS can be written beside them: :meth:`McapRecorder
 declares one (latched channels carry the transient-local QoS ``ros2 bag`` records for
 ``robot_state_publisher``'s topics), :meth:`McapRecorder.write` writes a message, and
 :meth:`McapRecorder.derive` writes what a function makes of each message of a recorded topic
-(``/tf`` from ``/joint_states``), with that message's log time.
+(``/tf`` from ``/joint_states``), with that message's log time. Derived messages are made in one
+batch when the recorder closes, not in the subscription callback: the callback runs on the
+executor's thread, which the recorded nodes share (the demo), so per-message work there (FK of
+every 125 Hz joint state) would slow them down, the more the busier the machine. MCAP indexes
+every chunk by time, so readers return the derived messages in log-time order all the same.
 """
 
 from __future__ import annotations
@@ -92,6 +96,7 @@ class McapRecorder(Node):
         self.derive_errors: dict[str, int] = {}  # per source topic: messages a deriver refused
         self.derive_s: dict[str, float] = {}  # per source topic: wall time in its derivers [s]
         self._derivers: dict[str, list[Deriver]] = {}
+        self._to_derive: dict[str, list[tuple[int, bytes]]] = {}  # (log time, message) per source
         self._closed = False
 
     def _schema(self, type_name: str) -> int:
@@ -136,12 +141,14 @@ class McapRecorder(Node):
         self.counts[topic] += 1
 
     def derive(self, source: str, deriver: Deriver) -> None:
-        """After each message on ``source``, write what ``deriver`` makes of it, same log time.
+        """For each message recorded on ``source``, write what ``deriver`` makes of it with the
+        same log time, when the recorder closes (module docstring).
 
         A message the deriver refuses (an error of the package's tree) is counted in
         ``derive_errors`` and logged once per topic; the recording goes on.
         """
         self._derivers.setdefault(source, []).append(deriver)
+        self._to_derive.setdefault(source, [])
 
     def discover(self) -> list[str]:
         """Subscribe to every topic not yet recorded; returns the new topics."""
@@ -163,31 +170,40 @@ class McapRecorder(Node):
         return new
 
     def _writer_for(self, topic: str) -> Callable[[bytes], None]:
+        pending = self._to_derive.get(topic)
+
         def write(data: bytes) -> None:
             if self._closed:
                 return
             t = int(self._log_clock())
             self.write(topic, data, t)
-            derivers = self._derivers.get(topic, ())
-            tic = time.perf_counter()
-            for deriver in derivers:
-                try:
-                    derived = list(deriver(data))
-                except ImuIppError as err:
-                    n = self.derive_errors[topic] = self.derive_errors.get(topic, 0) + 1
-                    if n == 1:
-                        self.get_logger().warning(f"not deriving from a {topic} message: {err}")
-                    continue
-                for out_topic, out in derived:
-                    self.write(out_topic, out, t)
-            if derivers:
-                self.derive_s[topic] = self.derive_s.get(topic, 0.0) + time.perf_counter() - tic
+            if pending is not None:
+                pending.append((t, data))
 
         return write
 
+    def _write_derived(self) -> None:
+        for topic, pending in self._to_derive.items():
+            tic = time.perf_counter()
+            for t, data in pending:
+                for deriver in self._derivers[topic]:
+                    try:
+                        derived = list(deriver(data))
+                    except ImuIppError as err:
+                        n = self.derive_errors[topic] = self.derive_errors.get(topic, 0) + 1
+                        if n == 1:
+                            self.get_logger().warning(f"not deriving from a {topic} message: {err}")
+                        continue
+                    for out_topic, out in derived:
+                        self.write(out_topic, out, t)
+            pending.clear()
+            self.derive_s[topic] = self.derive_s.get(topic, 0.0) + time.perf_counter() - tic
+
     def close(self) -> None:
-        """Finish the file (summary, index); later messages are dropped."""
+        """Write the derived messages, finish the file (summary, index); later messages are
+        dropped."""
         if not self._closed:
+            self._write_derived()
             self._closed = True
             self._writer.finish()
             self._stream.close()
