@@ -136,6 +136,8 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="bag seconds replayed")
     parser.add_argument("--runs", type=int, default=1)
     opts = parser.parse_args()
+    # a ROS domain of its own (the child inherits it): other graphs on a shared host stay out
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     print(f"estimator_node on {opts.duration:g} s of the real bag at the recorded rate")
     for layout in LAYOUTS:
         for executor in ("single", "multi"):

@@ -116,31 +116,23 @@ def feed(joint_hz: float, estimate_hz: float, clock_hz: float) -> None:
     rclpy.try_shutdown()
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
-    return out
-
-
 def run(setting: str, duration: float) -> dict[str, Any]:
     """One setting: the rig in a child process, planner_node here for ``duration`` seconds."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
 
-    from imu_ipp_ros.core.config import config_path, read_yaml
+    from imu_ipp_ros.core.config import config_path, deep_merge, read_yaml
+    from imu_ipp_ros.ros.params import parameter_overrides
     from imu_ipp_ros.ros.planner_node import PlannerNode
 
     rig = subprocess.Popen(
         [sys.executable, __file__, "--feed", *map(str, SETTINGS[setting])], stdin=subprocess.PIPE
     )
-    values = _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
-    values.update(_flatten(PLANNER))
+    values = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
     context = rclpy.Context()
     rclpy.init(context=context)
     planner = PlannerNode(
-        context=context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]
+        context=context, parameter_overrides=parameter_overrides(deep_merge(values, PLANNER))
     )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(planner)

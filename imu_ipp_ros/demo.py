@@ -86,25 +86,6 @@ class DemoResult:
     extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in d.items():
-        if isinstance(value, Mapping):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def _parameters(values: Mapping[str, Any]) -> list[Any]:
-    from rclpy.parameter import Parameter
-
-    return [
-        Parameter(k, value=list(v) if isinstance(v, tuple) else v)
-        for k, v in _flatten(values).items()
-    ]
-
-
 def _node_params(
     demo: Mapping[str, Any], node: str, base: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
@@ -233,6 +214,7 @@ def run_closed_loop(
     from .ros.arm_sim_node import ArmSimNode
     from .ros.estimator_node import EstimatorNode
     from .ros.mcap_recorder import McapRecorder
+    from .ros.params import parameter_overrides
     from .ros.planner_node import PlannerNode
     from .ros.tf_tree import record_robot
     from .ros.uncertainty_topics import record_uncertainty
@@ -262,7 +244,7 @@ def run_closed_loop(
             _node_params(demo, "arm_sim_node"),
             {"seed": seed, "stepping": "external", "publish_clock": True},
         )
-        arm = ArmSimNode(parameter_overrides=_parameters(arm_params), **common)
+        arm = ArmSimNode(parameter_overrides=parameter_overrides(arm_params), **common)
         est_params = deep_merge(
             _node_params(
                 demo,
@@ -271,11 +253,11 @@ def run_closed_loop(
             ),
             sim_time,
         )
-        estimator = EstimatorNode(parameter_overrides=_parameters(est_params), **common)
+        estimator = EstimatorNode(parameter_overrides=parameter_overrides(est_params), **common)
         plan_params = deep_merge(
             _node_params(demo, "planner_node", planner_base), {**sim_time, "seed": seed}
         )
-        planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
+        planner = PlannerNode(parameter_overrides=parameter_overrides(plan_params), **common)
         recorder = McapRecorder(mcap, clock=lambda: round(arm.t * 1e9), **common)
         record_robot(recorder, arm.arm)
         record_uncertainty(recorder)

@@ -61,7 +61,9 @@ from ..core.errors import ConfigError
 __all__ = [
     "check_no_unknown_overrides",
     "declare_config",
+    "dotted_parameters",
     "parameter_defaults",
+    "parameter_overrides",
 ]
 
 T = TypeVar("T")
@@ -139,6 +141,27 @@ def _default(f: dataclasses.Field[Any]) -> Any:
     if f.default_factory is not dataclasses.MISSING:
         return f.default_factory()
     return None
+
+
+def dotted_parameters(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A params file's nested ``ros__parameters`` mapping under the dotted names ROS gives its
+    entries (``{"rrt_star": {"k": 6}}`` -> ``{"rrt_star.k": 6}``)."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if isinstance(value, Mapping):
+            out.update(dotted_parameters(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def parameter_overrides(values: Mapping[str, Any]) -> list[Parameter]:
+    """``parameter_overrides`` for a node built in-process from a nested ``ros__parameters``
+    mapping, as a params file would set them (tuples as lists)."""
+    return [
+        Parameter(name, value=list(v) if isinstance(v, tuple) else v)
+        for name, v in dotted_parameters(values).items()
+    ]
 
 
 def parameter_defaults(cls: type) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from PIL import Image
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
-from scipy.spatial.transform import Rotation
+from test_tf_tree import transform_matrix
 
 from imu_ipp_ros.core.arm.description import URDF_NAME, find_ur_description
 from imu_ipp_ros.core.errors import ConfigError
@@ -113,14 +113,6 @@ def _decoded(mcap: Path, topics: list[str]) -> dict[str, list[tuple[int, object]
     return out
 
 
-def _matrix(t: object) -> np.ndarray:
-    tr, r = t.transform.translation, t.transform.rotation  # type: ignore[attr-defined]
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
-    T[:3, 3] = [tr.x, tr.y, tr.z]
-    return T
-
-
 def _stamp(header: object) -> int:
     return header.stamp.sec * 10**9 + header.stamp.nanosec  # type: ignore[attr-defined]
 
@@ -137,7 +129,7 @@ def test_the_tf_tree_is_complete_and_tool0_is_the_fk_of_the_joint_states(
     links = {link.get("name") for link in ET.fromstring(description.data).findall("link")}
     ((_, static),) = msgs["/tf_static"]
     parent = {t.child_frame_id: t.header.frame_id for t in static.transforms}
-    fixed = {t.child_frame_id: _matrix(t) for t in static.transforms}
+    fixed = {t.child_frame_id: transform_matrix(t) for t in static.transforms}
     moving_children = {t.child_frame_id for t in msgs["/tf"][0][1].transforms}
     parent |= {t.child_frame_id: t.header.frame_id for t in msgs["/tf"][0][1].transforms}
     assert {"tool0", "imu", "camera"} <= links == set(parent) | {"world"}
@@ -154,7 +146,7 @@ def test_the_tf_tree_is_complete_and_tool0_is_the_fk_of_the_joint_states(
     assert len(msgs["/tf"]) == len(msgs["/joint_states"]) > 500
     for _, js in msgs["/joint_states"]:
         tf = tf_by_stamp[_stamp(js.header)]
-        edges = dict(fixed) | {t.child_frame_id: _matrix(t) for t in tf.transforms}
+        edges = dict(fixed) | {t.child_frame_id: transform_matrix(t) for t in tf.transforms}
         assert {t.child_frame_id for t in tf.transforms} == moving_children
         T, frame = np.eye(4), "tool0"
         while frame != "world":

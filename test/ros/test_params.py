@@ -18,7 +18,7 @@ from ros_harness import RosHarness
 
 from imu_ipp_ros.core.config import param_field
 from imu_ipp_ros.core.errors import ConfigError
-from imu_ipp_ros.ros.params import declare_config, parameter_defaults
+from imu_ipp_ros.ros.params import declare_config, dotted_parameters, parameter_defaults
 from imu_ipp_ros.ros.replay_node import ReplayConfig
 
 REPO = Path(__file__).resolve().parents[2]
@@ -255,23 +255,13 @@ def test_shipped_replay_yaml_matches_the_config_defaults() -> None:
         assert (tuple(value) if isinstance(value, list) else value) == want, name
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def test_shipped_estimator_yaml_names_only_real_parameters_with_their_defaults() -> None:
     """Every key of config/estimator.yaml (nested noise section included) is a parameter of
     EstimatorNodeConfig and its value equals the dataclass default."""
     from imu_ipp_ros.ros.estimator_config import EstimatorNodeConfig
 
     shipped = yaml.safe_load((REPO / "config" / "estimator.yaml").read_text())
-    flat = _flatten(shipped["estimator_node"]["ros__parameters"])
+    flat = dotted_parameters(shipped["estimator_node"]["ros__parameters"])
     defaults = parameter_defaults(EstimatorNodeConfig)
     assert set(flat) <= set(defaults), set(flat) - set(defaults)
     for name, value in flat.items():

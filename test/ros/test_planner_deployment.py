@@ -140,6 +140,40 @@ def test_a_rovio_frame_estimate_is_aligned_and_the_plan_starts_at_fk(
     np.testing.assert_allclose([p0.x, p0.y, p0.z], arm.fk(arm.home)[:3, 3], atol=1e-4)
 
 
+def test_an_estimator_reset_drops_the_alignment_and_the_new_frame_is_found(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """ROVIO restarts in a new frame (yaw 0.7 -> -0.4 rad, another origin) while the arm runs a
+    stretch: the jump, beyond what the estimate's velocity and covariance explain, is taken as a
+    reset; the old alignment is dropped (planning from it would put the arm 0.5 m off), the
+    planner waits for a new one, finds the new transform once the arm has finished its stretch
+    and holds still, and plans again from the joint state."""
+    T_WE = _T(so3.exp([0.0, 0.0, 0.7]), [0.3, -0.2, 0.1])
+    rig = Rig(ros, arm, "world", np.linalg.inv(T_WE))
+    planner = _start(ros, estimator_frame="", frame_alignment="auto", alignment={"window": 1.0})
+    assert ros.wait_for(lambda: bool(rig.trajectories), 300.0), list(planner.warnings)
+    assert planner.aligner.resets == 0
+    T_new = _T(so3.exp([0.0, 0.0, -0.4]), [-0.2, 0.3, 0.0])
+    rig.T_EW = np.linalg.inv(T_new)
+    assert ros.wait_for(lambda: planner.aligner.resets >= 1, 60.0), list(planner.warnings)
+    assert any("the estimator was reset: aligning the frames again" in w for w in planner.warnings)
+
+    def realigned() -> bool:
+        a = planner.aligner.alignment
+        return a is not None and bool(np.allclose(a.translation, T_new[:3, 3], atol=1e-6))
+
+    n = len(rig.trajectories)
+    assert ros.wait_for(realigned, 300.0), list(planner.warnings)
+    a = planner.aligner.alignment
+    assert a is not None
+    np.testing.assert_allclose(a.rotation, T_new[:3, :3], atol=1e-6)
+    assert ros.wait_for(lambda: len(rig.trajectories) > n, 300.0), list(planner.warnings)
+    # from where the arm came to rest at the end of the stretch it ran before the reset
+    np.testing.assert_allclose(
+        rig.trajectories[n][1].q[0], rig.trajectories[n - 1][1].q[-1], atol=1e-6
+    )
+
+
 def test_a_wrong_static_transform_is_refused_with_the_disagreement(
     ros: RosHarness, arm: UR5
 ) -> None:

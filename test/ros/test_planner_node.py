@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -19,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.config import config_path, read_yaml
+from imu_ipp_ros.core.config import config_path, deep_merge, read_yaml
 from imu_ipp_ros.core.errors import ConfigError
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
@@ -27,6 +26,7 @@ from imu_ipp_ros.core.estimation.shadow_bias import ShadowBiasFilter
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, Stretch
 from imu_ipp_ros.ros import msgs, topics
 from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
+from imu_ipp_ros.ros.params import dotted_parameters, parameter_overrides
 from imu_ipp_ros.ros.planner_node import PlannerNode
 
 # A small tree so that one plan takes about a second; the Feeder publishes its estimates in
@@ -39,19 +39,10 @@ FAST = {
 }
 
 
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, Mapping) else {prefix + k: v})
-    return out
-
-
 def planner_params(**overrides: Any) -> list[Parameter]:
     """config/planner.yaml's parameters with ``FAST`` and ``overrides`` on top."""
-    values = _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
-    values.update(_flatten(FAST))
-    values.update(_flatten(overrides))
-    return [Parameter(k, value=v) for k, v in values.items()]
+    values = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+    return parameter_overrides(deep_merge(deep_merge(values, FAST), overrides))
 
 
 @pytest.fixture(scope="module")
@@ -245,7 +236,7 @@ def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHa
     """Each declared parameter has a description, and config/planner.yaml sets every one of them."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     shipped = set(
-        _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
+        dotted_parameters(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
     )
     rclpy_own = {"use_sim_time", "start_type_description_service"}
     declared = set(planner._parameters) - rclpy_own

@@ -33,7 +33,8 @@ def encoder(arm: UR5) -> TfEncoder:
     return TfEncoder(arm)
 
 
-def _matrix(t: object) -> np.ndarray:
+def transform_matrix(t: object) -> np.ndarray:
+    """The (4, 4) pose of a decoded ``geometry_msgs/TransformStamped``."""
     tr, r = t.transform.translation, t.transform.rotation  # type: ignore[attr-defined]
     T = np.eye(4)
     T[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
@@ -52,7 +53,7 @@ def test_hand_written_cdr_is_byte_identical_to_rosbags_serializer(encoder: TfEnc
     assert stamps == {(12, 345_678_901)}
     for t, edge in zip(msg.transforms, encoder.tree.moving(q), strict=True):
         assert (t.header.frame_id, t.child_frame_id) == (edge.parent, edge.child)
-        np.testing.assert_allclose(_matrix(t), edge.T, atol=1e-12)
+        np.testing.assert_allclose(transform_matrix(t), edge.T, atol=1e-12)
     static = STORE.deserialize_cdr(encoder.static(), TF_TYPE)
     assert bytes(STORE.serialize_cdr(static, TF_TYPE)) == encoder.static()
     assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == [
@@ -83,7 +84,7 @@ def test_joint_states_in_any_order_give_the_fk_of_their_angles(encoder: TfEncode
     tf = STORE.deserialize_cdr(encoder.from_joint_state(serialize_message(msg)), TF_TYPE)
     assert {(t.header.stamp.sec, t.header.stamp.nanosec) for t in tf.transforms} == {(7, 250e6)}
     for t, edge in zip(tf.transforms, encoder.tree.moving(q), strict=True):
-        np.testing.assert_allclose(_matrix(t), edge.T, atol=1e-12)
+        np.testing.assert_allclose(transform_matrix(t), edge.T, atol=1e-12)
 
 
 def test_a_joint_state_missing_a_joint_or_not_decoding_is_a_bag_error(encoder: TfEncoder) -> None:
