@@ -88,12 +88,20 @@ class PlannerStatus:
         return waiting
 
     def other_commanders(self) -> list[str]:
-        """The other nodes publishing on the trajectory topic."""
+        """The other nodes publishing on the trajectory topic. This node has one publisher there,
+        so a second one under its own name is another node of the same name (``ros2 run
+        imu_ipp_ros planner_node`` started twice)."""
         node = self.node
         infos = node.get_publishers_info_by_topic(node.pub_traj.topic_name)
         me = (node.get_name(), node.get_namespace())
-        others = [i for i in infos if (i.node_name, i.node_namespace) != me]
-        return [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in others]
+        names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
+        mine = [
+            n for n, i in zip(names, infos, strict=True) if (i.node_name, i.node_namespace) == me
+        ]
+        others = [
+            n for n, i in zip(names, infos, strict=True) if (i.node_name, i.node_namespace) != me
+        ]
+        return others + [f"{n} (another node of this name)" for n in mine[1:]]
 
     def blocker(self) -> str | None:
         """Why not to plan now, or ``None`` (warned about where the operator must act)."""
