@@ -18,7 +18,7 @@ real planning latency is measured and reported against the stretch durations and
 
 Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
 on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
-every recorded joint state (``ros.tf_tree``), and ``tr(P_b)`` and the position std per estimate
+every recorded joint state (``ros.tf_tree``, made when the recorder closes), and ``tr(P_b)`` and the position std per estimate
 (``ros.uncertainty_topics``); ``docs/foxglove_layout.json`` lays them out. While it runs, a progress
 bar over simulated time shows the stretches, the last planning latency and ``tr(P_b)``
 (``demo_progress``).
@@ -70,8 +70,8 @@ class DemoResult:
         position_error: Median and largest distance between estimated and true IMU position
             from the first stretch on [m].
         animation: The GIF (``None`` when not asked for).
-        extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
-            on the GIF after it (``gif``) [s].
+        extras_s: Wall time spent on ``/tf`` from the joint states when the recording closed
+            (``tf``) and on the GIF after it (``gif``) [s].
         pace: How simulated time passed while planning (:data:`PACES`).
         lead_s: The planner's ``lead_time`` [s]: a plan with a longer latency made the arm wait
             (``realtime`` pace).
@@ -92,25 +92,6 @@ class DemoResult:
     extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
     pace: str = "lockstep"
     lead_s: float = np.nan
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in d.items():
-        if isinstance(value, Mapping):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def _parameters(values: Mapping[str, Any]) -> list[Any]:
-    from rclpy.parameter import Parameter
-
-    return [
-        Parameter(k, value=list(v) if isinstance(v, tuple) else v)
-        for k, v in _flatten(values).items()
-    ]
 
 
 def _node_params(
@@ -134,10 +115,12 @@ class _Driver:
     """Steps the simulation at ``pace`` (:data:`PACES`); :meth:`tick` runs on the executor's thread.
 
     Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
-    all been recorded (a barrier: the recorder subscribes to everything, so they were delivered)
-    and, while the planner plans, when the pace allows it; otherwise it returns at once. ``done`` completes after
-    ``steps`` steps and a drain: until the recorder holds every message the simulation published
-    (steps that went ahead on the barrier's timeout leave a backlog on a loaded machine), at most
+    all been recorded and the estimator has taken every IMU sample of it (a barrier: the recorder
+    subscribes to everything, so they were delivered) and, while the planner plans, when the pace
+    allows it; otherwise it returns at once. So the estimator sees the same samples however slow
+    the machine is, and the recording and the estimate do not depend on its load. ``done``
+    completes after ``steps`` steps and a drain: until the recorder holds every message the
+    simulation published, at most
     ``_FINAL_DRAIN_TIMEOUT_S``.
     """
 
@@ -159,13 +142,15 @@ class _Driver:
         self.steps, self.dt, self.k, self.pace = steps, dt, 0, pace
         self.done: Future = Future()
         self._before: dict[str, int] = {}
+        self._imu_before = 0  # IMU samples the estimator had taken before the last step
         self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
         self._since = time.perf_counter()
 
     def _delivered(self) -> bool:
-        counts = self.recorder.counts
-        return all(
-            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in self.arm.last_counts.items()
+        counts, last = self.recorder.counts, self.arm.last_counts
+        taken = self.estimator.imu_stats.received - self._imu_before
+        return taken >= last.get(topics.IMU, 0) and all(
+            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in last.items()
         )
 
     def tick(self) -> bool:
@@ -184,6 +169,7 @@ class _Driver:
                 self.done.set_result(True)
             return False
         self._before = dict(self.recorder.counts)
+        self._imu_before = self.estimator.imu_stats.received
         self.arm.advance(self.dt)
         for t, n in self.arm.last_counts.items():
             self._published[t] = self._published.get(t, 0) + n
@@ -198,9 +184,11 @@ as a real arm keeps moving (a plan later than ``lead_time`` makes the arm wait a
 stretch, as it would on the rig); ``lockstep`` — it stops until the plan is published, so the run
 is the same on any machine (tests, ``bench_planner_latency``). Otherwise it runs as fast as the
 nodes keep up."""
-_BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
+# A step whose messages have not all arrived by then goes ahead anyway: only a message lost on the
+# way can keep them that long (DDS on this host, reliable, deep queues), never a slow machine.
+_BARRIER_TIMEOUT_S = 10.0
 _DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
-_FINAL_DRAIN_TIMEOUT_S = 10.0  # a message lost on the way must not hold the run forever
+_FINAL_DRAIN_TIMEOUT_S = 30.0  # a message lost on the way must not hold the run forever
 _PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
@@ -258,6 +246,7 @@ def run_closed_loop(
     from .ros.arm_sim_node import ArmSimNode
     from .ros.estimator_node import EstimatorNode
     from .ros.mcap_recorder import McapRecorder
+    from .ros.params import parameter_overrides
     from .ros.planner_node import PlannerNode
     from .ros.tf_tree import record_robot
     from .ros.uncertainty_topics import record_uncertainty
@@ -289,7 +278,7 @@ def run_closed_loop(
             _node_params(demo, "arm_sim_node"),
             {"seed": seed, "stepping": "external", "publish_clock": True},
         )
-        arm = ArmSimNode(parameter_overrides=_parameters(arm_params), **common)
+        arm = ArmSimNode(parameter_overrides=parameter_overrides(arm_params), **common)
         est_params = deep_merge(
             _node_params(
                 demo,
@@ -298,11 +287,11 @@ def run_closed_loop(
             ),
             sim_time,
         )
-        estimator = EstimatorNode(parameter_overrides=_parameters(est_params), **common)
+        estimator = EstimatorNode(parameter_overrides=parameter_overrides(est_params), **common)
         plan_params = deep_merge(
             _node_params(demo, "planner_node", planner_base), {**sim_time, "seed": seed}
         )
-        planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
+        planner = PlannerNode(parameter_overrides=parameter_overrides(plan_params), **common)
         recorder = McapRecorder(mcap, clock=lambda: round(arm.t * 1e9), **common)
         record_robot(recorder, arm.arm)
         record_uncertainty(recorder)
@@ -414,8 +403,8 @@ def summary(result: DemoResult) -> str:
     if result.extras_s:
         extra = result.extras_s
         lines.append(
-            f"  extra wall time: /tf from FK {extra.get('tf', np.nan):.2f} s during the loop, "
-            f"GIF {extra.get('gif', np.nan):.1f} s after it"
+            f"  extra wall time after the loop: /tf from FK {extra.get('tf', np.nan):.2f} s, "
+            f"GIF {extra.get('gif', np.nan):.1f} s"
         )
     return "\n".join(lines)
 

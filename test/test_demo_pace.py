@@ -22,7 +22,8 @@ class _Arm:
 def _driver(pace: str, dt: float) -> tuple[_Driver, _Arm, SimpleNamespace]:
     arm, planner = _Arm(), SimpleNamespace(busy=False)
     recorder = SimpleNamespace(counts={})
-    return _Driver(arm, None, planner, recorder, 100, dt, pace), arm, planner
+    estimator = SimpleNamespace(imu_stats=SimpleNamespace(received=0))
+    return _Driver(arm, estimator, planner, recorder, 100, dt, pace), arm, planner
 
 
 def test_lockstep_stops_simulated_time_while_planning() -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -19,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.config import config_path, read_yaml
+from imu_ipp_ros.core.config import config_path, deep_merge, read_yaml
 from imu_ipp_ros.core.errors import ConfigError
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
@@ -27,6 +26,7 @@ from imu_ipp_ros.core.estimation.shadow_bias import ShadowBiasFilter
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, Stretch
 from imu_ipp_ros.ros import msgs, topics
 from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
+from imu_ipp_ros.ros.params import dotted_parameters, parameter_overrides
 from imu_ipp_ros.ros.planner_node import PlannerNode
 
 # A small tree so that one plan takes about a second; the Feeder publishes its estimates in
@@ -39,24 +39,32 @@ FAST = {
 }
 
 
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, Mapping) else {prefix + k: v})
-    return out
-
-
 def planner_params(**overrides: Any) -> list[Parameter]:
     """config/planner.yaml's parameters with ``FAST`` and ``overrides`` on top."""
-    values = _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
-    values.update(_flatten(FAST))
-    values.update(_flatten(overrides))
-    return [Parameter(k, value=v) for k, v in values.items()]
+    values = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+    return parameter_overrides(deep_merge(deep_merge(values, FAST), overrides))
 
 
 @pytest.fixture(scope="module")
 def arm() -> UR5:
     return UR5.from_config(load_arm_settings(config_path("arm.yaml")).arm)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def planner_compiled(arm: UR5) -> None:
+    """One plan of a planner_node of its own before a module's tests (modules that import this
+    fixture too): the first plan in a process compiles the forecast, GP and arm kernels, a minute
+    or more on a cold numba cache and longer on a loaded machine. With that paid here, a test's
+    wait covers a 4-node plan, not the compiler; the waits below are generous all the same."""
+    harness = RosHarness()
+    try:
+        planner = harness.add(
+            PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio")
+        )
+        feeder = Feeder(harness, arm)
+        assert harness.wait_for(lambda: bool(feeder.trajectories), 1800.0), list(planner.warnings)
+    finally:
+        harness.close()
 
 
 class Feeder:
@@ -104,7 +112,7 @@ def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
     the UR5 limits, first point at the joint state, header stamp near now; path and tree too."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     feeder = Feeder(ros, arm)
-    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 60.0), list(planner.warnings)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 300.0), list(planner.warnings)
     msg = feeder.trajectories[0]
     traj = msgs.joint_trajectory_from_msg(msg)
     t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
@@ -228,7 +236,7 @@ def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHa
     """Each declared parameter has a description, and config/planner.yaml sets every one of them."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     shipped = set(
-        _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
+        dotted_parameters(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
     )
     rclpy_own = {"use_sim_time", "start_type_description_service"}
     declared = set(planner._parameters) - rclpy_own
