@@ -9,8 +9,9 @@ planner_node:
     planner: rrt_star        # paper: the RRT* variant (greedy is the baseline)
     connector_kind: gp       # paper: GP regression connect (minsnap is the baseline)
     update_every: 1          # a range update after every 20 Hz forecast step (the sensor's rate)
-    forecast_threads: 0      # threads of the compiled forecast: 0 = every core; -1 leaves one core
-                             # to the ROS executor; n > 0 = n. The plan is the same for any value
+    forecast_threads: -1     # compiled forecast threads: every core but one, which stays free for
+                             # the ROS executor's callbacks (2 cores: 1 thread); 0 = every core,
+                             # n > 0 = n. The plan is the same for any value
 
     cost:                    # imu_ipp_ros.core.planning.cost.CostConfig
       mode: adaptive         # paper eq. (utility_fxn); "position" is the non-adaptive baseline
@@ -20,9 +21,10 @@ planner_node:
                              # accelerometer bias is known to about 1 cm/s^2 per axis
 
     rrt_star:                # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
-      max_nodes: 200         # online: the next stretch must be planned within lead_time
-                             # (bench/bench_planner_latency.py --shipped); the paper's 3000 (no
-                             # goal) take ~15x longer, so they run offline (imu-ipp bench plan)
+      max_nodes: 200         # online: the largest tree planned within lead_time here, arm checks
+                             # included (bench/bench_planner_latency.py --shipped, 2 cores at
+                             # load 4.5: 200 nodes p90 6.4 s < lead 8 s; 300 nodes p90 9.2 s > 8 s);
+                             # the paper's 3000 run offline (imu-ipp bench plan)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
       k: 6                   # near-set cap: see README (best cost vs k) for what it costs
@@ -94,8 +96,8 @@ planner_node:
       rotation: 0.1               # [rad]
     max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
     lead_time: 8.0                # [s] plan the next stretch when the current one has 8 s left:
-                                  # more than a 200-node plan takes in closed loop, and below the
-                                  # 10 s shortest stretch (rrt_star.min_duration)
+                                  # above a 200-node plan's p90 latency in closed loop (6.4 s),
+                                  # below the shortest stretch (8.3 s measured, min_duration 10 s)
     start_tolerance: 0.05         # [rad] a trajectory's first point vs the joint state (one 125 Hz
                                   # tick at pi rad/s is 0.025 rad)
     tick_period: 0.1              # [s] how often the node checks whether to plan
