@@ -101,6 +101,8 @@ planner_node:
     start_tolerance: 0.05         # [rad] a trajectory's first point vs the joint state (one 125 Hz
                                   # tick at pi rad/s is 0.025 rad)
     tick_period: 0.1              # [s] how often the node checks whether to plan
+    warm_up: true                 # plan one 6-node stretch at start-up and discard it: the first
+                                  # real plan then does not wait ~1 min for numba to compile
     scenario_file: ""             # "" = config/scenario.yaml (IMU noise, extrinsics, bounds, prior)
     arm_file: ""                  # "" = config/arm.yaml
     map_source: file              # landmarks from landmarks_file (or the scenario), or "topic"

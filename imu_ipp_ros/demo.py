@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -303,6 +304,11 @@ def run_closed_loop(
         spinner.start()
         time.sleep(0.3)  # DDS discovery of this process's own topics
         _call(executor, recorder.discover)
+        if planner.warming_up:  # before simulated time starts: the arm must not wait for numba
+            print("warming up the planner (compiles its kernels on a machine's first run)",
+                  file=progress_file or sys.stderr, flush=True)  # fmt: skip
+            while planner.warming_up:
+                time.sleep(0.05)
         driver = _Driver(
             arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace
         )

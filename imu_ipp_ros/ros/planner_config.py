@@ -17,6 +17,7 @@ node's sensor model) over the pose bounds, and the receding-horizon stitcher.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass
 
@@ -31,7 +32,7 @@ from ..core.arm.ur5 import UR5
 from ..core.arm.validator import ArmEdgeValidator
 from ..core.checks import Array
 from ..core.config import check_fields, config_path, param_field, read_yaml
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, ImuIppError
 from ..core.estimation.alignment_estimate import AlignmentConfig
 from ..core.estimation.forecast import Forecaster
 from ..core.estimation.odometry_belief import BeliefPrior
@@ -152,6 +153,11 @@ class PlannerNodeConfig:
     )
     tick_period: float = param_field(
         0.1, "How often the node checks whether to plan [s]", low=1e-3, high=10.0
+    )
+    warm_up: bool = param_field(
+        True,
+        "Plan one small stretch at start-up and discard it, so that the first real plan does not "
+        "pay for compiling (first run on a machine, about a minute) or loading the kernels",
     )
     scenario_file: str = param_field(
         "", "Scenario YAML: IMU noise, extrinsics, pose bounds, prior (empty: config/scenario.yaml)"
@@ -361,6 +367,32 @@ class PlannerSetup:
         R_ref = self.ur5.fk(q_start)[:3, :3] if cfg.orientation_reference == "start" else None
         args = (self.settings, cfg, self.scenario, self.arm_settings, sensor, R_ref, self.ur5)
         return build_receding_planner(*args)[0]
+
+    def warm_up(self) -> None:
+        """Plan one :data:`WARM_UP_NODES`-node stretch from the arm's ``home`` at rest with the
+        scenario's prior and map, and discard it: every compiled kernel of a plan (forecast, GP,
+        IK, joint rates, collision bounds) is compiled or loaded from numba's cache on the way,
+        with the argument types of a real plan. Touches none of the node's state."""
+        small = dataclasses.replace(
+            self.settings,
+            rrt_star=dataclasses.replace(self.settings.rrt_star, max_nodes=WARM_UP_NODES),
+            greedy=dataclasses.replace(self.settings.greedy, duration=WARM_UP_GREEDY_S),
+        )
+        cfg = dataclasses.replace(self.config, sensor_model="range")  # the kernels are the same
+        sensor = make_sensor(cfg, self.scenario, self.scenario.landmarks, None)
+        R_home = self.ur5.fk(self.ur5.home)[:3, :3]  # sample around home, where the tree starts
+        args = (small, cfg, self.scenario, self.arm_settings, sensor, R_home, self.ur5)
+        receding = build_receding_planner(*args)[0]
+        start = receding.start(0.0, self.ur5.home, 0.0, self.scenario.prior.covariance())
+        # A tiny tree may find no stretch: its edges ran every kernel all the same.
+        with contextlib.suppress(ImuIppError):
+            receding.plan(start, np.random.default_rng(0))
+
+
+WARM_UP_NODES = 6
+"""Nodes of the warm-up tree: enough for accepted edges (forecast, conversion), about a second."""
+WARM_UP_GREEDY_S = 2.0
+"""[s] The warm-up plan of the greedy planner."""
 
 
 def declare_setup(node: Node) -> PlannerSetup:

@@ -86,6 +86,10 @@ class PlannerNode(Node):
         self.paused = self.stopped = self._force = False
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self._job: Future[tuple[Stretch, float]] | None = None
+        # The compile (or cache load) of the kernels, paid before the first plan, in the worker.
+        self._warm_up: Future[float] | None = (
+            self._worker.submit(self._warm_up_planner) if cfg.warm_up else None
+        )
         self.pub_traj = self.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, 10)
         self.pub_path = self.create_publisher(Path, topics.PLANNER_PATH, 1)
         self.pub_tree = self.create_publisher(MarkerArray, topics.PLANNER_TREE, 1)
@@ -108,6 +112,18 @@ class PlannerNode(Node):
     def now(self) -> float:
         """The node clock [s] (simulated with use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _warm_up_planner(self) -> float:
+        tic = time.perf_counter()
+        self.guard.call("the warm-up plan", self.setup.warm_up)
+        seconds = time.perf_counter() - tic
+        self.get_logger().info(f"planner warmed up in {seconds:.1f} s (kernels compiled or loaded)")
+        return seconds
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the start-up warm-up plan (``warm_up``) is still running."""
+        return self._warm_up is not None and not self._warm_up.done()
 
     @property
     def busy(self) -> bool:

@@ -48,6 +48,8 @@ class PlannerView(Protocol):
 
     @property
     def busy(self) -> bool: ...
+    @property
+    def warming_up(self) -> bool: ...
     def now(self) -> float: ...
     def get_parameter(self, name: str) -> Any: ...
     def get_clock(self) -> Clock: ...
@@ -115,6 +117,8 @@ class PlannerStatus:
         elif others := self.other_commanders():
             reason = f"another node commands the arm: {', '.join(others)}"
             node.guard.warn(f"not planning: {reason}", cause="another commander")
+        elif node.warming_up:
+            reason = "warming up: compiling (first run on this machine) or loading the kernels"
         elif inputs.joints is None:
             reason = "waiting for joint states"
         elif inputs.estimate is None and inputs.odometry_seen:

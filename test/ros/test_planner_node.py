@@ -36,6 +36,7 @@ FAST = {
     "lead_time": 1.0,
     "estimator_frame": "base_link",
     "frame_alignment": "identity",
+    "warm_up": False,  # planner_compiled has paid for the kernels; test_warm_up_* checks it
 }
 
 
@@ -204,6 +205,22 @@ def test_pause_stops_planning_and_plan_now_answers(ros: RosHarness, arm: UR5) ->
     assert not res.success and res.message == "paused"
     time.sleep(1.0)
     assert feeder.trajectories == [] and not planner.busy
+
+
+def test_warm_up_runs_before_the_first_plan_and_says_so(ros: RosHarness, arm: UR5) -> None:
+    """With ``warm_up`` (the shipped default) the node plans one small stretch in its worker at
+    start-up and discards it: until then the status names the warm-up and nothing is planned,
+    after it the node plans from its inputs as usual."""
+    params = planner_params(estimator_profile="rovio", warm_up=True)
+    planner = ros.add(PlannerNode, parameter_overrides=params)
+    assert planner.warming_up
+    assert str(planner.status.blocker()).startswith("warming up: compiling"), planner.status.reason
+    feeder = Feeder(ros, arm)
+    assert ros.wait_for(lambda: not planner.warming_up, 600.0), list(planner.warnings)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 300.0), list(planner.warnings)
+    assert ros.trigger("/planner_node/pause").success  # nothing published from here on
+    # The warm-up's plan is neither a stretch nor published: every stretch is a real plan.
+    assert len(planner.stretches) == len(planner.published)
 
 
 def test_missing_required_parameter_stops_start_up(ros: RosHarness) -> None:
