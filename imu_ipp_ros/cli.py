@@ -18,6 +18,7 @@ EXPERIMENTS = (
     "rrt-vs-greedy",
     "gp-vs-minsnap",
     "all",
+    "arm",
     "sensitivity",
     "calibrate",
 )
@@ -42,6 +43,23 @@ def build_parser() -> argparse.ArgumentParser:
         "arm moves (realtime, default), or waits for the plan (lockstep: the same on any machine)",
     )
     demo.add_argument(
+        "--cost",
+        choices=("adaptive", "position"),
+        default=None,
+        help="planner cost: adaptive trace or position trace (default: planner.yaml's)",
+    )
+    demo.add_argument(
+        "--connector",
+        choices=("gp", "minsnap"),
+        default=None,
+        help="planner connector: GP or minimum snap (default: planner.yaml's)",
+    )
+    demo.add_argument(
+        "--compare",
+        action="store_true",
+        help="run adaptive+gp and position+minsnap with the same seed; both traces in one figure",
+    )
+    demo.add_argument(
         "--estimator-only",
         action="store_true",
         help="no ROS: only the ESKF on a simulated excited trajectory (fast)",
@@ -62,6 +80,15 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("name", choices=EXPERIMENTS)
     exp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs (paper: 50)")
     exp.add_argument("--duration", type=float, default=None, help="seconds (paper: 600/390/300)")
+    exp.add_argument(
+        "--segments", type=int, default=None, help="arm: executed segments per run (paper: 58)"
+    )
+    exp.add_argument(
+        "--nodes",
+        type=int,
+        default=None,
+        help="arm: RRT* node budget (default: rrt_star.max_nodes of config/planner.yaml)",
+    )
     exp.add_argument(
         "--seed",
         type=int,

@@ -26,6 +26,11 @@ bar over simulated time shows the stretches, the last planning latency and ``tr(
 At the end the MCAP file is read back (``demo_figure``) for a figure (``<out>/demo.png``: bias and
 position standard deviations over time, the executed 3-D path), an animation (``<out>/demo.gif``,
 ``demo_animation``) and a summary on stdout.
+
+The planner runs planner.yaml's cost and connector unless ``--cost {adaptive,position}`` or
+``--connector {gp,minsnap}`` say otherwise; ``--compare`` runs the paper's two configurations
+(:data:`COMPARED`: adaptive trace + GP, position trace + min snap) with the same seed, each in its
+own folder, and draws their traces in ``<out>/compare.png``.
 """
 
 from __future__ import annotations
@@ -46,10 +51,13 @@ from .core.checks import Array
 from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.planning.scenario import load_scenario
-from .demo_figure import plot_demo, position_error, read_series
+from .demo_figure import plot_compare, plot_demo, position_error, read_series
 from .ros import topics
 
-__all__ = ["DemoResult", "run_demo"]
+__all__ = ["COMPARED", "DemoResult", "planner_overrides", "run_compare", "run_demo"]
+
+COMPARED = (("adaptive", "gp"), ("position", "minsnap"))
+"""``--compare``: the paper's hardware configurations, (cost mode, connector)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,6 +218,24 @@ def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
     }
 
 
+def planner_overrides(cost: str | None, connector: str | None) -> dict[str, Any]:
+    """planner_node parameters that set the cost mode and the connector (``None``: planner.yaml's).
+
+    Raises:
+        ConfigError: for a cost other than adaptive/position or a connector other than gp/minsnap.
+    """
+    out: dict[str, Any] = {}
+    if cost is not None:
+        if cost not in ("adaptive", "position"):
+            raise ConfigError(f"--cost must be 'adaptive' or 'position', got {cost!r}")
+        out["cost"] = {"mode": cost}
+    if connector is not None:
+        if connector not in ("gp", "minsnap"):
+            raise ConfigError(f"--connector must be 'gp' or 'minsnap', got {connector!r}")
+        out["connector_kind"] = connector
+    return out
+
+
 def run_closed_loop(
     out: Path,
     duration: float,
@@ -221,6 +247,8 @@ def run_closed_loop(
     animate: bool = True,
     pace: str = "lockstep",
     domain_id: int | None = None,
+    cost: str | None = None,
+    connector: str | None = None,
 ) -> DemoResult:
     """Run the closed loop for ``duration`` simulated seconds and record it (module docstring).
 
@@ -232,6 +260,8 @@ def run_closed_loop(
         domain_id: The DDS domain the four nodes talk in; ``None`` = one of this process
             (:func:`own_domain_id`), never ``ROS_DOMAIN_ID``: the demo's simulated arm must not
             command, nor listen to, a real arm on the same network.
+        cost: The planner's cost mode, ``adaptive`` or ``position`` (planner.yaml's when ``None``).
+        connector: Its connector, ``gp`` or ``minsnap`` (planner.yaml's when ``None``).
 
     Raises:
         ConfigError: bad demo configuration; ImuIppError from the nodes' start-up.
@@ -261,6 +291,7 @@ def run_closed_loop(
     if not (np.isfinite(rate) and rate > 0):
         raise ConfigError(f"demo.step_hz must be > 0 [Hz], got {rate!r}")
     planner_base = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+    planner_base = deep_merge(planner_base, planner_overrides(cost, connector))
     scenario = load_scenario()
     out.mkdir(parents=True, exist_ok=True)
     mcap = out / "demo.mcap"
@@ -415,15 +446,40 @@ def summary(result: DemoResult) -> str:
     return "\n".join(lines)
 
 
+def run_compare(
+    out: Path, duration: float, seed: int, *, verbose: bool = False, pace: str = "lockstep"
+) -> tuple[dict[str, DemoResult], Path]:
+    """``--compare``: each configuration of :data:`COMPARED` in ``<out>/<cost>_<connector>`` with
+    the same seed (the same truth, noise and planner draws), then both traces in
+    ``<out>/compare.png``. Returns the results by label and the figure."""
+    results: dict[str, DemoResult] = {}
+    for cost, connector in COMPARED:
+        label = f"{cost}_{connector}"
+        results[label] = run_closed_loop(
+            out / label, duration, seed, verbose=verbose, animate=False, cost=cost,
+            connector=connector, pace=pace,
+        )  # fmt: skip
+    figure = out / "compare.png"
+    plot_compare({label: read_series(r.mcap) for label, r in results.items()}, figure)
+    return results, figure
+
+
 def run_demo(args: Any) -> int:
     """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
-    ``args.verbose``)."""
+    ``args.verbose``, ``args.pace``, ``args.cost``, ``args.connector``, ``args.compare``)."""
+    out, duration, seed = Path(args.out), float(args.duration), int(args.seed)
+    verbose, pace = bool(args.verbose), str(getattr(args, "pace", "realtime"))
+    if getattr(args, "compare", False):
+        if args.cost is not None or args.connector is not None:
+            raise ConfigError("--compare runs both configurations; drop --cost and --connector")
+        results, figure = run_compare(out, duration, seed, verbose=verbose, pace=pace)
+        for label, result in results.items():
+            print(f"[{label}] " + summary(result))
+        print(f"comparison figure: {figure}")
+        return 0
+    cost, connector = getattr(args, "cost", None), getattr(args, "connector", None)
     result = run_closed_loop(
-        Path(args.out),
-        float(args.duration),
-        int(args.seed),
-        verbose=bool(args.verbose),
-        pace=str(args.pace),
+        out, duration, seed, verbose=verbose, pace=pace, cost=cost, connector=connector
     )
     print(summary(result))
     return 0
