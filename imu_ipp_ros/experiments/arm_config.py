@@ -32,7 +32,7 @@ from ..core.estimation.imu import ImuNoise
 from ..core.planning.cost import Mode
 from ..core.planning.scenario import PriorBelief
 from ..core.planning.settings import ConnectorKind, PlannerSettings, load_planner_settings
-from .config import ExperimentConfig, _plain
+from .config import ExperimentConfig, _plain, check_methods
 
 __all__ = [
     "ARM_METHODS",
@@ -94,15 +94,7 @@ class ArmStudySection:
 
     def __post_init__(self) -> None:
         check_fields(self, "study")
-        if not self.methods:
-            raise ConfigError(f"study.methods must name at least one of {list(ARM_METHODS)}")
-        for name in self.methods:
-            if name not in ARM_METHODS:
-                raise ConfigError(
-                    f"study.methods: unknown method {name!r}; valid methods: {list(ARM_METHODS)}"
-                )
-        if len(set(self.methods)) != len(self.methods):
-            raise ConfigError(f"study.methods lists a method twice: {list(self.methods)}")
+        check_methods(self.methods, tuple(ARM_METHODS))
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -223,15 +224,24 @@ class StudyConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "study")
-        if not self.methods:
-            raise ConfigError(f"study.methods must name at least one of {list(METHODS)}, got none")
-        for name in self.methods:
-            if name not in METHODS:
-                raise ConfigError(
-                    f"study.methods: unknown method {name!r}; valid methods: {list(METHODS)}"
-                )
-        if len(set(self.methods)) != len(self.methods):
-            raise ConfigError(f"study.methods lists a method twice: {list(self.methods)}")
+        check_methods(self.methods, METHODS)
+
+
+def check_methods(methods: Sequence[str], valid: Sequence[str]) -> None:
+    """``study.methods``: at least one, each one of ``valid``, none twice.
+
+    Raises:
+        ConfigError: naming the offending entry and the valid names.
+    """
+    if not methods:
+        raise ConfigError(f"study.methods must name at least one of {list(valid)}, got none")
+    for name in methods:
+        if name not in valid:
+            raise ConfigError(
+                f"study.methods: unknown method {name!r}; valid methods: {list(valid)}"
+            )
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"study.methods lists a method twice: {list(methods)}")
 
 
 @dataclass(frozen=True)
