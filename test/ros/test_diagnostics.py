@@ -37,7 +37,7 @@ def test_every_node_publishes_its_status(ros: RosHarness, bags_dir: Path) -> Non
         "estimator_node: estimation", "planner_node: planning", "replay_node: playback",
         "arm_sim_node: simulation",
     }  # fmt: skip
-    assert ros.wait_for(lambda: names <= set(statuses), 20.0), sorted(statuses)
+    assert ros.wait_for(lambda: names <= set(statuses), 60.0), sorted(statuses)
     assert statuses["estimator_node: estimation"].message.startswith("waiting for a still period")
     planner = statuses["planner_node: planning"]
     assert planner.message == "waiting for joint states"

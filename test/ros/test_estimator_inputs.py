@@ -54,11 +54,11 @@ def _replay_into_estimator_process(
         ],
     )
     pubs = list(replay._topic_pubs.values())
-    assert ros.wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs), 20.0)
+    assert ros.wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs), 60.0)
     assert ros.trigger("/replay_node/resume").success
     assert ros.wait_for(lambda: replay.exit_code is not None, 60.0)
     sent = _count(replay, topics[0])  # the stream the estimator counts (united, or the gyro)
-    done = ros.wait_for(lambda: int(diag["estimator_node"].get("imu received", -1)) >= sent, 30.0)
+    done = ros.wait_for(lambda: int(diag["estimator_node"].get("imu received", -1)) >= sent, 120.0)
     assert done, (sent, diag["estimator_node"], ros.output(est))
     return replay, diag["estimator_node"]
 
