@@ -90,6 +90,17 @@ def _external_imports(path: Path) -> set[str]:
     return names
 
 
+MAX_MODULE_LINES = 450
+"""Issue 10: a module with one job reads in one sitting; a longer one holds two jobs to split."""
+
+
+def test_no_module_is_longer_than_the_limit() -> None:
+    """Every module of the package has at most ``MAX_MODULE_LINES`` lines."""
+    lengths = {name: len(path.read_text().splitlines()) for name, path in _modules().items()}
+    too_long = {name: n for name, n in lengths.items() if n > MAX_MODULE_LINES}
+    assert not too_long, f"modules over {MAX_MODULE_LINES} lines: {too_long}"
+
+
 def test_core_loads_no_ros_ament_plotting_or_harness_module() -> None:
     """Importing imu_ipp_ros.core and then every core module (in a fresh interpreter) loads no
     rclpy, ament_index_python, matplotlib, dask, distributed, tqdm nor any message package."""
