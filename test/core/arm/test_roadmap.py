@@ -128,7 +128,8 @@ def test_build_is_deterministic_for_a_seed(arm: UR5, small_config: RoadmapConfig
 
 
 def test_bad_roadmap_config_and_sample_count_are_rejected(small: Roadmap) -> None:
-    """Negative distortion, inverted boxes and a negative sample count raise clear errors."""
+    """Negative distortion, inverted boxes, a non-finite corner, too few neighbours and a
+    negative sample count raise clear errors naming the parameter, the value and the range."""
     with pytest.raises(
         ConfigError,
         match=r"roadmap\.distortion = -0\.1 is out of range: allowed \(0, inf\) .*\[rad\]",
@@ -138,5 +139,9 @@ def test_bad_roadmap_config_and_sample_count_are_rejected(small: Roadmap) -> Non
         ConfigError, match=r"roadmap\.workspace_lower must be < roadmap\.workspace_upper"
     ):
         RoadmapConfig(workspace_lower=[1.0, 0.0, 0.0], workspace_upper=[0.5, 1.0, 1.0])
+    with pytest.raises(ConfigError, match=r"roadmap\.q_lower must be 6 finite numbers, got \[0\.0"):
+        RoadmapConfig(q_lower=[0.0, float("nan"), 0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ConfigError, match=r"roadmap\.k = 0 is out of range: allowed \[1, inf\)"):
+        RoadmapConfig(k=0)
     with pytest.raises(InputError, match="n must be a non-negative integer, got -1"):
         small.sample(np.random.default_rng(0), -1)
