@@ -20,7 +20,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, PointCloud2
 from test_planner_node import Feeder, planner_compiled, planner_params  # noqa: F401 (a fixture)
 from trajectory_msgs.msg import JointTrajectory
 
@@ -138,6 +138,27 @@ def test_a_rovio_frame_estimate_is_aligned_and_the_plan_starts_at_fk(
     p0 = paths[0].poses[0].pose.position
     assert paths[0].header.frame_id == "base_link"
     np.testing.assert_allclose([p0.x, p0.y, p0.z], arm.fk(arm.home)[:3, 3], atol=1e-4)
+
+
+def test_landmarks_in_the_estimators_frame_are_mapped_into_base_link(
+    ros: RosHarness, arm: UR5
+) -> None:
+    """ROVIO's landmarks (``rovio/pcl``, in ``world``) as the map (``map_source: topic``): they
+    wait for the alignment, then the planner's map is ``T_WE`` applied to them, and it plans."""
+    T_WE = _T(so3.exp([0.0, 0.0, 0.7]), [0.3, -0.2, 0.1])
+    rig = Rig(ros, arm, "world", np.linalg.inv(T_WE))
+    points_E = np.array([[0.5, 0.2, 0.3], [-0.4, 0.6, 0.1], [0.1, -0.7, 0.5], [0.8, 0.8, 0.0]])
+    pub = rig.node.create_publisher(PointCloud2, topics.LANDMARKS, 1)
+    rig.node.create_timer(0.2, lambda: pub.publish(msgs.points_to_cloud(points_E, "world")))
+    planner = _start(
+        ros, estimator_frame="", frame_alignment="auto", alignment={"window": 1.0},
+        map_source="topic",
+    )  # fmt: skip
+    assert ros.wait_for(lambda: planner.landmarks is not None, 300.0), list(planner.warnings)
+    assert planner.aligner.alignment is not None  # the map waited for it
+    expected = points_E @ T_WE[:3, :3].T + T_WE[:3, 3]
+    np.testing.assert_allclose(planner.landmarks, expected, atol=1e-6)  # float32 cloud
+    assert ros.wait_for(lambda: bool(rig.trajectories), 300.0), list(planner.warnings)
 
 
 def test_an_estimator_reset_drops_the_alignment_and_the_new_frame_is_found(
