@@ -273,7 +273,10 @@ class ReplayNode(Node):
             if not self._running.is_set():
                 self._running.wait(0.1)
                 if self._running.is_set() and self._paused_at is not None:
-                    shift = time.perf_counter_ns() - self._paused_at
+                    # Only the paused time since the schedule's origin delays it: a replay
+                    # started paused was paused before its origin was taken (while the node was
+                    # built and its thread started), which shifted /clock before the bag's start.
+                    shift = time.perf_counter_ns() - max(self._paused_at, origin_ns)
                     origin_ns, due_ns, self._paused_at = origin_ns + shift, due_ns + shift, None
                 continue
             remaining = due_ns - time.perf_counter_ns()

@@ -297,7 +297,9 @@ def test_loop_plays_the_bag_again_and_clock_follows_bag_time(
     assert data == [f"hello {i}" for i in range(20)] * 2
     assert ros.wait_for(lambda: len(clock) > 30, 60.0)  # the clock subscription matches later
     snapshot = list(clock)
-    assert all(10**9 <= c <= 10**9 + 19 * 10**7 + 1 for c in snapshot)
+    assert all(10**9 <= c <= 10**9 + 19 * 10**7 + 1 for c in snapshot), [
+        c for c in snapshot if not 10**9 <= c <= 10**9 + 19 * 10**7 + 1
+    ][:5]
     # time only goes back where a lap wraps: from the end of the bag to its start
     for a, b in itertools.pairwise(snapshot):
         assert b >= a or (a >= 10**9 + 15 * 10**7 and b <= 10**9 + 5 * 10**7), (a, b)
