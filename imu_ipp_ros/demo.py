@@ -51,6 +51,7 @@ from .core.checks import Array
 from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.planning.scenario import load_scenario
+from .demo_driver import Driver, run_on_executor
 from .demo_figure import plot_compare, plot_demo, position_error, read_series
 from .ros import topics
 
@@ -81,7 +82,7 @@ class DemoResult:
         animation: The GIF (``None`` when not asked for).
         extras_s: Wall time spent on ``/tf`` from the joint states when the recording closed
             (``tf``) and on the GIF after it (``gif``) [s].
-        pace: How simulated time passed while planning (:data:`PACES`).
+        pace: How simulated time passed while planning (:data:`~imu_ipp_ros.demo_driver.PACES`).
         lead_s: The planner's ``lead_time`` [s]: a plan with a longer latency made the arm wait
             (``realtime`` pace).
     """
@@ -110,94 +111,6 @@ def _node_params(
     return deep_merge(base or {}, section)
 
 
-def _call(executor: Any, fn: Any, *args: Any) -> Any:
-    """Run ``fn(*args)`` on the executor's thread (between two callbacks) and return its result."""
-    task = executor.create_task(fn, *args)
-    while not task.done():
-        time.sleep(1e-4)
-    if task.exception() is not None:
-        raise task.exception()
-    return task.result()
-
-
-class _Driver:
-    """Steps the simulation at ``pace`` (:data:`PACES`); :meth:`tick` runs on the executor's thread.
-
-    Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
-    all been recorded and the estimator has taken every IMU sample of it (a barrier: the recorder
-    subscribes to everything, so they were delivered) and, while the planner plans, when the pace
-    allows it; otherwise it returns at once. So the estimator sees the same samples however slow
-    the machine is, and the recording and the estimate do not depend on its load. ``done``
-    completes after ``steps`` steps and a drain: until the recorder holds every message the
-    simulation published, at most
-    ``_FINAL_DRAIN_TIMEOUT_S``.
-    """
-
-    def __init__(
-        self,
-        arm: Any,
-        estimator: Any,
-        planner: Any,
-        recorder: Any,
-        steps: int,
-        dt: float,
-        pace: str = "realtime",
-    ) -> None:
-        from rclpy.task import Future
-
-        if pace not in PACES:
-            raise ConfigError(f"pace must be one of {PACES}, got {pace!r}")
-        self.arm, self.estimator, self.planner, self.recorder = arm, estimator, planner, recorder
-        self.steps, self.dt, self.k, self.pace = steps, dt, 0, pace
-        self.done: Future = Future()
-        self._before: dict[str, int] = {}
-        self._imu_before = 0  # IMU samples the estimator had taken before the last step
-        self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
-        self._since = time.perf_counter()
-
-    def _delivered(self) -> bool:
-        counts, last = self.recorder.counts, self.arm.last_counts
-        taken = self.estimator.imu_stats.received - self._imu_before
-        return taken >= last.get(topics.IMU, 0) and all(
-            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in last.items()
-        )
-
-    def tick(self) -> bool:
-        """One step if the barrier allows; returns whether it stepped."""
-        if self.done.done():
-            return False
-        waited = time.perf_counter() - self._since
-        if self.planner.busy and (self.pace == "lockstep" or waited < self.dt):
-            return False  # realtime: while a plan is computed, the arm moves at its real pace
-        if not self._delivered() and waited < _BARRIER_TIMEOUT_S:
-            return False
-        if self.k >= self.steps:
-            counts = self.recorder.counts
-            recorded = all(counts.get(t, 0) >= n for t, n in self._published.items())
-            if (recorded and waited > _DRAIN_S) or waited > _FINAL_DRAIN_TIMEOUT_S:
-                self.done.set_result(True)
-            return False
-        self._before = dict(self.recorder.counts)
-        self._imu_before = self.estimator.imu_stats.received
-        self.arm.advance(self.dt)
-        for t, n in self.arm.last_counts.items():
-            self._published[t] = self._published.get(t, 0) + n
-        self.k += 1
-        self._since = time.perf_counter()
-        return True
-
-
-PACES = ("realtime", "lockstep")
-"""How simulated time passes while the planner plans: ``realtime`` — at most as fast as wall time,
-as a real arm keeps moving (a plan later than ``lead_time`` makes the arm wait at the end of its
-stretch, as it would on the rig); ``lockstep`` — it stops until the plan is published, so the run
-is the same on any machine (tests, ``bench_planner_latency``). Otherwise it runs as fast as the
-nodes keep up."""
-# A step whose messages have not all arrived by then goes ahead anyway: only a message lost on the
-# way can keep them that long (DDS on this host, reliable, deep queues), never a slow machine.
-_BARRIER_TIMEOUT_S = 10.0
-_DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
-_FINAL_DRAIN_TIMEOUT_S = 30.0  # a message lost on the way must not hold the run forever
 _PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
@@ -256,7 +169,7 @@ def run_closed_loop(
         verbose: One progress line per published stretch.
         progress_file: Where the progress bar goes (standard error when ``None``).
         animate: Also write ``<out>/demo.gif``.
-        pace: ``realtime`` or ``lockstep`` (:data:`PACES`).
+        pace: ``realtime`` or ``lockstep`` (:data:`~imu_ipp_ros.demo_driver.PACES`).
         domain_id: The DDS domain the four nodes talk in; ``None`` = one of this process
             (:func:`own_domain_id`), never ``ROS_DOMAIN_ID``: the demo's simulated arm must not
             command, nor listen to, a real arm on the same network.
@@ -334,28 +247,28 @@ def run_closed_loop(
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
         time.sleep(0.3)  # DDS discovery of this process's own topics
-        _call(executor, recorder.discover)
+        run_on_executor(executor, recorder.discover)
         if planner.warming_up:  # before simulated time starts: the arm must not wait for numba
             print("warming up the planner (compiles its kernels on a machine's first run)",
                   file=progress_file or sys.stderr, flush=True)  # fmt: skip
             while planner.warming_up:
                 time.sleep(0.05)
-        driver = _Driver(
-            arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace
-        )
+        driver = Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace)
         progress = DemoProgress(duration, verbose=verbose, file=progress_file)
         shown = -np.inf
         try:
             while not driver.done.done():
-                if not _call(executor, driver.tick):
+                if not run_on_executor(executor, driver.tick):
                     time.sleep(2e-4)
                 if time.perf_counter() - shown > _PROGRESS_PERIOD_S:
-                    progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+                    progress.update(
+                        run_on_executor(executor, loop_snapshot, arm, estimator, planner)
+                    )
                     shown = time.perf_counter()
-            progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+            progress.update(run_on_executor(executor, loop_snapshot, arm, estimator, planner))
         finally:
             progress.close()
-        _call(executor, recorder.close)
+        run_on_executor(executor, recorder.close)
         ur5, derive_s = arm.arm, dict(recorder.derive_s)
         segments = arm.trajectories
         planning = tuple(s.planning_s for s in planner.stretches)

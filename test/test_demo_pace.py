@@ -1,4 +1,4 @@
-"""How the demo's simulated time passes while the planner plans (``demo._Driver``)."""
+"""How the demo's simulated time passes while the planner plans (``demo_driver.Driver``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import pytest
 
 from imu_ipp_ros.core.errors import ConfigError
-from imu_ipp_ros.demo import _Driver
+from imu_ipp_ros.demo_driver import Driver
 
 
 class _Arm:
@@ -19,11 +19,11 @@ class _Arm:
         self.steps += 1
 
 
-def _driver(pace: str, dt: float) -> tuple[_Driver, _Arm, SimpleNamespace]:
+def _driver(pace: str, dt: float) -> tuple[Driver, _Arm, SimpleNamespace]:
     arm, planner = _Arm(), SimpleNamespace(busy=False)
     recorder = SimpleNamespace(counts={})
     estimator = SimpleNamespace(imu_stats=SimpleNamespace(received=0))
-    return _Driver(arm, estimator, planner, recorder, 100, dt, pace), arm, planner
+    return Driver(arm, estimator, planner, recorder, 100, dt, pace), arm, planner
 
 
 def test_lockstep_stops_simulated_time_while_planning() -> None:

@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("core.estimation", "core.trajectories"),
     ("core.planning", "core.arm"),
     ("experiments", "ros"),
-    ("demo", "demo_animation", "demo_figure", "demo_progress", "cli"),
+    ("demo", "demo_animation", "demo_driver", "demo_figure", "demo_progress", "cli"),
 )
 
 

@@ -17,6 +17,7 @@ LIGHT = (
     "imu_ipp_ros.demo_figure",
     "imu_ipp_ros.demo_animation",
     "imu_ipp_ros.demo_progress",
+    "imu_ipp_ros.demo_driver",
     "imu_ipp_ros.ros.tf_tree",
 )
 

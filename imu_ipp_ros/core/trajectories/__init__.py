@@ -1,6 +1,7 @@
 """Trajectories: the sampled SE(3) trajectory type and the connectors that join two kinematic states.
 
-Here live the trajectory and kinematic-state types (``trajectory``), the connector interface with
+Here live the trajectory and kinematic-state types (``trajectory``), many trajectories built with
+one validation (``batch``), the connector interface with
 its boundary weights and sampling (``connectors``), the one quintic Hermite segment shared with the
 arm's joint splines (``hermite``), the Gaussian-process connector conditioned on
 position, velocity and acceleration at both ends (``gp``), the minimum-snap polynomial connector
@@ -9,6 +10,7 @@ the foundation modules (``so3``, ``errors``, ``checks``, ``config``); never ``es
 ``planning``, ``arm``, ``experiments`` or ``ros``.
 """
 
+from .batch import ragged, stacked
 from .connectors import BoundaryConnector, BoundaryWeights, ConnectorConfig, sample_times
 from .gp import DerivativeGP, GPConfig, GPConnector, GramJitterWarning, block_form_mean, se_kernel
 from .hermite import quintic_coefficients, quintic_derivatives, quintic_hermite
@@ -37,7 +39,9 @@ __all__ = [
     "quintic_coefficients",
     "quintic_derivatives",
     "quintic_hermite",
+    "ragged",
     "sample_times",
     "se_kernel",
+    "stacked",
     "trapezoid_duration",
 ]

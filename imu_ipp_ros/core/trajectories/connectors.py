@@ -33,6 +33,7 @@ from .. import so3
 from ..checks import Array, check_array
 from ..config import check_fields, param_field
 from ..errors import InputError, TrajectoryError
+from .batch import ragged
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
 
@@ -354,7 +355,7 @@ class BoundaryConnector(ABC):
                 for o in range(3):
                     std = W.position_std[o][None, :, None] / scale**o  # type: ignore[index]
                     stds[o].append(np.broadcast_to(std, (g, n, 3)).reshape(-1, 3))
-        made = Trajectory.ragged(
+        made = ragged(
             np.concatenate(lengths),
             np.concatenate(times),
             np.concatenate(pos_flat),

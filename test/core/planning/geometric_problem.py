@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from imu_ipp_ros.core.planning.belief import Edge, NodeData
 from imu_ipp_ros.core.planning.validity import EdgeVerdict
+from imu_ipp_ros.core.trajectories.batch import stacked
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 Array = NDArray[np.float64]
@@ -39,7 +40,7 @@ class StraightLineModel:
         t0 = np.array([node.state.t for node in starts])
         length = np.linalg.norm(goal_p - p0, axis=1)
         zeros = np.zeros((B, 2, 3))
-        trajs = Trajectory.batch(
+        trajs = stacked(
             np.stack([t0, t0 + np.maximum(length, 1e-9)], axis=1),
             np.stack([p0, goal_p], axis=1),
             zeros,

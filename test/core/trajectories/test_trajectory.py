@@ -9,6 +9,7 @@ import pytest
 
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.errors import NonFiniteError, RotationError, TimestampError, TrajectoryError
+from imu_ipp_ros.core.trajectories.batch import ragged, stacked
 from imu_ipp_ros.core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
 
 
@@ -152,13 +153,13 @@ def test_invalid_trajectories_are_rejected_with_messages_naming_the_problem() ->
 
 
 def test_batch_equals_individual_construction_and_names_the_bad_segment() -> None:
-    """Trajectory.batch builds the same trajectories as the constructor; errors name the segment."""
+    """stacked builds the same trajectories as the constructor; errors name the segment."""
     rng = np.random.default_rng(5)
     B, n = 4, 6
     t = np.cumsum(rng.uniform(0.1, 0.2, (B, n)), axis=1)
     p, v, a, w = (rng.normal(size=(B, n, 3)) for _ in range(4))
     R = so3.exp(rng.normal(size=(B, n, 3)))
-    out = Trajectory.batch(t, p, v, a, R, w, p_std=np.abs(p))
+    out = stacked(t, p, v, a, R, w, p_std=np.abs(p))
     for b in range(B):
         ref = Trajectory(t[b], p[b], v[b], a[b], R[b], w[b], p_std=np.abs(p[b]))
         for name in ("t", "p", "v", "a", "R", "omega", "p_std"):
@@ -168,17 +169,17 @@ def test_batch_equals_individual_construction_and_names_the_bad_segment() -> Non
     t_bad = t.copy()
     t_bad[2, 3] = t_bad[2, 2]
     with pytest.raises(TimestampError, match=r"segment 2 has t\[2\] = .* t\[3\] = "):
-        Trajectory.batch(t_bad, p, v, a, R, w)
+        stacked(t_bad, p, v, a, R, w)
     p_bad = p.copy()
     p_bad[3, 1, 0] = np.nan
     with pytest.raises(NonFiniteError, match="p has a NaN or inf at segment 3, sample 1"):
-        Trajectory.batch(t, p_bad, v, a, R, w)
+        stacked(t, p_bad, v, a, R, w)
     with pytest.raises(TrajectoryError, match=r"a must have shape \(4, 6, 3\)"):
-        Trajectory.batch(t, p, v, a[:, :2], R, w)
+        stacked(t, p, v, a[:, :2], R, w)
 
 
 def test_ragged_equals_individual_construction_and_names_the_bad_segment() -> None:
-    """Trajectory.ragged splits flat samples into segments of different lengths, each equal to the
+    """ragged splits flat samples into segments of different lengths, each equal to the
     constructor's; times may go back across a segment boundary but not inside one."""
     rng = np.random.default_rng(6)
     lengths = [3, 1, 5]
@@ -187,7 +188,7 @@ def test_ragged_equals_individual_construction_and_names_the_bad_segment() -> No
     N = t.size
     p, v, a, w = (rng.normal(size=(N, 3)) for _ in range(4))
     R = so3.exp(rng.normal(size=(N, 3)))
-    out = Trajectory.ragged(lengths, t, p, v, a, R, w, v_std=np.abs(v))
+    out = ragged(lengths, t, p, v, a, R, w, v_std=np.abs(v))
     lo = 0
     for traj, n in zip(out, lengths, strict=True):
         sl = slice(lo, lo + n)
@@ -199,15 +200,15 @@ def test_ragged_equals_individual_construction_and_names_the_bad_segment() -> No
     t_bad = t.copy()
     t_bad[6] = t_bad[5]  # segment 2, samples 1 and 2
     with pytest.raises(TimestampError, match=r"segment 2 has t\[1\] = .* t\[2\] = "):
-        Trajectory.ragged(lengths, t_bad, p, v, a, R, w)
+        ragged(lengths, t_bad, p, v, a, R, w)
     w_bad = w.copy()
     w_bad[3, 2] = np.inf
     with pytest.raises(NonFiniteError, match="omega has a NaN or inf at segment 1, sample 0"):
-        Trajectory.ragged(lengths, t, p, v, a, R, w_bad)
+        ragged(lengths, t, p, v, a, R, w_bad)
     with pytest.raises(TrajectoryError, match=r"t must hold sum\(lengths\) = 8 times, got \(9,\)"):
-        Trajectory.ragged([3, 1, 4], t, p, v, a, R, w)
+        ragged([3, 1, 4], t, p, v, a, R, w)
     with pytest.raises(TrajectoryError, match="at least one sample"):
-        Trajectory.ragged([3, 0, 6], t, p, v, a, R, w)
+        ragged([3, 0, 6], t, p, v, a, R, w)
 
 
 def test_specific_force_of_a_still_imu_is_minus_gravity_in_the_imu_frame() -> None:
