@@ -36,6 +36,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--verbose", action="store_true", help="one line per published stretch above the bar"
     )
     demo.add_argument(
+        "--pace",
+        choices=("realtime", "lockstep"),
+        default="realtime",
+        help="while the planner plans, simulated time runs at most at wall-clock speed, as a real "
+        "arm moves (realtime, default), or waits for the plan (lockstep: the same on any machine)",
+    )
+    demo.add_argument(
         "--cost",
         choices=("adaptive", "position"),
         default=None,

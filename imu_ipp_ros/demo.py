@@ -9,13 +9,16 @@ The simulation is stepped in 40 ms steps (each publishing the 125 Hz joint state
 samples and 20 Hz ranges it spans), as fast as the nodes keep up: a steady-clock timer in the
 executor (rclpy's EventsExecutor, whose cost does not grow with the number of entities) takes the
 next step once everything the previous one published has been delivered. While the planner plans (in its
-worker thread), simulated time waits for it (lock-step), so the run is faster than real time and
-independent of the machine's speed; the real planning latency is measured and reported against the
-stretch durations (``bench/bench_planner_latency.py`` measures it on its own).
+worker thread), simulated time passes at most as fast as wall time (``pace="realtime"``, the
+``imu-ipp demo`` default: the arm keeps moving as a real one would, and a plan later than
+``lead_time`` makes it wait, which the summary counts) or stops until the plan is published
+(``"lockstep"``: the run is then the same on any machine; the tests and
+``bench/bench_planner_latency.py`` use it). Between plans it runs as fast as the nodes keep up. The
+real planning latency is measured and reported against the stretch durations and ``lead_time``.
 
 Beside every topic the recording carries what Foxglove's 3D panel and plots need: the UR5 URDF
 on ``/robot_description`` and the fixed frames on ``/tf_static`` (both latched), ``/tf`` from FK of
-every recorded joint state (``ros.tf_tree``), and ``tr(P_b)`` and the position std per estimate
+every recorded joint state (``ros.tf_tree``, made when the recorder closes), and ``tr(P_b)`` and the position std per estimate
 (``ros.uncertainty_topics``); ``docs/foxglove_layout.json`` lays them out. While it runs, a progress
 bar over simulated time shows the stretches, the last planning latency and ``tr(P_b)``
 (``demo_progress``).
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -47,6 +51,7 @@ from .core.checks import Array
 from .core.config import config_path, deep_merge, read_yaml
 from .core.errors import ConfigError
 from .core.planning.scenario import load_scenario
+from .demo_driver import Driver, run_on_executor
 from .demo_figure import plot_compare, plot_demo, position_error, read_series
 from .ros import topics
 
@@ -75,8 +80,11 @@ class DemoResult:
         position_error: Median and largest distance between estimated and true IMU position
             from the first stretch on [m].
         animation: The GIF (``None`` when not asked for).
-        extras_s: Wall time spent on ``/tf`` from the joint states during the loop (``tf``) and
-            on the GIF after it (``gif``) [s].
+        extras_s: Wall time spent on ``/tf`` from the joint states when the recording closed
+            (``tf``) and on the GIF after it (``gif``) [s].
+        pace: How simulated time passed while planning (:data:`~imu_ipp_ros.demo_driver.PACES`).
+        lead_s: The planner's ``lead_time`` [s]: a plan with a longer latency made the arm wait
+            (``realtime`` pace).
     """
 
     mcap: Path
@@ -92,25 +100,8 @@ class DemoResult:
     position_error: tuple[float, float] = (np.nan, np.nan)
     animation: Path | None = None
     extras_s: dict[str, float] = dataclasses.field(default_factory=dict)
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in d.items():
-        if isinstance(value, Mapping):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def _parameters(values: Mapping[str, Any]) -> list[Any]:
-    from rclpy.parameter import Parameter
-
-    return [
-        Parameter(k, value=list(v) if isinstance(v, tuple) else v)
-        for k, v in _flatten(values).items()
-    ]
+    pace: str = "lockstep"
+    lead_s: float = np.nan
 
 
 def _node_params(
@@ -120,70 +111,6 @@ def _node_params(
     return deep_merge(base or {}, section)
 
 
-def _call(executor: Any, fn: Any, *args: Any) -> Any:
-    """Run ``fn(*args)`` on the executor's thread (between two callbacks) and return its result."""
-    task = executor.create_task(fn, *args)
-    while not task.done():
-        time.sleep(1e-4)
-    if task.exception() is not None:
-        raise task.exception()
-    return task.result()
-
-
-class _Driver:
-    """Steps the simulation, lock-step with the planner; :meth:`tick` runs on the executor's thread.
-
-    Each call of :meth:`tick` does at most one step, and only when the previous step's messages have
-    all been recorded (a barrier: the recorder subscribes to everything, so they were delivered)
-    and the planner is not planning; otherwise it returns at once. ``done`` completes after
-    ``steps`` steps and a drain: until the recorder holds every message the simulation published
-    (steps that went ahead on the barrier's timeout leave a backlog on a loaded machine), at most
-    ``_FINAL_DRAIN_TIMEOUT_S``.
-    """
-
-    def __init__(
-        self, arm: Any, estimator: Any, planner: Any, recorder: Any, steps: int, dt: float
-    ) -> None:
-        from rclpy.task import Future
-
-        self.arm, self.estimator, self.planner, self.recorder = arm, estimator, planner, recorder
-        self.steps, self.dt, self.k = steps, dt, 0
-        self.done: Future = Future()
-        self._before: dict[str, int] = {}
-        self._published: dict[str, int] = {}  # per topic (the arm publishes only in a step)
-        self._since = time.perf_counter()
-
-    def _delivered(self) -> bool:
-        counts = self.recorder.counts
-        return all(
-            counts.get(t, 0) - self._before.get(t, 0) >= n for t, n in self.arm.last_counts.items()
-        )
-
-    def tick(self) -> bool:
-        """One step if the barrier allows; returns whether it stepped."""
-        if self.done.done() or self.planner.busy:
-            return False
-        waited = time.perf_counter() - self._since
-        if not self._delivered() and waited < _BARRIER_TIMEOUT_S:
-            return False
-        if self.k >= self.steps:
-            counts = self.recorder.counts
-            recorded = all(counts.get(t, 0) >= n for t, n in self._published.items())
-            if (recorded and waited > _DRAIN_S) or waited > _FINAL_DRAIN_TIMEOUT_S:
-                self.done.set_result(True)
-            return False
-        self._before = dict(self.recorder.counts)
-        self.arm.advance(self.dt)
-        for t, n in self.arm.last_counts.items():
-            self._published[t] = self._published.get(t, 0) + n
-        self.k += 1
-        self._since = time.perf_counter()
-        return True
-
-
-_BARRIER_TIMEOUT_S = 0.2  # a step whose messages have not all arrived by then goes ahead anyway
-_DRAIN_S = 0.2  # after the last step, let the last messages through before finishing
-_FINAL_DRAIN_TIMEOUT_S = 10.0  # a message lost on the way must not hold the run forever
 _PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
 
 
@@ -231,6 +158,8 @@ def run_closed_loop(
     verbose: bool = False,
     progress_file: TextIO | None = None,
     animate: bool = True,
+    pace: str = "lockstep",
+    domain_id: int | None = None,
     cost: str | None = None,
     connector: str | None = None,
 ) -> DemoResult:
@@ -240,6 +169,10 @@ def run_closed_loop(
         verbose: One progress line per published stretch.
         progress_file: Where the progress bar goes (standard error when ``None``).
         animate: Also write ``<out>/demo.gif``.
+        pace: ``realtime`` or ``lockstep`` (:data:`~imu_ipp_ros.demo_driver.PACES`).
+        domain_id: The DDS domain the four nodes talk in; ``None`` = one of this process
+            (:func:`own_domain_id`), never ``ROS_DOMAIN_ID``: the demo's simulated arm must not
+            command, nor listen to, a real arm on the same network.
         cost: The planner's cost mode, ``adaptive`` or ``position`` (planner.yaml's when ``None``).
         connector: Its connector, ``gp`` or ``minsnap`` (planner.yaml's when ``None``).
 
@@ -257,6 +190,7 @@ def run_closed_loop(
     from .ros.arm_sim_node import ArmSimNode
     from .ros.estimator_node import EstimatorNode
     from .ros.mcap_recorder import McapRecorder
+    from .ros.params import parameter_overrides
     from .ros.planner_node import PlannerNode
     from .ros.tf_tree import record_robot
     from .ros.uncertainty_topics import record_uncertainty
@@ -276,7 +210,9 @@ def run_closed_loop(
     mcap = out / "demo.mcap"
     sim_time = {"use_sim_time": True}
     context = Context()
-    rclpy.init(context=context, args=[])
+    rclpy.init(
+        context=context, args=[], domain_id=own_domain_id() if domain_id is None else domain_id
+    )
     nodes: list[Any] = []
     executor: Any = None
     tic = time.perf_counter()
@@ -287,7 +223,7 @@ def run_closed_loop(
             _node_params(demo, "arm_sim_node"),
             {"seed": seed, "stepping": "external", "publish_clock": True},
         )
-        arm = ArmSimNode(parameter_overrides=_parameters(arm_params), **common)
+        arm = ArmSimNode(parameter_overrides=parameter_overrides(arm_params), **common)
         est_params = deep_merge(
             _node_params(
                 demo,
@@ -296,11 +232,11 @@ def run_closed_loop(
             ),
             sim_time,
         )
-        estimator = EstimatorNode(parameter_overrides=_parameters(est_params), **common)
+        estimator = EstimatorNode(parameter_overrides=parameter_overrides(est_params), **common)
         plan_params = deep_merge(
             _node_params(demo, "planner_node", planner_base), {**sim_time, "seed": seed}
         )
-        planner = PlannerNode(parameter_overrides=_parameters(plan_params), **common)
+        planner = PlannerNode(parameter_overrides=parameter_overrides(plan_params), **common)
         recorder = McapRecorder(mcap, clock=lambda: round(arm.t * 1e9), **common)
         record_robot(recorder, arm.arm)
         record_uncertainty(recorder)
@@ -311,21 +247,28 @@ def run_closed_loop(
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
         time.sleep(0.3)  # DDS discovery of this process's own topics
-        _call(executor, recorder.discover)
-        driver = _Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate)
+        run_on_executor(executor, recorder.discover)
+        if planner.warming_up:  # before simulated time starts: the arm must not wait for numba
+            print("warming up the planner (compiles its kernels on a machine's first run)",
+                  file=progress_file or sys.stderr, flush=True)  # fmt: skip
+            while planner.warming_up:
+                time.sleep(0.05)
+        driver = Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace)
         progress = DemoProgress(duration, verbose=verbose, file=progress_file)
         shown = -np.inf
         try:
             while not driver.done.done():
-                if not _call(executor, driver.tick):
+                if not run_on_executor(executor, driver.tick):
                     time.sleep(2e-4)
                 if time.perf_counter() - shown > _PROGRESS_PERIOD_S:
-                    progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+                    progress.update(
+                        run_on_executor(executor, loop_snapshot, arm, estimator, planner)
+                    )
                     shown = time.perf_counter()
-            progress.update(_call(executor, loop_snapshot, arm, estimator, planner))
+            progress.update(run_on_executor(executor, loop_snapshot, arm, estimator, planner))
         finally:
             progress.close()
-        _call(executor, recorder.close)
+        run_on_executor(executor, recorder.close)
         ur5, derive_s = arm.arm, dict(recorder.derive_s)
         segments = arm.trajectories
         planning = tuple(s.planning_s for s in planner.stretches)
@@ -364,7 +307,15 @@ def run_closed_loop(
         position_error(series),
         animation,
         {"tf": derive_s.get(topics.JOINT_STATES, 0.0), "gif": gif_s},
+        pace,
+        float(plan_params["lead_time"]),
     )
+
+
+def own_domain_id() -> int:
+    """A DDS domain for this process's demo: 1-101 (the range every platform supports) from the
+    process id, so concurrent demos and a robot on the default domain 0 stay apart."""
+    return 1 + os.getpid() % 101
 
 
 def summary(result: DemoResult) -> str:
@@ -382,9 +333,16 @@ def summary(result: DemoResult) -> str:
     if lat.size:
         lines.append(
             f"  planning latency (estimate -> published trajectory): mean {lat.mean():.2f} s, "
-            f"max {lat.max():.2f} s; stretches {stretch.min():.1f}-{stretch.max():.1f} s "
-            "(simulated time waits for the planner)"
+            f"max {lat.max():.2f} s; stretches {stretch.min():.1f}-{stretch.max():.1f} s"
         )
+        if result.pace == "lockstep":
+            lines.append("  (lockstep: simulated time waited for every plan)")
+        else:
+            late = int(np.sum(lat > result.lead_s))
+            lines.append(
+                f"  (realtime: the arm moved while planning; {late} of {lat.size} plans took "
+                f"longer than lead_time {result.lead_s:.1f} s, and the arm waited for those)"
+            )
     lines += [
         f"  recording: {result.mcap} ({sum(result.counts.values())} messages, {len(result.counts)} topics)",
         f"  figure: {result.figure}",
@@ -395,14 +353,14 @@ def summary(result: DemoResult) -> str:
     if result.extras_s:
         extra = result.extras_s
         lines.append(
-            f"  extra wall time: /tf from FK {extra.get('tf', np.nan):.2f} s during the loop, "
-            f"GIF {extra.get('gif', np.nan):.1f} s after it"
+            f"  extra wall time after the loop: /tf from FK {extra.get('tf', np.nan):.2f} s, "
+            f"GIF {extra.get('gif', np.nan):.1f} s"
         )
     return "\n".join(lines)
 
 
 def run_compare(
-    out: Path, duration: float, seed: int, *, verbose: bool = False
+    out: Path, duration: float, seed: int, *, verbose: bool = False, pace: str = "lockstep"
 ) -> tuple[dict[str, DemoResult], Path]:
     """``--compare``: each configuration of :data:`COMPARED` in ``<out>/<cost>_<connector>`` with
     the same seed (the same truth, noise and planner draws), then both traces in
@@ -412,7 +370,7 @@ def run_compare(
         label = f"{cost}_{connector}"
         results[label] = run_closed_loop(
             out / label, duration, seed, verbose=verbose, animate=False, cost=cost,
-            connector=connector,
+            connector=connector, pace=pace,
         )  # fmt: skip
     figure = out / "compare.png"
     plot_compare({label: read_series(r.mcap) for label, r in results.items()}, figure)
@@ -421,18 +379,20 @@ def run_compare(
 
 def run_demo(args: Any) -> int:
     """Entry point of ``imu-ipp demo`` (``args.out``, ``args.duration``, ``args.seed``,
-    ``args.verbose``, ``args.cost``, ``args.connector``, ``args.compare``)."""
+    ``args.verbose``, ``args.pace``, ``args.cost``, ``args.connector``, ``args.compare``)."""
     out, duration, seed = Path(args.out), float(args.duration), int(args.seed)
-    verbose = bool(args.verbose)
+    verbose, pace = bool(args.verbose), str(getattr(args, "pace", "realtime"))
     if getattr(args, "compare", False):
         if args.cost is not None or args.connector is not None:
             raise ConfigError("--compare runs both configurations; drop --cost and --connector")
-        results, figure = run_compare(out, duration, seed, verbose=verbose)
+        results, figure = run_compare(out, duration, seed, verbose=verbose, pace=pace)
         for label, result in results.items():
             print(f"[{label}] " + summary(result))
         print(f"comparison figure: {figure}")
         return 0
     cost, connector = getattr(args, "cost", None), getattr(args, "connector", None)
-    result = run_closed_loop(out, duration, seed, verbose=verbose, cost=cost, connector=connector)
+    result = run_closed_loop(
+        out, duration, seed, verbose=verbose, pace=pace, cost=cost, connector=connector
+    )
     print(summary(result))
     return 0

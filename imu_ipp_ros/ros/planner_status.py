@@ -48,6 +48,8 @@ class PlannerView(Protocol):
 
     @property
     def busy(self) -> bool: ...
+    @property
+    def warming_up(self) -> bool: ...
     def now(self) -> float: ...
     def get_parameter(self, name: str) -> Any: ...
     def get_clock(self) -> Clock: ...
@@ -88,12 +90,20 @@ class PlannerStatus:
         return waiting
 
     def other_commanders(self) -> list[str]:
-        """The other nodes publishing on the trajectory topic."""
+        """The other nodes publishing on the trajectory topic. This node has one publisher there,
+        so a second one under its own name is another node of the same name (``ros2 run
+        imu_ipp_ros planner_node`` started twice)."""
         node = self.node
         infos = node.get_publishers_info_by_topic(node.pub_traj.topic_name)
         me = (node.get_name(), node.get_namespace())
-        others = [i for i in infos if (i.node_name, i.node_namespace) != me]
-        return [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in others]
+        names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
+        mine = [
+            n for n, i in zip(names, infos, strict=True) if (i.node_name, i.node_namespace) == me
+        ]
+        others = [
+            n for n, i in zip(names, infos, strict=True) if (i.node_name, i.node_namespace) != me
+        ]
+        return others + [f"{n} (another node of this name)" for n in mine[1:]]
 
     def blocker(self) -> str | None:
         """Why not to plan now, or ``None`` (warned about where the operator must act)."""
@@ -107,6 +117,8 @@ class PlannerStatus:
         elif others := self.other_commanders():
             reason = f"another node commands the arm: {', '.join(others)}"
             node.guard.warn(f"not planning: {reason}", cause="another commander")
+        elif node.warming_up:
+            reason = "warming up: compiling (first run on this machine) or loading the kernels"
         elif inputs.joints is None:
             reason = "waiting for joint states"
         elif inputs.estimate is None and inputs.odometry_seen:

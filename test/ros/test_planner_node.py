@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -19,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 from imu_ipp_ros.core import so3
 from imu_ipp_ros.core.arm.config import JOINT_NAMES, load_arm_settings
 from imu_ipp_ros.core.arm.ur5 import UR5
-from imu_ipp_ros.core.config import config_path, read_yaml
+from imu_ipp_ros.core.config import config_path, deep_merge, read_yaml
 from imu_ipp_ros.core.errors import ConfigError
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.odometry_belief import BeliefPrior
@@ -27,6 +26,7 @@ from imu_ipp_ros.core.estimation.shadow_bias import ShadowBiasFilter
 from imu_ipp_ros.core.planning.receding import RecedingPlanner, Stretch
 from imu_ipp_ros.ros import msgs, topics
 from imu_ipp_ros.ros.belief_input import BeliefTracker, assemble_openvins, assemble_rovio
+from imu_ipp_ros.ros.params import dotted_parameters, parameter_overrides
 from imu_ipp_ros.ros.planner_node import PlannerNode
 
 # A small tree so that one plan takes about a second; the Feeder publishes its estimates in
@@ -36,27 +36,36 @@ FAST = {
     "lead_time": 1.0,
     "estimator_frame": "base_link",
     "frame_alignment": "identity",
+    "warm_up": False,  # planner_compiled has paid for the kernels; test_warm_up_* checks it
 }
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, Mapping) else {prefix + k: v})
-    return out
 
 
 def planner_params(**overrides: Any) -> list[Parameter]:
     """config/planner.yaml's parameters with ``FAST`` and ``overrides`` on top."""
-    values = _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
-    values.update(_flatten(FAST))
-    values.update(_flatten(overrides))
-    return [Parameter(k, value=v) for k, v in values.items()]
+    values = read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"]
+    return parameter_overrides(deep_merge(deep_merge(values, FAST), overrides))
 
 
 @pytest.fixture(scope="module")
 def arm() -> UR5:
     return UR5.from_config(load_arm_settings(config_path("arm.yaml")).arm)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def planner_compiled(arm: UR5) -> None:
+    """One plan of a planner_node of its own before a module's tests (modules that import this
+    fixture too): the first plan in a process compiles the forecast, GP and arm kernels, a minute
+    or more on a cold numba cache and longer on a loaded machine. With that paid here, a test's
+    wait covers a 4-node plan, not the compiler; the waits below are generous all the same."""
+    harness = RosHarness()
+    try:
+        planner = harness.add(
+            PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio")
+        )
+        feeder = Feeder(harness, arm)
+        assert harness.wait_for(lambda: bool(feeder.trajectories), 1800.0), list(planner.warnings)
+    finally:
+        harness.close()
 
 
 class Feeder:
@@ -104,7 +113,7 @@ def test_planner_publishes_a_valid_trajectory_from_rovio_style_input(
     the UR5 limits, first point at the joint state, header stamp near now; path and tree too."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     feeder = Feeder(ros, arm)
-    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 60.0), list(planner.warnings)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 300.0), list(planner.warnings)
     msg = feeder.trajectories[0]
     traj = msgs.joint_trajectory_from_msg(msg)
     t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
@@ -198,6 +207,22 @@ def test_pause_stops_planning_and_plan_now_answers(ros: RosHarness, arm: UR5) ->
     assert feeder.trajectories == [] and not planner.busy
 
 
+def test_warm_up_runs_before_the_first_plan_and_says_so(ros: RosHarness, arm: UR5) -> None:
+    """With ``warm_up`` (the shipped default) the node plans one small stretch in its worker at
+    start-up and discards it: until then the status names the warm-up and nothing is planned,
+    after it the node plans from its inputs as usual."""
+    params = planner_params(estimator_profile="rovio", warm_up=True)
+    planner = ros.add(PlannerNode, parameter_overrides=params)
+    assert planner.warming_up
+    assert str(planner.status.blocker()).startswith("warming up: compiling"), planner.status.reason
+    feeder = Feeder(ros, arm)
+    assert ros.wait_for(lambda: not planner.warming_up, 600.0), list(planner.warnings)
+    assert ros.wait_for(lambda: len(feeder.trajectories) > 0, 300.0), list(planner.warnings)
+    assert ros.trigger("/planner_node/pause").success  # nothing published from here on
+    # The warm-up's plan is neither a stretch nor published: every stretch is a real plan.
+    assert len(planner.stretches) == len(planner.published)
+
+
 def test_missing_required_parameter_stops_start_up(ros: RosHarness) -> None:
     """Without estimator_profile the node refuses to start and names the parameter."""
     params = [p for p in planner_params(estimator_profile="rovio") if p.name != "estimator_profile"]
@@ -228,7 +253,7 @@ def test_every_parameter_has_a_descriptor_and_the_yaml_ships_them_all(ros: RosHa
     """Each declared parameter has a description, and config/planner.yaml sets every one of them."""
     planner = ros.add(PlannerNode, parameter_overrides=planner_params(estimator_profile="rovio"))
     shipped = set(
-        _flatten(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
+        dotted_parameters(read_yaml(config_path("planner.yaml"))["planner_node"]["ros__parameters"])
     )
     rclpy_own = {"use_sim_time", "start_type_description_service"}
     declared = set(planner._parameters) - rclpy_own
