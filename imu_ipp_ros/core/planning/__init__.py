@@ -11,7 +11,8 @@ builds its connector, edge model and planner from them (``settings``), the defau
 (``arm_pipeline``). It may import NumPy, SciPy, the foundation modules, ``estimation`` and
 ``trajectories``; ``receding`` and ``arm_pipeline`` also import ``arm`` (the joint motion, the
 validator), so they, ``settings`` and ``scenario`` (config files) are imported from their modules
-rather than re-exported here: importing ``planning`` loads no arm model. Never ``experiments`` or ``ros``.
+rather than re-exported here: importing ``planning`` loads no arm model. Never ``experiments`` or
+``ros``.
 """
 
 from .belief import BeliefEdgeModel, Edge, EdgeModel, NodeData, check_belief_covariance
