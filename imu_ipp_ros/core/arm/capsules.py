@@ -1,21 +1,32 @@
 """Capsules around convex bodies, and lower bounds on the distance from a capsule to another
-capsule, a box or a cylinder (compiled scalar functions, for the broad phase's kernel).
+capsule, a box or a cylinder, and from a convex hull to a box or a cylinder (compiled scalar
+functions, for the broad phase's kernel).
 
 A capsule (segment ``[a, b]`` and radius ``r``) is convex, so one that contains every vertex of a
 convex hull contains the hull; the distance from the capsule to anything is then at most the
 hull's. Each bound below is a true lower bound on the distance between the capsule and the other
 solid (0 or negative where they may touch), so "bound > margin" proves that the bodies are more
-than ``margin`` apart. Tested against coal's exact distances and a generic minimizer.
+than ``margin`` apart. Where the capsule is too loose (a long link next to the payload), the
+hull's own vertices or face planes give a tighter bound. Tested against coal's exact distances.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy.spatial import ConvexHull
 
 from ..checks import Array
 
-__all__ = ["box_clearance", "capsule_clearance", "cylinder_clearance", "enclosing_capsule"]
+__all__ = [
+    "box_clearance",
+    "capsule_clearance",
+    "cylinder_clearance",
+    "enclosing_capsule",
+    "hull_box_clearance",
+    "hull_cylinder_clearance",
+    "hull_planes",
+]
 
 # Relative slack on a fitted radius, for the rounding of the coordinates it is computed from.
 _RADIUS_SLACK = 1e-9
@@ -151,3 +162,100 @@ def cylinder_clearance(
     rho = np.sqrt((x0 + s * dx) ** 2 + (y0 + s * dy) ** 2)
     g_rho = max(rho - radius, 0.0)
     return float(np.sqrt(g_rho * g_rho + gz * gz)) - r
+
+
+@njit(cache=True, nogil=True)
+def _to_local(
+    R: Array, p: Array, vertices: Array, v0: int, v1: int, Rb: Array, cb: Array, out: Array
+) -> None:  # fmt: skip
+    """The vertices ``v0 : v1`` of a body posed at ``(R, p)``, in the frame with axes ``Rb``
+    (columns) at ``cb``, into ``out`` (v1 - v0, 3)."""
+    for v in range(v0, v1):
+        w0 = (
+            p[0]
+            - cb[0]
+            + R[0, 0] * vertices[v, 0]
+            + R[0, 1] * vertices[v, 1]
+            + R[0, 2] * vertices[v, 2]
+        )
+        w1 = (
+            p[1]
+            - cb[1]
+            + R[1, 0] * vertices[v, 0]
+            + R[1, 1] * vertices[v, 1]
+            + R[1, 2] * vertices[v, 2]
+        )
+        w2 = (
+            p[2]
+            - cb[2]
+            + R[2, 0] * vertices[v, 0]
+            + R[2, 1] * vertices[v, 1]
+            + R[2, 2] * vertices[v, 2]
+        )
+        for k in range(3):
+            out[v - v0, k] = w0 * Rb[0, k] + w1 * Rb[1, k] + w2 * Rb[2, k]
+
+
+def hull_planes(points: Array) -> tuple[Array, Array]:
+    """The outward unit normals ``n`` (F, 3) of the faces of the convex hull of ``points`` (K, 3)
+    and the hull's support along each, ``max_k n · points[k]`` (F,) (from the points themselves,
+    so each plane bounds the hull exactly whatever the rounding of the normals)."""
+    normals = np.unique(np.round(ConvexHull(points).equations[:, :3], 12), axis=0)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    return normals, (points @ normals.T).max(axis=0)
+
+
+@njit(cache=True, nogil=True)
+def hull_box_clearance(
+    R: Array, p: Array, normals: Array, support: Array, f0: int, f1: int, Rb: Array, cb: Array,
+    half: Array,
+) -> float:  # fmt: skip
+    """Lower bound on the distance from a convex hull with face planes ``normals[f0 : f1]``,
+    ``support[f0 : f1]`` (:func:`hull_planes`, in a body frame posed at ``(R, p)``) to the box at
+    ``cb`` with axes ``Rb`` (columns) and half sizes ``half``.
+
+    Each face plane separates: every hull point has ``n · x <= n · p + support`` (world ``n``)
+    and every box point ``n · x >= n · cb - Σ_k half_k |n · Rb_k|``, so the hull is at least the
+    difference from the box; the largest difference over the faces (separating-axis theorem).
+    """
+    best = -np.inf
+    for f in range(f0, f1):
+        n0 = R[0, 0] * normals[f, 0] + R[0, 1] * normals[f, 1] + R[0, 2] * normals[f, 2]
+        n1 = R[1, 0] * normals[f, 0] + R[1, 1] * normals[f, 1] + R[1, 2] * normals[f, 2]
+        n2 = R[2, 0] * normals[f, 0] + R[2, 1] * normals[f, 1] + R[2, 2] * normals[f, 2]
+        gap = n0 * (cb[0] - p[0]) + n1 * (cb[1] - p[1]) + n2 * (cb[2] - p[2]) - support[f]
+        for k in range(3):
+            gap -= half[k] * abs(n0 * Rb[0, k] + n1 * Rb[1, k] + n2 * Rb[2, k])
+        best = max(best, gap)
+    return float(best)
+
+
+@njit(cache=True, nogil=True)
+def hull_cylinder_clearance(
+    R: Array, p: Array, vertices: Array, v0: int, v1: int, Rc: Array, c: Array, radius: float,
+    half_length: float, scratch: Array,
+) -> float:  # fmt: skip
+    """Lower bound on the distance from the convex hull of ``vertices[v0 : v1]`` (in a body frame
+    posed at ``(R, p)``) to the solid cylinder at ``c`` whose axis is ``Rc``'s third column.
+
+    As :func:`cylinder_clearance` with the hull's own extents: ``|z| - h`` is bounded by the slab
+    gap of the vertices' axial interval, and the radial distance ``ρ`` of every hull point by its
+    projection on one radial direction ``u`` (toward the vertex nearest the axis), whose least
+    value over the hull is attained at a vertex. ``scratch`` holds >= v1 - v0 rows of 3.
+    """
+    _to_local(R, p, vertices, v0, v1, Rc, c, scratch)
+    lo, hi, nearest, ux, uy = np.inf, -np.inf, np.inf, 0.0, 0.0
+    for v in range(v1 - v0):
+        lo, hi = min(lo, scratch[v, 2]), max(hi, scratch[v, 2])
+        rho2 = scratch[v, 0] ** 2 + scratch[v, 1] ** 2
+        if rho2 < nearest:
+            nearest, ux, uy = rho2, scratch[v, 0], scratch[v, 1]
+    gz = _slab_gap(lo, hi, half_length)
+    norm = np.sqrt(ux * ux + uy * uy)
+    g_rho = 0.0
+    if norm > 0.0:
+        least = np.inf
+        for v in range(v1 - v0):
+            least = min(least, (ux * scratch[v, 0] + uy * scratch[v, 1]) / norm)
+        g_rho = max(least - radius, 0.0)
+    return float(np.sqrt(g_rho * g_rho + gz * gz))

@@ -10,7 +10,9 @@ pairs are far apart at most checkpoints, which cheap bounds prove:
 2. For all checkpoints at once, the joint frames come from :class:`~.kinematics.SerialKinematics`
    and each pair gets a lower bound on its distance: a bounding sphere for robot-robot pairs, then
    the capsule-capsule distance where the spheres are too close; the capsule against the
-   obstacle's exact solid for the others (:mod:`.capsules`).
+   obstacle's exact solid for the others (:mod:`.capsules`). Where a capsule bound is not
+   enough against a box (the payload) or a cylinder (the camera cable), the hull itself: its face
+   planes as separating planes against the box, its extents against the cylinder.
 3. A pair whose bound exceeds the security margin (plus ``_CUSHION`` for coal's tolerances) cannot
    be reported by coal, so only the others are handed to coal, pair by pair
    (``pin.computeCollision`` with the same requests as ``UR5.in_collision``), in checkpoint order.
@@ -34,7 +36,15 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..checks import Array
-from .capsules import box_clearance, capsule_clearance, cylinder_clearance, enclosing_capsule
+from .capsules import (
+    box_clearance,
+    capsule_clearance,
+    cylinder_clearance,
+    enclosing_capsule,
+    hull_box_clearance,
+    hull_cylinder_clearance,
+    hull_planes,
+)
 from .kinematics import SerialKinematics
 
 __all__ = ["CollisionChecker"]
@@ -87,7 +97,8 @@ _NO_BOUND, _NEVER, _ROBOT, _HALFSPACE, _BOX, _CYLINDER = range(6)
 def _clearance_kernel(
     R: Array, p: Array, joint: NDArray[np.int64], ends: Array, radius: Array, sphere: Array,
     is_box: NDArray[np.bool_], box_R: Array, box_c: Array, box_half: Array,
-    vertices: Array, vstart: NDArray[np.int64], kind: NDArray[np.int64],
+    vertices: Array, vstart: NDArray[np.int64], normals: Array, support: Array,
+    fstart: NDArray[np.int64], kind: NDArray[np.int64],
     first: NDArray[np.int64], second: NDArray[np.int64],
     obs_R: Array, obs_c: Array, obs_size: Array, threshold: float,
 ) -> Array:  # fmt: skip
@@ -96,6 +107,7 @@ def _clearance_kernel(
     out = np.empty((N, P))
     a, b, mid = np.empty((B, 3)), np.empty((B, 3)), np.empty((B, 3))
     bR, bc = np.empty((B, 3, 3)), np.empty((B, 3))
+    scratch = np.empty((np.diff(vstart).max(), 3))
     for n in range(N):
         for i in range(B):  # capsule ends (and boxes) of every body in the world
             j = joint[i]
@@ -130,6 +142,12 @@ def _clearance_kernel(
                     if d <= threshold and is_box[o] != is_box[i]:
                         x, y = (i, o) if is_box[o] else (o, i)
                         d = max(d, box_clearance(a[x], b[x], radius[x], bR[y], bc[y], box_half[y]))
+                        if d <= threshold:  # the hull itself, against a plane between them
+                            jx = joint[x]
+                            d = max(d, hull_box_clearance(
+                                R[n, jx], p[n, jx], normals, support, fstart[x], fstart[x + 1],
+                                bR[y], bc[y], box_half[y],
+                            ))  # fmt: skip
                 out[n, q] = d
             elif t == _HALFSPACE:  # {x : n . x <= d}; n in obs_R[o, :, 0], d in obs_size[o, 0]
                 # The capsule's lowest end first (exact for the capsule); where that is too close,
@@ -158,9 +176,16 @@ def _clearance_kernel(
             elif t == _BOX:
                 out[n, q] = box_clearance(a[i], b[i], radius[i], obs_R[o], obs_c[o], obs_size[o])
             else:
-                out[n, q] = cylinder_clearance(
+                d = cylinder_clearance(
                     a[i], b[i], radius[i], obs_R[o], obs_c[o], obs_size[o, 0], obs_size[o, 1]
                 )
+                if d <= threshold:  # the hull's own extents
+                    j = joint[i]
+                    d = max(d, hull_cylinder_clearance(
+                        R[n, j], p[n, j], vertices, vstart[i], vstart[i + 1], obs_R[o], obs_c[o],
+                        obs_size[o, 0], obs_size[o, 1], scratch,
+                    ))  # fmt: skip
+                out[n, q] = d
     return out
 
 
@@ -209,6 +234,13 @@ class CollisionChecker:
         self._sphere += self._radius
         self._vertices = np.concatenate(vertices) if vertices else np.zeros((0, 3))
         self._vstart = np.concatenate([[0], np.cumsum([len(v) for v in vertices])]).astype(np.int64)
+        # Each body's hull face planes (separating planes against boxes).
+        planes = [hull_planes(v) for v in vertices]
+        self._normals = np.concatenate([n for n, _ in planes]) if planes else np.zeros((0, 3))
+        self._support = np.concatenate([h for _, h in planes]) if planes else np.zeros(0)
+        self._fstart = np.concatenate([[0], np.cumsum([len(h) for _, h in planes])]).astype(
+            np.int64
+        )
         # Box bodies (ee link, payload) are also kept exact, against capsules.
         self._is_box = np.zeros(B, dtype=bool)
         self._box_R, self._box_c, self._box_half = (
@@ -271,13 +303,21 @@ class CollisionChecker:
         R, p = self._kin.joint_frames(Q)
         return np.asarray(_clearance_kernel(
             R, p, self._joint, self._ends, self._radius, self._sphere, self._is_box, self._box_R,
-            self._box_c, self._box_half, self._vertices, self._vstart, self._kind, self._first,
+            self._box_c, self._box_half, self._vertices, self._vstart, self._normals,
+            self._support, self._fstart, self._kind, self._first,
             self._second, self._obs_R, self._obs_c, self._obs_size, self._threshold,
         ))  # fmt: skip
 
     def uncertain(self, Q: Array) -> NDArray[np.bool_]:
         """Which pairs coal must decide at each configuration, (N, P)."""
         return np.asarray(self.clearances(Q) <= self._threshold)
+
+    def colliding_pairs(self, q: Array) -> list[int]:
+        """The pairs (indices into ``geom.collisionPairs``) in collision at ``q`` (6,): coal on the
+        pairs the broad phase cannot clear, which are the only ones coal can report."""
+        (unsure,) = np.nonzero(self.uncertain(q[None])[0])
+        pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data, q)
+        return [k for k in unsure.tolist() if pin.computeCollision(self._geom, self._geom_data, k)]
 
     def _collides(self, q: Array, pairs: list[int]) -> bool:
         pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data, q)

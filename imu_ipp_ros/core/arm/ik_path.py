@@ -17,7 +17,6 @@ from numpy.typing import NDArray
 
 from ..checks import Array
 from ..errors import InputError
-from ..trajectories.trajectory import Trajectory
 from . import ur_ik
 from .config import JointTrajectoryConfig
 from .edge_batch import EdgeBatch
@@ -25,7 +24,7 @@ from .rejection import JointTrajectoryError
 from .ur5 import UR5
 from .ur_ik import nearest_one, wrap_angle
 
-__all__ = ["imu_poses", "joint_paths", "start_reference"]
+__all__ = ["imu_poses", "joint_paths", "start_references"]
 
 # Largest entry-wise disagreement between Pinocchio FK of an IK solution and its target pose [m] or
 # [-]: the closed form is exact to ~1e-11, but a Trajectory's rotations are only checked to be
@@ -118,26 +117,38 @@ def _follow_kernel(
     return Q, failed
 
 
-def imu_poses(traj: Trajectory) -> Array:
-    """The IMU poses of a trajectory as homogeneous matrices, (N, 4, 4)."""
-    T = np.zeros((len(traj), 4, 4))
-    T[:, :3, :3] = traj.R
-    T[:, :3, 3] = traj.p
+def imu_poses(p: Array, R: Array) -> Array:
+    """The IMU poses of samples ``p`` (M, 3), ``R`` (M, 3, 3) as homogeneous matrices, (M, 4, 4)."""
+    T = np.zeros((len(p), 4, 4))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = p
     T[:, 3, 3] = 1.0
     return T
 
 
-def start_reference(ur5: UR5, q_start: Array | None) -> Array:
-    """The configuration the first IK is seeded with: ``q_start``, or ``home`` when ``None``."""
-    ref = ur5.home if q_start is None else np.asarray(q_start, dtype=np.float64)
-    if ref.shape != (6,) or not np.all(np.isfinite(ref)):
-        raise InputError(f"q_start must be 6 finite joint angles [rad], got {q_start!r}")
-    return ref
+def start_references(ur5: UR5, q_starts: Sequence[Array | None]) -> Array:
+    """The configurations the first IKs are seeded with, (E, 6): each ``q_start``, or ``home``
+    where it is ``None``.
+
+    Raises:
+        InputError: a ``q_start`` is not 6 finite joint angles.
+    """
+    refs = np.empty((len(q_starts), 6))
+    for e, q in enumerate(q_starts):
+        ref = ur5.home if q is None else np.asarray(q, dtype=np.float64)
+        if ref.shape != (6,):
+            raise InputError(f"q_start must be 6 finite joint angles [rad], got {q!r}")
+        refs[e] = ref
+    bad = np.flatnonzero(~np.isfinite(refs).all(axis=1))
+    if len(bad):
+        raise InputError(f"q_start must be 6 finite joint angles [rad], got {q_starts[bad[0]]!r}")
+    return refs
 
 
 def joint_paths(
     ur5: UR5,
-    trajs: Sequence[Trajectory],
+    P: Array,
+    R: Array,
     q_starts: Sequence[Array | None],
     refs: Array,
     cfg: JointTrajectoryConfig,
@@ -159,14 +170,14 @@ def joint_paths(
 
     Args:
         ur5: The arm.
-        trajs: The E edges.
+        P, R: The IMU positions (M, 3) [m] and rotations (M, 3, 3) of the E edges' samples.
         q_starts: Their start configurations (or ``None``: no start jump is checked).
         refs: The configurations seeding each edge's first IK, (E, 6) [rad].
         cfg: ``max_jump``.
         sols: The closed-form branches of all samples, laid out as ``batch``.
         batch: Where each edge's samples are.
     """
-    out: list[Array | JointTrajectoryError | None] = [None] * len(trajs)
+    out: list[Array | JointTrajectoryError | None] = [None] * len(q_starts)
 
     def reject(edges: NDArray[np.int_], make: Callable[[int], JointTrajectoryError]) -> None:
         for e in edges:
@@ -174,7 +185,6 @@ def joint_paths(
                 out[e] = make(int(e))
 
     a, n = batch.starts, batch.lengths
-    P = np.concatenate([tr.p for tr in trajs])
     missing = batch.first(np.asarray(~sols.valid.any(axis=1)))
     reject(np.flatnonzero(missing < n), lambda e: JointTrajectoryError(
         "ik", int(missing[e]),
@@ -191,7 +201,7 @@ def joint_paths(
     T_fk = ur5.fk_many(np.nan_to_num(Q))
     fk_err = np.maximum(
         np.abs(T_fk[:, :3, 3] - P).max(axis=1),
-        np.abs(T_fk[:, :3, :3] - np.concatenate([tr.R for tr in trajs])).max(axis=(1, 2)),
+        np.abs(T_fk[:, :3, :3] - R).max(axis=(1, 2)),
     )
     worst = np.argmax(batch.pad(fk_err, -np.inf), axis=1)
     reject(np.flatnonzero(fk_err[a + worst] > _IK_CHECK_TOL), lambda e: JointTrajectoryError(

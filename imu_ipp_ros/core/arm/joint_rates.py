@@ -3,8 +3,8 @@
     qdot  = J(q)^-1 [v_W; R omega_I]
     qddot = J(q)^-1 ([a_W; R omegadot_I] - Jdot(q, qdot) qdot)
 
-(``omegadot`` by differencing the sampled body rates), with a sample whose Jacobian is too badly
-conditioned rejected as a singularity.
+(``omegadot`` by differencing the sampled body rates, as ``np.gradient(..., edge_order=2)``),
+with a sample whose Jacobian is too badly conditioned rejected as a singularity.
 """
 
 from __future__ import annotations
@@ -25,54 +25,50 @@ from .ur5 import UR5
 __all__ = ["condition_numbers", "joint_rates"]
 
 
-def _omega_dot(trajs: Sequence[Trajectory], batch: EdgeBatch) -> Array:
-    """Body angular acceleration by differencing each edge's sampled rates, (M, 3) [rad/s^2].
-
-    ``np.gradient(omega, t, edge_order=2)`` per edge of >= 3 samples (second-order central
-    differences inside, one-sided at the ends; its uniform-spacing formulas where an edge's time
-    steps are all equal), evaluated for all edges at once with the same arithmetic.
-    """
-    t = np.concatenate([tr.t for tr in trajs])
-    w = np.concatenate([tr.omega for tr in trajs])
+@njit(cache=True, nogil=True)
+def _gradient_kernel(
+    w: Array, t: Array, starts: NDArray[np.int64], lengths: NDArray[np.int64]
+) -> Array:  # fmt: skip
+    """``np.gradient(w[a : a + n], t[a : a + n], axis=0, edge_order=2)`` of every edge (its
+    formulas term by term, so the same IEEE operations in the same order)."""
     out = np.zeros_like(w)
-    a, n, local, edge = batch.starts, batch.lengths, batch.local, batch.edge
-    dt = np.diff(t, append=np.nan)  # dt[m] = t[m + 1] - t[m] inside an edge
-    uneven = (local < n[edge] - 1) & (dt != dt[a[edge]])
-    uniform = (batch.first(uneven) == n)[edge]
-    long = n[edge] >= 3
-    first, last = long & (local == 0), long & (local == n[edge] - 1)
-    inner = long & ~first & ~last
-    # Neighbour triples (i0, i1, i2) and spacings (dx1, dx2) of every differenced sample.
-    i1 = np.clip(np.arange(len(t)), a[edge] + 1, a[edge] + n[edge] - 2)
-    i0, i2 = i1 - 1, i1 + 1
-    with np.errstate(invalid="ignore", divide="ignore"):
-        dx1, dx2 = dt[i0], dt[i1]
-        u = dt[a[edge]]  # the uniform step
-        coef = np.where(
-            uniform[:, None],
-            np.where(first[:, None], [-1.5, 2.0, -0.5], [0.5, -2.0, 1.5]) / u[:, None],
-            np.where(
-                first[:, None],
-                np.stack([-(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2)), (dx1 + dx2) / (dx1 * dx2),
-                          -dx1 / (dx2 * (dx1 + dx2))], axis=1),
-                np.stack([dx2 / (dx1 * (dx1 + dx2)), -(dx2 + dx1) / (dx1 * dx2),
-                          (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2))], axis=1),
-            ),
-        )  # fmt: skip
-        ends = coef[:, 0:1] * w[i0] + coef[:, 1:2] * w[i1] + coef[:, 2:3] * w[i2]
-        inner_u = (w[i2] - w[i0]) / (2.0 * u[:, None])
-        ca, cb, cc = (
-            -dx2 / (dx1 * (dx1 + dx2)),
-            (dx2 - dx1) / (dx1 * dx2),
-            dx1 / (dx2 * (dx1 + dx2)),
-        )
-        inner_n = ca[:, None] * w[i0] + cb[:, None] * w[i1] + cc[:, None] * w[i2]
-    out[first | last] = ends[first | last]
-    out[inner] = np.where(uniform[:, None], inner_u, inner_n)[inner]
-    two = n[edge] == 2  # one interval: its difference quotient at both samples
-    if two.any():
-        s = a[edge][two]
-        out[two] = (w[s + 1] - w[s]) / (t[s + 1] - t[s])[:, None]
+    for e in range(len(starts)):
+        a, n = starts[e], lengths[e]
+        if n == 2:  # one interval: its difference quotient at both samples
+            for c in range(w.shape[1]):
+                out[a, c] = out[a + 1, c] = (w[a + 1, c] - w[a, c]) / (t[a + 1] - t[a])
+        if n < 3:
+            continue
+        u = t[a + 1] - t[a]
+        uniform = True
+        for m in range(a + 1, a + n - 1):
+            uniform &= t[m + 1] - t[m] == u
+        for i in range(n):
+            i1 = a + min(max(i, 1), n - 2)
+            i0, i2 = i1 - 1, i1 + 1
+            dx1, dx2 = t[i1] - t[i0], t[i2] - t[i1]
+            if uniform and 0 < i < n - 1:
+                for c in range(w.shape[1]):
+                    out[a + i, c] = (w[i2, c] - w[i0, c]) / (2.0 * u)
+                continue
+            if uniform:
+                c0, c1, c2 = (
+                    (-1.5 / u, 2.0 / u, -0.5 / u) if i == 0 else (0.5 / u, -2.0 / u, 1.5 / u)
+                )
+            elif i == 0:
+                c0 = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2))
+                c1 = (dx1 + dx2) / (dx1 * dx2)
+                c2 = -dx1 / (dx2 * (dx1 + dx2))
+            elif i == n - 1:
+                c0 = dx2 / (dx1 * (dx1 + dx2))
+                c1 = -(dx2 + dx1) / (dx1 * dx2)
+                c2 = (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2))
+            else:
+                c0 = -dx2 / (dx1 * (dx1 + dx2))
+                c1 = (dx2 - dx1) / (dx1 * dx2)
+                c2 = dx1 / (dx2 * (dx1 + dx2))
+            for c in range(w.shape[1]):
+                out[a + i, c] = c0 * w[i0, c] + c1 * w[i1, c] + c2 * w[i2, c]
     return out
 
 
@@ -201,7 +197,9 @@ def joint_rates(
     batch = EdgeBatch.of([len(Q) for Q in Qs])
     R = np.concatenate([tr.R for tr in trajs])
     omega = np.concatenate([tr.omega for tr in trajs])
-    omega_dot = _omega_dot(trajs, batch)
+    # Body angular acceleration by differencing each edge's sampled rates.
+    omega_dot = _gradient_kernel(omega, np.concatenate([tr.t for tr in trajs]), batch.starts,
+                                 batch.lengths)  # fmt: skip
     twist = np.concatenate([np.concatenate([tr.v for tr in trajs]),
                             np.einsum("nij,nj->ni", R, omega)], axis=1)  # fmt: skip
     accel = np.concatenate([np.concatenate([tr.a for tr in trajs]),

@@ -18,79 +18,25 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..checks import Array
 from ..errors import InputError
-from ..trajectories.hermite import quintic_hermite
 from ..trajectories.trajectory import Trajectory
 from .config import JointTrajectoryConfig
 from .edge_batch import EdgeBatch
-from .ik_path import imu_poses, joint_paths, start_reference
+from .ik_path import imu_poses, joint_paths, start_references
 from .joint_motion import JointMotion
 from .joint_rates import joint_rates
 from .rejection import REASONS, JointTrajectoryError
+from .spline_kernels import collision_checkpoints, spline_limits
 from .ur5 import UR5
 
 __all__ = [
     "REASONS",
     "JointTrajectoryError",
-    "spline_at",
     "to_joint_trajectories",
     "to_joint_trajectory",
 ]
-
-
-def spline_at(
-    q: Array, qd: Array, qdd: Array, t: Array, k: NDArray[np.int_], s: Array
-) -> tuple[Array, Array, Array]:
-    """The quintic joint spline through (q, qdot, qddot) samples, in interval ``k`` at fraction ``s``.
-
-    Args:
-        q, qd, qdd: Samples (N, D) [rad], [rad/s], [rad/s^2].
-        t: Sample times (N,) [s].
-        k: Interval indices in [0, N - 2], any shape (e.g. (M,), or (K, 1) with ``s`` (1, S)).
-        s: Fractions in [0, 1] of those intervals, broadcastable with ``k``.
-
-    Returns:
-        Positions, velocities, accelerations, each of the broadcast shape of ``k`` and ``s`` + (D,).
-    """
-    h = t[k + 1] - t[k]
-    tau = (s * h)[..., None]
-    return quintic_hermite(q[k], qd[k], qdd[k], q[k + 1], qd[k + 1], qdd[k + 1], h[..., None], tau)
-
-
-def _collision_checkpoints(
-    Q: Array, qd: Array, qdd: Array, t: Array, xs: Array, step: float, batch: EdgeBatch
-) -> tuple[Array, NDArray[np.int_], NDArray[np.int_]]:
-    """Configurations to collision-check, each edge's in time order, for all edges at once.
-
-    Every sample, plus points on the joint spline of each interval so that consecutive checked
-    configurations are at most about ``step`` apart in every joint. An interval's joint travel is
-    measured along the spline through its substep points ``xs`` (K, S, 6) (the edges' intervals in
-    order), so a motion that leaves and comes back between two samples is checked too; one where
-    the arm barely moves is not.
-
-    Returns:
-        The checkpoints (C, 6), each one's sample or interval index within its edge (C,), and
-        where each edge's checkpoints start (E,).
-    """
-    last = batch.local == batch.lengths[batch.edge] - 1
-    k0 = np.flatnonzero(~last)  # the first sample of every interval (global index)
-    path = np.concatenate([Q[k0, None], xs, Q[k0 + 1, None]], axis=1)
-    travel = np.abs(np.diff(path, axis=1)).sum(axis=1).max(axis=1, initial=0.0)
-    m = np.maximum(np.ceil(travel / step).astype(int) - 1, 0)
-    extra = np.zeros(len(Q), dtype=int)
-    extra[k0] = m
-    offset = np.cumsum(1 + extra) - (1 + extra)  # where each sample goes
-    k = np.repeat(k0, m)
-    j = np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m) + 1
-    x, _, _ = spline_at(Q, qd, qdd, t, k, j / (m.repeat(m) + 1))
-    points = np.empty((len(Q) + len(x), 6))
-    index = np.empty(len(points), dtype=int)
-    points[offset], index[offset] = Q, batch.local
-    points[offset[k] + j], index[offset[k] + j] = x, batch.local[k]
-    return points, index, offset[batch.starts]
 
 
 def _time_scale(ratio_v: float, ratio_a: float, config: JointTrajectoryConfig) -> float:
@@ -171,14 +117,14 @@ def to_joint_trajectories(
     cfg = JointTrajectoryConfig() if config is None else config
     if not trajs:
         return []
-    refs = np.array([start_reference(ur5, q) for q in q_starts])
+    refs = start_references(ur5, q_starts)
     batch = EdgeBatch.of([len(tr) for tr in trajs])
-    poses = np.concatenate([imu_poses(tr) for tr in trajs])
-    sols = ur5.ik_branches(poses, np.repeat(refs[:, 5], batch.lengths))
+    P, R = np.concatenate([tr.p for tr in trajs]), np.concatenate([tr.R for tr in trajs])
+    sols = ur5.ik_branches(imu_poses(P, R), np.repeat(refs[:, 5], batch.lengths))
     # Stage by stage, each edge leaving at its first failed check (the order of REASONS).
     out: list[JointMotion | JointTrajectoryError | None] = [None] * len(trajs)
     positions: dict[int, Array] = {}
-    for e, path in enumerate(joint_paths(ur5, trajs, q_starts, refs, cfg, sols, batch)):
+    for e, path in enumerate(joint_paths(ur5, P, R, q_starts, refs, cfg, sols, batch)):
         if isinstance(path, JointTrajectoryError):
             out[e] = path
         else:
@@ -236,17 +182,12 @@ def _spline_checks(
     intervals = EdgeBatch.of(samples.lengths - 1)
     Q, qd, qdd = (np.concatenate([r[j] for r in rates]) for j in range(3))
     t = np.concatenate([tr.t - tr.t[0] for tr in trajs])
-    k = samples.starts[intervals.edge] + intervals.local  # every interval's first sample
-    s = np.arange(1, substeps + 1) / (substeps + 1)
-    xs, dxs, ddxs = spline_at(Q, qd, qdd, t, k[:, None], s[None, :])  # (K, S, 6)
-    outside = intervals.first(np.asarray(((xs < ur5.lower) | (xs > ur5.upper)).any(axis=(1, 2))))
-    # The samples are the spline's knots, so these maxima cover the whole executed motion.
-    ratios = []
-    for knots, inner in ((qd, dxs), (qdd, ddxs)):
-        limit = ur5.velocity_limit if knots is qd else ur5.acceleration_limit
-        at_knots = samples.pad((np.abs(knots) / limit).max(axis=1), 0.0).max(axis=1)
-        between = intervals.pad((np.abs(inner) / limit).max(axis=(1, 2), initial=0.0), 0.0)
-        ratios.append(np.maximum(at_knots, between.max(axis=1, initial=0.0)).tolist())
+    # The samples are the spline's knots, so the peak ratios cover the whole executed motion.
+    xs, outside, ratio_v, ratio_a = spline_limits(
+        Q, qd, qdd, t, samples.starts, samples.lengths, substeps,
+        ur5.lower, ur5.upper, ur5.velocity_limit, ur5.acceleration_limit,
+    )  # fmt: skip
+    ratios = (ratio_v.tolist(), ratio_a.tolist())
     out: list[tuple[Array, float, float] | JointTrajectoryError] = []
     for e, (ka, m) in enumerate(zip(intervals.starts, intervals.lengths, strict=True)):
         if outside[e] < m:
@@ -273,7 +214,9 @@ def _collision_free(
     Q, qd, qdd = (np.concatenate([smooth[e][i] for e in edges]) for i in range(3))
     t = np.concatenate([trajs[e].t - trajs[e].t[0] for e in edges])
     xs = np.concatenate([timed[e][0] for e in edges])
-    points, index, starts = _collision_checkpoints(Q, qd, qdd, t, xs, cfg.collision_step, batch)
+    points, index, starts = collision_checkpoints(
+        Q, qd, qdd, t, xs, batch.starts, batch.lengths, cfg.collision_step
+    )
     out: list[JointMotion | JointTrajectoryError] = []
     for e, a, c0, hit in zip(edges, batch.starts, starts, ur5.first_collisions(points, starts),
                              strict=True):  # fmt: skip

@@ -415,16 +415,13 @@ class UR5:
         return self._checker.first_collisions(_configurations(Q), starts)
 
     def colliding_pairs(self, q: ArrayLike) -> list[tuple[str, str]]:
-        """Names of every pair of geometries in collision at ``q`` (empty when free)."""
-        pin.computeCollisions(
-            self.model, self.data, self.geom, self.geom_data, _joint_vector(q), False
-        )
-        objs = self.geom.geometryObjects
-        out = []
-        for k, pair in enumerate(self.geom.collisionPairs):
-            if self.geom_data.collisionResults[k].isCollision():
-                out.append((objs[pair.first].name, objs[pair.second].name))
-        return out
+        """Names of every pair of geometries in collision at ``q`` (empty when free); coal decides
+        only the pairs the broad phase cannot clear (:mod:`.collision_check`)."""
+        objs, pairs = self.geom.geometryObjects, self.geom.collisionPairs
+        return [
+            (objs[pairs[k].first].name, objs[pairs[k].second].name)
+            for k in self._checker.colliding_pairs(_joint_vector(q))
+        ]
 
 
 __all__ = ["UR5"]

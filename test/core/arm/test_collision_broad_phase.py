@@ -7,6 +7,7 @@ reject one coal accepts."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from imu_ipp_ros.core.arm.ur5 import UR5
 
@@ -38,3 +39,42 @@ def test_broad_phase_finds_exactly_the_first_collision_coal_finds(arm: UR5) -> N
     hits = np.array([h is not None for h in exact])
     assert all(h is None or h > 0 for h in exact)
     assert 0.2 < hits.mean() < 0.6, hits.mean()
+
+
+def test_colliding_pairs_are_every_pair_coal_reports(arm: UR5) -> None:
+    """``colliding_pairs`` (coal only on the pairs the broad phase cannot clear) names exactly the
+    pairs coal finds checking all of them, at configurations that collide in many ways."""
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(arm.lower, arm.upper, (400, 6))
+    objs, pairs = arm.geom.geometryObjects, arm.geom.collisionPairs
+    several = 0
+    for q in Q:
+        pin.computeCollisions(arm.model, arm.data, arm.geom, arm.geom_data, q, False)
+        exact = [
+            (objs[p.first].name, objs[p.second].name)
+            for k, p in enumerate(pairs)
+            if arm.geom_data.collisionResults[k].isCollision()
+        ]
+        assert arm.colliding_pairs(q) == exact
+        several += len(exact) > 1
+    assert several > 50, several  # not only free or single-contact configurations
+
+
+def test_every_broad_phase_bound_is_below_coals_distance(arm: UR5) -> None:
+    """Each pair's bound (sphere, capsule, hull planes against boxes, hull extents against
+    cylinders) never exceeds coal's exact distance, at configurations near contact; and the hull
+    bounds are tight enough to clear most pairs that are in fact clear (else coal is asked)."""
+    starts = _edges_near_contact(arm, np.random.default_rng(12))[:300]
+    Q = starts.reshape(-1, 6)
+    bounds = arm._checker.clearances(Q)
+    finite = np.isfinite(bounds)
+    threshold = arm.config.collision_margin + 1e-4
+    clear = cleared = 0
+    for q, row, ok in zip(Q, bounds, finite, strict=True):
+        pin.updateGeometryPlacements(arm.model, arm.data, arm.geom, arm.geom_data, q)
+        for k in np.flatnonzero(ok):
+            exact = pin.computeDistance(arm.geom, arm.geom_data, int(k)).min_distance
+            assert row[k] <= max(exact, 0.0) + 1e-6, (k, row[k], exact)
+            clear += exact > 2.0 * threshold
+            cleared += exact > 2.0 * threshold and row[k] > threshold
+    assert cleared > 0.9 * clear, (cleared, clear)

@@ -10,11 +10,7 @@ from sine_motion import SineMotion
 
 from imu_ipp_ros.core.arm.config import ArmSettings, JointLimits, JointTrajectoryConfig
 from imu_ipp_ros.core.arm.joint_rates import condition_numbers
-from imu_ipp_ros.core.arm.joint_trajectory import (
-    JointTrajectoryError,
-    spline_at,
-    to_joint_trajectory,
-)
+from imu_ipp_ros.core.arm.joint_trajectory import JointTrajectoryError, to_joint_trajectory
 from imu_ipp_ros.core.arm.ur5 import UR5
 from imu_ipp_ros.core.errors import InputError
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
@@ -137,24 +133,6 @@ def test_joint_limit_and_singularity_are_rejected(
     T = arm.fk(q_singular)
     with pytest.raises(JointTrajectoryError, match="singularity at sample 0: Jacobian condition"):
         to_joint_trajectory(arm, Trajectory.stationary(t, T[:3, 3], T[:3, :3]), q_singular)
-
-
-def test_quintic_spline_reproduces_quintic_polynomials() -> None:
-    """Through exact (q, qdot, qddot) samples of a quintic, the spline equals it between samples."""
-    rng = np.random.default_rng(5)
-    c = rng.normal(size=(6, 2))
-    t = np.array([0.0, 0.3, 0.55, 1.0])
-
-    def poly(x: np.ndarray, d: int) -> np.ndarray:
-        return np.stack([np.polyval(np.polyder(c[:, j], d), x) for j in range(2)], axis=-1)
-
-    s = np.linspace(0, 1, 7)
-    k = np.arange(len(t) - 1)[:, None]
-    x, dx, ddx = spline_at(poly(t, 0), poly(t, 1), poly(t, 2), t, k, s[None, :])
-    times = t[:-1, None] + s[None, :] * np.diff(t)[:, None]
-    np.testing.assert_allclose(x, poly(times, 0), atol=1e-12)
-    np.testing.assert_allclose(dx, poly(times, 1), atol=1e-10)
-    np.testing.assert_allclose(ddx, poly(times, 2), atol=1e-9)
 
 
 def test_bad_q_start_and_configs_are_rejected(arm: UR5, motion: SineMotion) -> None:
