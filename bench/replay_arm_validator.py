@@ -54,7 +54,7 @@ def record(path: str, nodes: int, seeds: Sequence[int]) -> None:
 def replay(path: str, out: str, repeats: int, profile: bool) -> None:
     with open(path, "rb") as f:
         batches: list[Batch] = pickle.load(f)
-    _, ur5, _ = pipeline(1)  # the planner's arm and checks (as arm_pipeline builds them)
+    _, ur5, _ = pipeline(2)  # the planner's arm and checks (as arm_pipeline builds them)
     validator = ArmEdgeValidator(ur5, load_arm_settings(config_path("arm.yaml")).joint_trajectory)
     validator.validate_many(*batches[0])  # compiled kernels loaded before timing
     wall = cpu = np.inf

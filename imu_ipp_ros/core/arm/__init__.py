@@ -3,10 +3,10 @@
 Here live the arm's configuration (``config``, ``obstacles``; values in ``config/arm.yaml``), its
 model (``description``, ``collision_model``, ``ur5``: Pinocchio kinematics, closed-form IK
 ``ur_ik``, coal collisions), the conversion of an SE(3) IMU trajectory into a checked joint motion
-(``ik_path``, ``joint_rates``, ``joint_trajectory``, ``rejection``), the one joint-trajectory type
-the driver executes and its safety gate (``joint_motion``), the planner's edge validator
-(``validator``), the HAP-style roadmap sampler (``roadmap``) and the simulated flange sensors
-(``flange_sim``). It may import NumPy, SciPy, Pinocchio, coal, the foundation modules (``so3``,
+(``ik_path``, ``joint_rates``, ``spline_kernels``, ``joint_trajectory``, ``rejection``), the one
+joint-trajectory type the driver executes and its safety gate (``joint_motion``), the planner's edge
+validator (``validator``), the HAP-style roadmap sampler (``roadmap``) and the simulated flange
+sensors (``flange_sim``). It may import NumPy, SciPy, Pinocchio, coal, the foundation modules (``so3``,
 ``errors``, ``checks``), ``estimation``, ``trajectories`` and ``planning.validity`` (the hook it
 implements); never ``experiments`` or ``ros``.
 """

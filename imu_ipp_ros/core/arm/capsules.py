@@ -208,7 +208,7 @@ def hull_planes(points: Array) -> tuple[Array, Array]:
 @njit(cache=True, nogil=True)
 def hull_box_clearance(
     R: Array, p: Array, normals: Array, support: Array, f0: int, f1: int, Rb: Array, cb: Array,
-    half: Array,
+    half: Array, enough: float,
 ) -> float:  # fmt: skip
     """Lower bound on the distance from a convex hull with face planes ``normals[f0 : f1]``,
     ``support[f0 : f1]`` (:func:`hull_planes`, in a body frame posed at ``(R, p)``) to the box at
@@ -216,7 +216,9 @@ def hull_box_clearance(
 
     Each face plane separates: every hull point has ``n · x <= n · p + support`` (world ``n``)
     and every box point ``n · x >= n · cb - Σ_k half_k |n · Rb_k|``, so the hull is at least the
-    difference from the box; the largest difference over the faces (separating-axis theorem).
+    difference from the box; the largest difference over the faces (separating-axis theorem),
+    or the first that exceeds ``enough`` (a caller asking only whether the bodies are that far
+    apart needs no more).
     """
     best = -np.inf
     for f in range(f0, f1):
@@ -227,6 +229,8 @@ def hull_box_clearance(
         for k in range(3):
             gap -= half[k] * abs(n0 * Rb[0, k] + n1 * Rb[1, k] + n2 * Rb[2, k])
         best = max(best, gap)
+        if best > enough:
+            break
     return float(best)
 
 

@@ -146,7 +146,7 @@ def _clearance_kernel(
                             jx = joint[x]
                             d = max(d, hull_box_clearance(
                                 R[n, jx], p[n, jx], normals, support, fstart[x], fstart[x + 1],
-                                bR[y], bc[y], box_half[y],
+                                bR[y], bc[y], box_half[y], threshold,
                             ))  # fmt: skip
                 out[n, q] = d
             elif t == _HALFSPACE:  # {x : n . x <= d}; n in obs_R[o, :, 0], d in obs_size[o, 0]

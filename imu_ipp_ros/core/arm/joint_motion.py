@@ -100,15 +100,17 @@ class JointMotion:
 
     @staticmethod
     def from_checked(t: Array, q: Array, qd: Array, qdd: Array) -> JointMotion:
-        """A motion from arrays already known to be valid (finite float64, strictly increasing
-        ``t`` (N,), ``q, qd, qdd`` (N, J)): read-only copies, without checking them again.
+        """A motion from float64 arrays already known to be valid (finite, strictly increasing
+        ``t`` (N,), ``q, qd, qdd`` (N, J)) that the caller hands over: made read-only in place,
+        neither checked nor copied again, so the caller must not write them (or their base)
+        afterwards.
 
         For producers that establish those properties themselves (the SE(3) converter builds one
         per accepted edge of a planner batch, where the checks would cost a tenth of the batch).
         """
         motion = object.__new__(JointMotion)
         for name, x in (("t", t), ("q", q), ("qd", qd), ("qdd", qdd)):
-            arr = np.array(x, dtype=np.float64)
+            arr = np.asarray(x, dtype=np.float64)
             arr.setflags(write=False)
             object.__setattr__(motion, name, arr)
         return motion

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..checks import Array
 from ..errors import InputError
@@ -143,7 +144,9 @@ def to_joint_trajectories(
     ok = list(smooth)
     timed: dict[int, tuple[Array, float]] = {}
     if ok:
-        splines = _spline_checks(ur5, [trajs[e] for e in ok], [smooth[e] for e in ok], cfg.substeps)
+        splines = _spline_checks(
+            ur5, [trajs[e] for e in ok], [smooth[e] for e in ok], batch.lengths[ok], cfg.substeps
+        )
         for e, sp in zip(ok, splines, strict=True):
             try:
                 if isinstance(sp, JointTrajectoryError):
@@ -152,7 +155,8 @@ def to_joint_trajectories(
             except JointTrajectoryError as err:
                 out[e] = err
     if timed:
-        for e, motion in zip(timed, _collision_free(ur5, trajs, smooth, timed, cfg), strict=True):
+        motions = _collision_free(ur5, trajs, batch.lengths, smooth, timed, cfg)
+        for e, motion in zip(timed, motions, strict=True):
             out[e] = motion
     done = [o for o in out if o is not None]
     assert len(done) == len(trajs)  # every edge left at a check or was finished
@@ -163,6 +167,7 @@ def _spline_checks(
     ur5: UR5,
     trajs: Sequence[Trajectory],
     rates: Sequence[tuple[Array, Array, Array]],
+    lengths: NDArray[np.int_],
     substeps: int,
 ) -> list[tuple[Array, float, float] | JointTrajectoryError]:
     """The joint spline of every edge at once: its limits, and the peak speed and acceleration.
@@ -171,6 +176,7 @@ def _spline_checks(
         ur5: The arm.
         trajs: The edges.
         rates: Per edge ``(Q, qd, qdd)``, each (N, 6).
+        lengths: Their sample counts N.
         substeps: Spline points checked per interval.
 
     Returns:
@@ -178,7 +184,7 @@ def _spline_checks(
         acceleration to their limits (over the knots and the spline points), or the
         "joint_limit" error of the first interval whose spline leaves the limits.
     """
-    samples = EdgeBatch.of([len(tr) for tr in trajs])
+    samples = EdgeBatch.of(lengths)
     intervals = EdgeBatch.of(samples.lengths - 1)
     Q, qd, qdd = (np.concatenate([r[j] for r in rates]) for j in range(3))
     t = np.concatenate([tr.t - tr.t[0] for tr in trajs])
@@ -203,14 +209,16 @@ def _spline_checks(
 def _collision_free(
     ur5: UR5,
     trajs: Sequence[Trajectory],
+    lengths: NDArray[np.int_],
     smooth: dict[int, tuple[Array, Array, Array]],
     timed: dict[int, tuple[Array, float]],
     cfg: JointTrajectoryConfig,
 ) -> list[JointMotion | JointTrajectoryError]:
     """The collision checks along the splines of the edges in ``timed`` (their spline points and
-    time scales), all checkpoints through one broad phase; per edge its motion or the error."""
+    time scales), all checkpoints through one broad phase; per edge its motion or the error
+    (``lengths``: the sample counts of all edges)."""
     edges = list(timed)
-    batch = EdgeBatch.of([len(trajs[e]) for e in edges])
+    batch = EdgeBatch.of(lengths[edges])
     Q, qd, qdd = (np.concatenate([smooth[e][i] for e in edges]) for i in range(3))
     t = np.concatenate([trajs[e].t - trajs[e].t[0] for e in edges])
     xs = np.concatenate([timed[e][0] for e in edges])
@@ -218,8 +226,9 @@ def _collision_free(
         Q, qd, qdd, t, xs, batch.starts, batch.lengths, cfg.collision_step
     )
     out: list[JointMotion | JointTrajectoryError] = []
-    for e, a, c0, hit in zip(edges, batch.starts, starts, ur5.first_collisions(points, starts),
-                             strict=True):  # fmt: skip
+    hits = ur5.first_collisions(points, starts)
+    for e, a, n, c0, hit in zip(edges, batch.starts.tolist(), batch.lengths.tolist(),
+                                starts.tolist(), hits, strict=True):  # fmt: skip
         if hit is not None:
             q = points[c0 + hit]
             out.append(JointTrajectoryError(
@@ -227,8 +236,9 @@ def _collision_free(
                 f"{ur5.colliding_pairs(q)} at q = {q.round(4).tolist()}",
             ))  # fmt: skip
             continue
-        n, scale = len(trajs[e]), timed[e][1]
-        # Finite by construction: IK positions, rates from well-conditioned Jacobians.
+        scale = timed[e][1]
+        # Finite by construction: IK positions, rates from well-conditioned Jacobians; Q, qd,
+        # qdd and t are this function's own arrays, so the motion may keep views of them.
         out.append(JointMotion.from_checked(trajs[e].t[0] + t[a : a + n] * scale, Q[a : a + n],
                                             qd[a : a + n] / scale, qdd[a : a + n] / scale**2))  # fmt: skip
     return out
