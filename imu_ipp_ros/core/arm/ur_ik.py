@@ -62,6 +62,17 @@ def wrap_angle(x: Any) -> Any:
 
 
 @njit(cache=True, nogil=True)
+def _wrap_valid(q: Array, valid: NDArray[np.bool_]) -> Array:
+    """The branches ``q`` (N, 8, 6) wrapped into (-pi, pi] where ``valid`` (N, 8), NaN elsewhere,
+    in place (one pass, no temporaries)."""
+    for i in range(q.shape[0]):
+        for k in range(q.shape[1]):
+            for j in range(q.shape[2]):
+                q[i, k, j] = wrap_angle(q[i, k, j]) if valid[i, k] else np.nan
+    return q
+
+
+@njit(cache=True, nogil=True)
 def nearest_one(qb: Array, ref: Array, lo: Array, hi: Array, out: Array) -> bool:
     """:func:`nearest_representation` of one configuration into ``out``; whether it is inside."""
     inside = True
@@ -188,7 +199,7 @@ def solve(T_base_tool0: Array, q6_seed: Array | float = 0.0) -> IKSolutions:
     q[..., 4] = q5[..., None]
     q[..., 5] = q6[..., None]
     valid = np.repeat(ok3[..., None], 2, axis=3).reshape(n, 8)
-    q = np.where(valid[..., None], wrap_angle(q.reshape(n, 8, 6)), np.nan)
+    q = _wrap_valid(q.reshape(n, 8, 6), valid)
     violation = np.maximum(0.0, np.maximum(np.maximum(v_cyl, v_wrist), v_reach))
     violation = np.where(np.isfinite(v_elbow), np.maximum(violation, v_elbow), violation)
     violation = np.where(valid.any(axis=1), 0.0, np.maximum(violation, 0.0))

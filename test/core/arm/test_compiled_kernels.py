@@ -1,6 +1,6 @@
 """The validator's compiled kernels give bit for bit what the NumPy formulas they replace give
-(``quintic_hermite``, ``np.gradient``), so no verdict depends on which one ran; and the spline
-they evaluate is the quintic through the samples."""
+(``quintic_hermite``, ``np.gradient``, ``wrap_angle`` on arrays), so no verdict depends on which
+one ran; and the spline they evaluate is the quintic through the samples."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from imu_ipp_ros.core.arm.joint_rates import _gradient_kernel
 from imu_ipp_ros.core.arm.spline_kernels import collision_checkpoints, quintic_at, spline_limits
+from imu_ipp_ros.core.arm.ur_ik import _wrap_valid, wrap_angle
 from imu_ipp_ros.core.trajectories.hermite import quintic_hermite
 
 
@@ -102,3 +103,17 @@ def test_gradient_kernel_is_np_gradient_bit_for_bit() -> None:
         else:
             expected = np.zeros_like(w)
         assert np.array_equal(got[a : a + n], expected)
+
+
+def test_wrapped_branches_are_wrap_angle_bit_for_bit() -> None:
+    """The IK's one-pass wrap of its branches equals ``np.where(valid, wrap_angle(q), nan)``,
+    including angles at multiples of pi and near zero."""
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-20.0, 20.0, (3000, 8, 6))
+    q[::7] = rng.uniform(-1e-12, 1e-12, q[::7].shape)
+    q[1::11] = np.pi * rng.integers(-5, 5, q[1::11].shape)
+    valid = rng.random((3000, 8)) > 0.2
+    expected = np.where(valid[..., None], wrap_angle(q), np.nan)
+    got = _wrap_valid(q.copy(), valid)
+    assert np.array_equal(got, expected, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(expected))
