@@ -117,6 +117,29 @@ def _follow_kernel(
     return Q, failed
 
 
+@njit(cache=True, nogil=True)
+def _fk_errors(
+    R_joint: Array, p_joint: Array, R_frame: Array, p_frame: Array, P: Array, R: Array
+) -> Array:  # fmt: skip
+    """The largest entry-wise difference between each sample's FK pose (last joint frames
+    ``R_joint``, ``p_joint`` (M, n + 1, ...) and the frame's placement on it) and its target
+    ``P`` (M, 3), ``R`` (M, 3, 3), (M,)."""
+    M, last = P.shape[0], R_joint.shape[1] - 1
+    out = np.empty(M)
+    for i in range(M):
+        Rj, pj = R_joint[i, last], p_joint[i, last]
+        err = 0.0
+        for r in range(3):
+            x = pj[r]
+            for k in range(3):
+                x += Rj[r, k] * p_frame[k]
+                y = Rj[r, 0] * R_frame[0, k] + Rj[r, 1] * R_frame[1, k] + Rj[r, 2] * R_frame[2, k]
+                err = max(err, abs(y - R[i, r, k]))
+            err = max(err, abs(x - P[i, r]))
+        out[i] = err
+    return out
+
+
 def imu_poses(p: Array, R: Array) -> Array:
     """The IMU poses of samples ``p`` (M, 3), ``R`` (M, 3, 3) as homogeneous matrices, (M, 4, 4)."""
     T = np.zeros((len(p), 4, 4))
@@ -198,11 +221,8 @@ def joint_paths(
         "joint_limit", int(failed[e]), "every IK solution of the pose violates the joint limits"
     ))  # fmt: skip
     # The closed form checked against the model's FK (model and DH parameters must agree).
-    T_fk = ur5.fk_many(np.nan_to_num(Q))
-    fk_err = np.maximum(
-        np.abs(T_fk[:, :3, 3] - P).max(axis=1),
-        np.abs(T_fk[:, :3, :3] - R).max(axis=(1, 2)),
-    )
+    kin = ur5.kinematics
+    fk_err = _fk_errors(*kin.joint_frames(np.nan_to_num(Q)), kin.R_frame, kin.p_frame, P, R)
     worst = np.argmax(batch.pad(fk_err, -np.inf), axis=1)
     reject(np.flatnonzero(fk_err[a + worst] > _IK_CHECK_TOL), lambda e: JointTrajectoryError(
         "ik", int(worst[e]),

@@ -195,6 +195,11 @@ class SerialKinematics:
         return self._axis
 
     @property
+    def R_frame(self) -> Array:
+        """The frame's orientation in the last joint's frame (3, 3)."""
+        return self._R_frame
+
+    @property
     def p_frame(self) -> Array:
         """The frame's origin in the last joint's frame (3,) [m]."""
         return self._p_frame
