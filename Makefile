@@ -39,3 +39,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build install log demo_out .pytest_cache .mypy_cache .ruff_cache *.egg-info
+	find imu_ipp_ros -name '*.nbi' -delete -o -name '*.nbc' -delete  # numba's compiled kernels
