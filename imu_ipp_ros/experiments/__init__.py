@@ -5,7 +5,9 @@ A study's configuration (``config``) names the methods; ``methods`` says what ea
 what every run shares, ``planners`` builds the greedy, RRT* and waypoint planners through
 :mod:`imu_ipp_ros.core.planning.settings`, ``simulate`` flies one Monte Carlo run with the ESKF,
 ``runner`` runs a study on an executor (``executors``) and streams its records (``study_files``),
-``metrics``, ``table`` and ``plots`` summarise it and ``cli`` is the command; ``streams`` seeds every
+``metrics``, ``table`` and ``plots`` summarise it (``diagnostics``: how differently the compared
+methods act; ``consistency``: the filter's NEES) and ``cli`` is the command; ``grid`` runs the many
+small studies of the ``sensitivity`` map and the ``calibration`` search; ``streams`` seeds every
 run's random draws. Modules here may import :mod:`imu_ipp_ros.core`, NumPy, SciPy, matplotlib
 (imported lazily, in ``plots`` and ``estimator_demo``), tqdm and Dask (``runner``, ``executors``),
 never ``ros``; the imports run one way (``config`` <- ``methods`` <- ``planners`` <- ``simulate`` <-

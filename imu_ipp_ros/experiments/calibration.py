@@ -24,9 +24,8 @@ from typing import Any
 from ..core.config import config_path, deep_merge, from_mapping, read_yaml
 from ..core.errors import ConfigError, ExperimentError
 from .config import ExperimentConfig, load_study_config
-from .runner import run_study
+from .grid import GridCell, run_grid
 from .studies import STUDIES, PaperNumber
-from .study_files import MANIFEST_FILE, check_out_dir
 
 __all__ = [
     "BASELINES",
@@ -188,28 +187,17 @@ def run_calibration(
         )
     out = Path(out_dir)
     targets = baseline_targets()
-    jobs = []
-    for candidate in candidates:
-        for study, method in BASELINES.items():
-            base = load_study_config(
-                study, override_file=override_file, runs=runs, duration_s=duration_s
-            )
-            config = candidate_config(base, candidate, study).with_study(methods=(method,))
-            folder = out / candidate.name / study
-            again = resume and (folder / MANIFEST_FILE).is_file()
-            check_out_dir(study, config, seed, folder, again)
-            jobs.append((candidate, study, config, folder, again))
-    figures: dict[str, dict[str, float | None]] = {c.name: {} for c in candidates}
-    for candidate, study, config, folder, again in jobs:
-        result = run_study(
-            study,
-            config,
-            seed=seed,
-            out_dir=folder,
-            executor=executor,
-            resume=again,
-            progress=progress,
+    jobs = [(candidate, study) for candidate in candidates for study in BASELINES]
+    cells = []
+    for candidate, study in jobs:
+        base = load_study_config(
+            study, override_file=override_file, runs=runs, duration_s=duration_s
         )
+        config = candidate_config(base, candidate, study).with_study(methods=(BASELINES[study],))
+        cells.append(GridCell(study, config, out / candidate.name / study))
+    results = run_grid(cells, seed=seed, executor=executor, resume=resume, progress=progress)
+    figures: dict[str, dict[str, float | None]] = {c.name: {} for c in candidates}
+    for (candidate, study), result in zip(jobs, results, strict=True):
         entry = result.summary["methods"].get(BASELINES[study], {})
         for number in targets:
             if number.method == BASELINES[study]:

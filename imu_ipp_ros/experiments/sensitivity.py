@@ -25,9 +25,8 @@ import numpy as np
 
 from ..core.errors import ExperimentError
 from .config import ExperimentConfig
+from .grid import GridCell, run_grid
 from .metrics import paired_wilcoxon
-from .runner import run_study
-from .study_files import MANIFEST_FILE, check_out_dir
 
 __all__ = [
     "DEFAULT_REACHES_M",
@@ -127,25 +126,15 @@ def run_sensitivity(
             f"{list(base.study.methods)}"
         )
     out = Path(out_dir)
-    plan = []
-    for reach, lam in grid.cells():
-        config = cell_config(base, reach, lam)
-        folder = _cell_dir(out, reach, lam)
-        again = resume and (folder / MANIFEST_FILE).is_file()
-        check_out_dir(STUDY, config, seed, folder, again)
-        plan.append((reach, lam, config, folder, again))
-    cells = []
-    for reach, lam, config, folder, again in plan:
-        result = run_study(
-            STUDY,
-            config,
-            seed=seed,
-            out_dir=folder,
-            executor=executor,
-            resume=again,
-            progress=progress,
-        )
-        cells.append(cell_result(reach, lam, result.summary, result.records))
+    grid_cells = [
+        GridCell(STUDY, cell_config(base, reach, lam), _cell_dir(out, reach, lam))
+        for reach, lam in grid.cells()
+    ]
+    results = run_grid(grid_cells, seed=seed, executor=executor, resume=resume, progress=progress)
+    cells = [
+        cell_result(reach, lam, result.summary, result.records)
+        for (reach, lam), result in zip(grid.cells(), results, strict=True)
+    ]
     summary = {
         "study": STUDY,
         "seed": seed,

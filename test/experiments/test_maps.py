@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +20,14 @@ from imu_ipp_ros.experiments.calibration import (
     run_calibration,
 )
 from imu_ipp_ros.experiments.cli import run_experiment_command
+from imu_ipp_ros.experiments.config import ExperimentConfig
 from imu_ipp_ros.experiments.executors import SerialExecutor
+from imu_ipp_ros.experiments.grid import GridCell, run_grid
 from imu_ipp_ros.experiments.metrics import paired_wilcoxon
 from imu_ipp_ros.experiments.runner import RUNS_FILE
+from imu_ipp_ros.experiments.sensitivity import STUDY
+
+SmallConfig = Callable[..., ExperimentConfig]
 
 DURATION = 8.0  # the shortened prior (5 s) plus 3 s of planning
 
@@ -174,3 +180,24 @@ def test_calibration_refuses_the_studies_seed_and_bad_candidates(tmp_path: Path)
         )
     # The shipped candidates load.
     assert len(load_candidates()) >= 5
+
+
+def test_a_grid_checks_every_cells_folder_before_its_first_run(
+    small_config: SmallConfig, tmp_path: Path
+) -> None:
+    """A later cell whose folder holds runs stops the grid before the first cell runs; with
+    ``resume`` a finished cell is kept and a cell without a study starts fresh."""
+    config = small_config("adaptive-vs-position", runs=1, duration_s=DURATION)
+    first, second = tmp_path / "a", tmp_path / "b"
+    second.mkdir()
+    (second / RUNS_FILE).write_text('{"run": 0}\n')
+    cells = [GridCell(STUDY, config, first), GridCell(STUDY, config, second)]
+    with pytest.raises(ExperimentError, match=r"already holds runs; pass --resume"):
+        run_grid(cells, seed=0, executor=SerialExecutor(), progress=False)
+    assert not first.exists()
+    (second / RUNS_FILE).unlink()
+    [done] = run_grid(cells[:1], seed=0, executor=SerialExecutor(), progress=False)
+    assert done.executed == 2
+    kept, fresh = run_grid(cells, seed=0, executor=SerialExecutor(), resume=True, progress=False)
+    assert kept.executed == 0 and kept.summary == done.summary
+    assert fresh.executed == 2 and fresh.summary["methods"] == done.summary["methods"]
