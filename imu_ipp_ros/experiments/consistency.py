@@ -9,7 +9,8 @@ over the planned part exceeds the 99.9 % quantile of a *single* χ²(d) sample: 
 narrow the spread, so a consistent filter is flagged rarely (with probability 0.1 % if its samples
 were fully correlated in time, far less when they are not), while a filter whose covariance of that
 block is too small by a factor of 5.4 (position, 3 states: limit 16.3) or 3.7 (biases, 6 states:
-limit 22.5) or more is flagged.
+limit 22.5) or more is flagged. A step whose covariance is no longer positive definite has NEES
+``+inf`` (:func:`step_nees`), so its run is flagged too.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = [
     "divergence_limit",
     "nees",
     "nees_band",
+    "step_nees",
 ]
 
 BAND_PROBABILITY = 0.95
@@ -68,6 +70,16 @@ def nees(error: ArrayLike, covariance: ArrayLike) -> Array:
     return np.asarray(np.sum(w * w, axis=-1))
 
 
+def step_nees(error: ArrayLike, covariance: ArrayLike) -> float:
+    """The NEES of one filter step; ``+inf`` when the filter's covariance of that block is no
+    longer positive definite (numerically): that filter has diverged, and a run must record it as
+    such instead of stopping (:func:`diverged` flags the run)."""
+    try:
+        return float(nees(error, covariance))
+    except ExperimentError:
+        return float("inf")
+
+
 def nees_band(dof: int, runs: int, probability: float = BAND_PROBABILITY) -> tuple[float, float]:
     """The band a consistent filter's NEES averaged over ``runs`` runs stays in at one time.
 
@@ -100,8 +112,9 @@ def diverged(series: Sequence[float] | ArrayLike, dof: int) -> bool:
         ExperimentError: for an empty series or one holding NaN.
     """
     values = np.asarray(series, dtype=np.float64).reshape(-1)
-    if values.size == 0 or not np.all(np.isfinite(values)):
+    if values.size == 0 or np.isnan(values).any() or (values < 0).any():
         raise ExperimentError(
-            f"a NEES series must be non-empty and finite, got {values.size} values"
+            f"a NEES series must be non-empty, without NaN and >= 0 (+inf: a covariance that is no "
+            f"longer positive definite), got {values.size} values"
         )
     return bool(values.mean() > divergence_limit(dof))

@@ -39,7 +39,7 @@ from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
 from ..core.planning.cost import bias_uncertainty
 from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
 from .config import ExperimentConfig
-from .consistency import nees
+from .consistency import step_nees
 from .diagnostics import DecisionLog, lambda_crossing_s
 from .methods import (
     filter_noise,
@@ -189,8 +189,8 @@ class RunSimulator:
         self.gyro_bias_error[k] = np.linalg.norm(e_b[3:])
         self.bias_uncertainty[k] = bias_uncertainty(P, self.config.cost.delta)[0]
         if k % self.record_every == 0 or k == self.noise.steps:
-            self.position_nees[k] = nees(e_r, P[POSITION, POSITION])
-            self.bias_nees[k] = nees(e_b, P[BIAS, BIAS])
+            self.position_nees[k] = step_nees(e_r, P[POSITION, POSITION])
+            self.bias_nees[k] = step_nees(e_b, P[BIAS, BIAS])
 
     def execute(self, traj: Trajectory) -> None:
         """Fly ``traj`` from the current time to its end (or the run's end), filtering along it.

@@ -18,6 +18,7 @@ from imu_ipp_ros.experiments.consistency import (
     divergence_limit,
     nees,
     nees_band,
+    step_nees,
 )
 from imu_ipp_ros.experiments.diagnostics import (
     DecisionLog,
@@ -186,5 +187,20 @@ def test_a_consistent_filter_stays_in_the_band_and_a_mis_tuned_one_does_not() ->
     assert np.all(bad.mean(axis=0)[20:] > hi)
     assert all(diverged(row[20:], 1) for row in bad)
     assert divergence_limit(1) == pytest.approx(stats.chi2.ppf(0.999, 1))
-    with pytest.raises(ExperimentError, match=r"non-empty and finite"):
+    with pytest.raises(ExperimentError, match=r"non-empty, without NaN"):
         diverged([], 3)
+    with pytest.raises(ExperimentError, match=r"non-empty, without NaN"):
+        diverged([1.0, float("nan")], 3)
+
+
+def test_a_covariance_that_lost_positive_definiteness_is_a_diverged_step_not_a_crash() -> None:
+    """A filter whose covariance block is numerically indefinite has diverged: its step NEES is
+    +inf and the run is flagged, while a positive definite block gives the plain NEES."""
+    P = np.diag([1.0, 4.0, 0.25])
+    e = np.array([1.0, 2.0, 0.5])
+    assert step_nees(e, P) == pytest.approx(3.0)
+    broken = P.copy()
+    broken[2, 2] = -1e-12
+    assert step_nees(e, broken) == float("inf")
+    assert diverged([3.0, 2.5, step_nees(e, broken)], 3)
+    assert not diverged([3.0, 2.5, step_nees(e, P)], 3)
