@@ -214,7 +214,8 @@ def method_diagnostics(records: Sequence[Mapping[str, Any]], plan_start_s: float
       then over the planned part (χ² means: 3 and 6), with the 95 % band of the run average
       (:func:`.consistency.nees_band`);
     * ``diverged_runs``: runs whose planned-part NEES of either block says the filter diverged
-      (:func:`.consistency.diverged`), with their indices;
+      (:func:`.consistency.diverged`) or whose filter refused a range update because its covariance
+      was no longer positive definite (``failed_updates``), with their indices;
     * ``aided_fraction``: mean share of the planned part's range epochs with a landmark in reach.
     """
     ordered = sorted(records, key=lambda r: int(r["run"]))
@@ -230,7 +231,7 @@ def method_diagnostics(records: Sequence[Mapping[str, Any]], plan_start_s: float
         blocks = (("position", 3), ("bias", 6))
         diverged_runs = []
         for rec in ordered:
-            if any(
+            if rec.get("failed_updates", 0) > 0 or any(
                 diverged(np.asarray(rec[f"{name}_nees"], dtype=np.float64)[planned], dof)
                 for name, dof in blocks
             ):

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import ExperimentError
+from ..core.errors import EstimationError, ExperimentError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.sensors import Measurement
 from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
@@ -143,6 +143,7 @@ class RunSimulator:
         self.bias_nees = np.full(n + 1, np.nan)
         self.range_epochs = 0
         self.range_updates = 0
+        self.failed_updates = 0
         e = noise.init_error
         state = NominalState(
             r=start.p + e[POSITION],
@@ -220,10 +221,20 @@ class RunSimulator:
             if k % every == 0:
                 self.range_epochs += 1
                 if seen.any():
-                    self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
-                    self.range_updates += 1
+                    self._update(Measurement(ids[seen], noisy[j, seen]))
             self._record(int(k), truth.p[j])
         self.k = k_end
+
+    def _update(self, measurement: Measurement) -> None:
+        """A range update; one the filter refuses because its covariance is no longer positive
+        definite (a diverged filter) is skipped and counted, so the run goes on and is flagged
+        (``failed_updates``) instead of stopping the study."""
+        try:
+            self.filter.update(self.sensor, measurement)
+        except EstimationError:
+            self.failed_updates += 1
+            return
+        self.range_updates += 1
 
     def series(self) -> dict[str, list[float]]:
         """The recorded series on the record grid (every ``record_every`` steps, end included):
@@ -287,6 +298,7 @@ def simulate_run(
         **sim.series(),
         "filter_steps": noise.steps,
         "range_updates": sim.range_updates,
+        "failed_updates": sim.failed_updates,
         "planner_calls": calls,
         "lambda_crossing_s": sim.lambda_crossing_s(plan_start),
     }

@@ -206,3 +206,24 @@ def test_run_nees_flags_a_mis_tuned_filter_and_not_a_consistent_one(
                 means.append((position.mean(), bias.mean()))
     position_mean, bias_mean = np.mean(means, axis=0)
     assert 2.0 < position_mean < 5.0 and 4.0 < bias_mean < 9.0
+
+
+def test_a_filter_whose_covariance_broke_is_flagged_and_the_run_goes_on(
+    small_config: SmallConfig,
+) -> None:
+    """After a long divergence the filter's covariance can lose positive definiteness
+    numerically (the calibration's short-reach min-snap runs did); the filter then refuses range
+    updates. The run must go on to its end with those updates counted and its NEES +inf, not stop
+    the study."""
+    cfg = small_config("gp-vs-minsnap", duration_s=6.0)
+    prior = prior_trajectory(cfg.prior, cfg.connector.rate_hz)
+    sim = RunSimulator(cfg, draw_run_noise(cfg, 0, 0), prior.state_at(0))
+    # What the numerics leave after a divergence, made directly: an indefinite position block.
+    sim.filter._P[0:3, 0:3] = -np.eye(3)
+    sim.execute(prior)
+    assert sim.done or sim.t == pytest.approx(prior.t_end, abs=0.05)
+    assert sim.failed_updates > 0
+    series = sim.series()
+    flown = (np.asarray(series["t"]) > 0) & (np.asarray(series["t"]) <= sim.t)
+    position_nees = np.asarray(series["position_nees"])[flown]
+    assert np.isinf(position_nees).any() and diverged(position_nees, 3)
