@@ -7,14 +7,21 @@
 # chosen. The candidates were written down before any of them was run, from what should move the
 # baselines toward metre-level drift: less aiding (reach), longer unaided excursions (step sizes)
 # and biases that do not stay converged (random walk).
+# The search ran on 2026-12-21 and chose "transit", which common.yaml now holds (24 m steps); the
+# 2 m steps the search started from are therefore written out below (an explicit max_step: 2.0 in
+# "current" and "short_reach"), so that this file still reproduces the runs of the record.
 candidates:
-  - name: current          # the scenario of common.yaml as it stands
+  - name: current          # the scenario of common.yaml before the search
     reason: "The default scenario: 4 m reach, 2 m planner steps in the 24 m box, bias random walk 1e-4 / 1e-5."  # baseline of the search
-    overrides: {}          # nothing changed
+    overrides:
+      greedy: {max_step: 2.0}    # [m] the pre-search default
+      rrt_star: {max_step: 2.0}  # [m]
   - name: short_reach      # less aiding
     reason: "Beacons reach 2.5 m instead of 4 m: the filter is aided only close to the prior's cluster."  # aiding availability
     overrides:
       sensors: {max_range_m: 2.5}  # [m]
+      greedy: {max_step: 2.0}      # [m] the pre-search default
+      rrt_star: {max_step: 2.0}    # [m]
   - name: long_steps       # longer excursions
     reason: "Planner steps of up to 6 m: a greedy decision can leave the beacons' reach in one segment."  # how the region is sampled
     overrides:

@@ -96,13 +96,17 @@ greedy:                    # imu_ipp_ros.core.planning.greedy.GreedyConfig
   candidates: 5            # paper: five sampled points per step
   duration: 10.0           # not in the paper: closed-loop horizon [s]: plan 10 s greedily from the
                            # filter's covariance, fly it with the filter running, replan
-  max_step: 2.0            # not in the paper: candidates within 2 m (weighted 6-D) of the current
-                           # pose; the arm default (0.15 m) is for a UR5, not a free flyer
+  max_step: 24.0           # not in the paper: candidates within 24 m (weighted 6-D) of the current
+                           # pose, i.e. across the whole box, so every segment is a transit that
+                           # leaves the beacons' reach; chosen by the baseline-only calibration
+                           # (config/experiments/calibration.yaml, candidate "transit"; record in
+                           # docs/experiments.md "Calibration"); the former 2 m kept both baselines
+                           # at the range-noise level, 3-7 e-folds below the paper's magnitudes
   orientation_weight: 1.0  # 1 rad of rotation counts as 1 m, so steps rotate as well as translate
 
 rrt_star:                  # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
   max_nodes: 3000          # paper: RRT* limited to 3000 nodes, grown without a goal
-  max_step: 2.0            # as greedy.max_step: edges of at most 2 m (weighted 6-D)
+  max_step: 24.0           # as greedy.max_step (calibration "transit"): edges of at most 24 m
   orientation_weight: 1.0  # as greedy.orientation_weight
   k: 10                    # near-set cap (the theoretical k_rrt log n would connect every node)
   extraction: info_rate    # paper eq. (ipp): the branch of most information gain per second
