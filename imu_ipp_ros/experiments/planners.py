@@ -199,7 +199,11 @@ def waypoint_planner(
         # every connector; the first leaves from the prior's end.
         p, R = (start.p, start.R) if not pose else (pose[0], pose[1])
         parts = []
-        state = start
+        # A later stretch, like every later segment, is conditioned on the state the last one was
+        # meant to end in (its waypoint, at rest), not on the flown end: for the exact GP and
+        # minimum snap the two agree to 1e-9, but the block form's last sample carries its end
+        # pulse, and an initial acceleration of Δv/dt above a_max is one no duration can meet.
+        state = start if not pose else KinematicState.at_rest(p, R, start.t)
         for _ in range(config.planning.waypoint_segments):
             p, R = next_waypoint(rng, p, R, config.planning)
             duration = (

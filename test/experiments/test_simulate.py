@@ -14,7 +14,7 @@ from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
 from imu_ipp_ros.experiments.config import ExperimentConfig
 from imu_ipp_ros.experiments.consistency import diverged
 from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
-from imu_ipp_ros.experiments.planners import shared_rrt_star_path
+from imu_ipp_ros.experiments.planners import shared_rrt_star_path, waypoint_planner
 from imu_ipp_ros.experiments.simulate import RunSimulator, draw_run_noise, simulate_run
 from imu_ipp_ros.experiments.streams import run_generator
 
@@ -227,3 +227,22 @@ def test_a_filter_whose_covariance_broke_is_flagged_and_the_run_goes_on(
     flown = (np.asarray(series["t"]) > 0) & (np.asarray(series["t"]) <= sim.t)
     position_nees = np.asarray(series["position_nees"])[flown]
     assert np.isinf(position_nees).any() and diverged(position_nees, 3)
+
+
+def test_a_block_form_stretch_continues_from_the_waypoint_at_rest(
+    small_config: SmallConfig,
+) -> None:
+    """The block-form GP's flown end carries its end pulse (Δv/dt in the last sample); the next
+    stretch is conditioned on the waypoint at rest, as every segment is, so it starts where the
+    last one was meant to end and its peak-acceleration timing finds durations of seconds (an
+    initial acceleration above a_max, the flown pulse, is one no duration can meet: the search
+    never ended)."""
+    cfg = small_config("gp-vs-minsnap", runs=1, duration_s=40.0)
+    prior = prior_trajectory(cfg.prior, cfg.connector.rate_hz)
+    plan = waypoint_planner(cfg, METHOD_SPECS["gp_block"], 0, 0)
+    first = plan(prior.final_state, np.eye(21))
+    assert np.linalg.norm(first.final_state.a) > cfg.connector.a_max  # the flown end pulse
+    second = plan(first.final_state, np.eye(21))
+    assert second.t_start == pytest.approx(first.t_end)
+    np.testing.assert_allclose(second.p[0], first.p[-1], atol=1e-9)
+    assert second.t_end - second.t_start < 5 * cfg.planning.waypoint_segments * 10.0

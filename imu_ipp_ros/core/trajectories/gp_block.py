@@ -53,13 +53,17 @@ class BlockFormGPConnector(GPConnector):
     ) -> None:
         super().__init__(config, gp)
         self.node_pulses = bool(node_pulses)
+        # One timing connector per instance, so its weight cache lives as long as this one's: a
+        # fresh one per call recomputed the block form's weights at every duration the peak
+        # search tries (minutes per study run instead of seconds).
+        self._timing = self if not self.node_pulses else None
 
     def timing_connector(self) -> BlockFormGPConnector:
         """The connector whose accelerations a peak-acceleration time allocation matches: the
         block form without the node pulses (the pulses come on top, as the paper's spikes)."""
-        if not self.node_pulses:
-            return self
-        return BlockFormGPConnector(self.config, self.gp, node_pulses=False)
+        if self._timing is None:
+            self._timing = BlockFormGPConnector(self.config, self.gp, node_pulses=False)
+        return self._timing
 
     def _block_position_weights(self, s: Array, duration: float) -> Array:
         """(3, n, 6) maps from the normalized boundary values to the flown p, v, a (module)."""
