@@ -31,6 +31,7 @@ __all__ = [
     "divergence_limit",
     "nees",
     "nees_band",
+    "plannable_covariance",
     "step_nees",
 ]
 
@@ -78,6 +79,27 @@ def step_nees(error: ArrayLike, covariance: ArrayLike) -> float:
         return float(nees(error, covariance))
     except ExperimentError:
         return float("inf")
+
+
+def plannable_covariance(covariance: ArrayLike) -> tuple[Array, bool]:
+    """A covariance a planner can start from, and whether it had to be repaired.
+
+    A diverged filter's covariance can lose positive definiteness numerically; a planner refuses
+    such a start (rightly). The run must still fly to its end, so it plans from the nearest
+    symmetric matrix whose eigenvalues are at least ``1e-12`` of the largest (eigenvalues clipped;
+    Higham 1988), and the run counts the repair (it is flagged as diverged, see
+    :func:`.diagnostics.method_diagnostics`). A positive definite covariance is returned unchanged.
+    """
+    P = np.asarray(covariance, dtype=np.float64)
+    try:
+        np.linalg.cholesky(P)
+        return P, False
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    floor = max(float(np.abs(w).max()) * 1e-12, np.finfo(float).tiny)
+    repaired = (V * np.maximum(w, floor)) @ V.T
+    return 0.5 * (repaired + repaired.T), True
 
 
 def nees_band(dof: int, runs: int, probability: float = BAND_PROBABILITY) -> tuple[float, float]:

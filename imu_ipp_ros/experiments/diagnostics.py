@@ -214,8 +214,9 @@ def method_diagnostics(records: Sequence[Mapping[str, Any]], plan_start_s: float
       then over the planned part (χ² means: 3 and 6), with the 95 % band of the run average
       (:func:`.consistency.nees_band`);
     * ``diverged_runs``: runs whose planned-part NEES of either block says the filter diverged
-      (:func:`.consistency.diverged`) or whose filter refused a range update because its covariance
-      was no longer positive definite (``failed_updates``), with their indices;
+      (:func:`.consistency.diverged`) or whose filter's covariance was no longer positive definite
+      (a refused range update, ``failed_updates``, or a plan from the repaired covariance,
+      ``repaired_plans``), with their indices;
     * ``aided_fraction``: mean share of the planned part's range epochs with a landmark in reach.
     """
     ordered = sorted(records, key=lambda r: int(r["run"]))
@@ -231,7 +232,8 @@ def method_diagnostics(records: Sequence[Mapping[str, Any]], plan_start_s: float
         blocks = (("position", 3), ("bias", 6))
         diverged_runs = []
         for rec in ordered:
-            if rec.get("failed_updates", 0) > 0 or any(
+            broken = rec.get("failed_updates", 0) + rec.get("repaired_plans", 0) > 0
+            if broken or any(
                 diverged(np.asarray(rec[f"{name}_nees"], dtype=np.float64)[planned], dof)
                 for name, dof in blocks
             ):

@@ -39,7 +39,7 @@ from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
 from ..core.planning.cost import bias_uncertainty
 from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
 from .config import ExperimentConfig
-from .consistency import step_nees
+from .consistency import plannable_covariance, step_nees
 from .diagnostics import DecisionLog, lambda_crossing_s
 from .methods import (
     filter_noise,
@@ -283,9 +283,11 @@ def simulate_run(
     prior_epochs, prior_updates = sim.range_epochs, sim.range_updates
     state = prior.final_state
     executed: list[Trajectory] = []
-    calls = 0
+    calls = repaired_plans = 0
     while not sim.done:
-        traj = plan(state, sim.filter.P)
+        P, repaired = plannable_covariance(sim.filter.P)
+        repaired_plans += repaired
+        traj = plan(state, P)
         calls += 1
         sim.execute(traj)
         executed.append(traj)
@@ -299,6 +301,7 @@ def simulate_run(
         "filter_steps": noise.steps,
         "range_updates": sim.range_updates,
         "failed_updates": sim.failed_updates,
+        "repaired_plans": repaired_plans,
         "planner_calls": calls,
         "lambda_crossing_s": sim.lambda_crossing_s(plan_start),
     }

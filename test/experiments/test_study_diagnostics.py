@@ -18,6 +18,7 @@ from imu_ipp_ros.experiments.consistency import (
     divergence_limit,
     nees,
     nees_band,
+    plannable_covariance,
     step_nees,
 )
 from imu_ipp_ros.experiments.diagnostics import (
@@ -204,3 +205,23 @@ def test_a_covariance_that_lost_positive_definiteness_is_a_diverged_step_not_a_c
     assert step_nees(e, broken) == float("inf")
     assert diverged([3.0, 2.5, step_nees(e, broken)], 3)
     assert not diverged([3.0, 2.5, step_nees(e, P)], 3)
+
+
+def test_a_broken_covariance_is_repaired_for_planning_and_a_good_one_is_kept() -> None:
+    """A positive definite covariance is returned as it is; an indefinite one (a diverged
+    filter's) becomes the eigenvalue-clipped matrix: positive definite, the same eigenvectors, the
+    positive eigenvalues unchanged."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    good = A @ A.T + np.eye(6)
+    kept, repaired = plannable_covariance(good)
+    assert not repaired and kept is good
+    w, V = np.linalg.eigh(good)
+    w[0] = -1e3 * w[-1]  # the scale a blown-up filter reaches
+    broken = (V * w) @ V.T
+    fixed, repaired = plannable_covariance(broken)
+    assert repaired
+    np.linalg.cholesky(fixed)
+    fw = np.linalg.eigvalsh(fixed)
+    np.testing.assert_allclose(fw[1:], np.sort(w[1:]), rtol=1e-6)
+    assert 0 < fw[0] <= 1e-12 * np.abs(w).max() * (1 + 1e-6)
