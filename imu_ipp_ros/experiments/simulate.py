@@ -23,6 +23,7 @@ sees the same biases and the same noise samples at the same instants, whatever i
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -32,7 +33,7 @@ from numpy.typing import NDArray
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import EstimationError, ExperimentError
+from ..core.errors import EstimationError, ExperimentError, PlanningError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.sensors import Measurement
 from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
@@ -259,6 +260,15 @@ class RunSimulator:
         return lambda_crossing_s(t, self.bias_uncertainty, self.config.cost.threshold, plan_start_s)
 
 
+def _hold(state: KinematicState, t_end: float, rate_hz: float) -> Trajectory:
+    """At rest at ``state``'s pose from its time to ``t_end`` (at least one sample interval)."""
+    n = max(1, math.ceil((t_end - state.t) * rate_hz - 1e-9))
+    t = state.t + np.arange(n + 1) / rate_hz
+    zeros = np.zeros((n + 1, 3))
+    p = np.repeat(state.p[None], n + 1, axis=0)
+    return Trajectory(t, p, zeros, zeros, np.repeat(state.R[None], n + 1, axis=0), zeros)
+
+
 def simulate_run(
     config: ExperimentConfig,
     method: str,
@@ -287,7 +297,15 @@ def simulate_run(
     while not sim.done:
         P, repaired = plannable_covariance(sim.filter.P)
         repaired_plans += repaired
-        traj = plan(state, P)
+        try:
+            traj = plan(state, P)
+        except (EstimationError, PlanningError):
+            if not repaired:
+                raise
+            # A filter so far gone that even the repaired covariance cannot be forecast: the
+            # planner has nothing to plan from, so the vehicle holds its pose to the run's end
+            # (the run is flagged diverged through repaired_plans).
+            traj = _hold(state, config.study.duration_s, config.connector.rate_hz)
         calls += 1
         sim.execute(traj)
         executed.append(traj)
