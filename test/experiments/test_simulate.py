@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.errors import ConfigError, ExperimentError
+from imu_ipp_ros.core.errors import ConfigError, ExperimentError, PlanningError
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
+from imu_ipp_ros.experiments import simulate
 from imu_ipp_ros.experiments.config import ExperimentConfig
 from imu_ipp_ros.experiments.consistency import diverged
 from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
@@ -246,3 +247,26 @@ def test_a_block_form_stretch_continues_from_the_waypoint_at_rest(
     assert second.t_start == pytest.approx(first.t_end)
     np.testing.assert_allclose(second.p[0], first.p[-1], atol=1e-9)
     assert second.t_end - second.t_start < 5 * cfg.planning.waypoint_segments * 10.0
+
+
+def test_a_planner_that_cannot_plan_from_a_repaired_covariance_holds_the_pose(
+    small_config: SmallConfig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """When the filter is so far gone that even its repaired covariance cannot be forecast, the
+    run holds its pose to the end and is flagged (repaired_plans); a planner error from a healthy
+    covariance still propagates."""
+    cfg = small_config("adaptive-vs-position", runs=1, duration_s=9.0)
+
+    def refusing_planner(*args: object, **kwargs: object) -> Callable[..., object]:
+        def plan(*a: object) -> object:
+            raise PlanningError("start covariance is not positive definite")
+
+        return plan
+
+    monkeypatch.setattr(simulate, "method_planner", refusing_planner)
+    with pytest.raises(PlanningError):
+        simulate_run(cfg, "adaptive", 0, 0)
+    monkeypatch.setattr(simulate, "plannable_covariance", lambda P: (P, True))
+    record = simulate_run(cfg, "adaptive", 0, 0)
+    assert record["repaired_plans"] == 1 and record["t"][-1] == pytest.approx(9.0)
+    assert record["accel_rms"] == [0.0, 0.0, 0.0]
