@@ -9,7 +9,8 @@ over the planned part exceeds the 99.9 % quantile of a *single* χ²(d) sample: 
 narrow the spread, so a consistent filter is flagged rarely (with probability 0.1 % if its samples
 were fully correlated in time, far less when they are not), while a filter whose covariance of that
 block is too small by a factor of 5.4 (position, 3 states: limit 16.3) or 3.7 (biases, 6 states:
-limit 22.5) or more is flagged.
+limit 22.5) or more is flagged. A step whose covariance is no longer positive definite has NEES
+``+inf`` (:func:`step_nees`), so its run is flagged too.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ __all__ = [
     "divergence_limit",
     "nees",
     "nees_band",
+    "plannable_covariance",
+    "step_nees",
 ]
 
 BAND_PROBABILITY = 0.95
@@ -68,6 +71,37 @@ def nees(error: ArrayLike, covariance: ArrayLike) -> Array:
     return np.asarray(np.sum(w * w, axis=-1))
 
 
+def step_nees(error: ArrayLike, covariance: ArrayLike) -> float:
+    """The NEES of one filter step; ``+inf`` when the filter's covariance of that block is no
+    longer positive definite (numerically): that filter has diverged, and a run must record it as
+    such instead of stopping (:func:`diverged` flags the run)."""
+    try:
+        return float(nees(error, covariance))
+    except ExperimentError:
+        return float("inf")
+
+
+def plannable_covariance(covariance: ArrayLike) -> tuple[Array, bool]:
+    """A covariance a planner can start from, and whether it had to be repaired.
+
+    A diverged filter's covariance can lose positive definiteness numerically; a planner refuses
+    such a start (rightly). The run must still fly to its end, so it plans from the nearest
+    symmetric matrix whose eigenvalues are at least ``1e-12`` of the largest (eigenvalues clipped;
+    Higham 1988), and the run counts the repair (it is flagged as diverged, see
+    :func:`.diagnostics.method_diagnostics`). A positive definite covariance is returned unchanged.
+    """
+    P = np.asarray(covariance, dtype=np.float64)
+    try:
+        np.linalg.cholesky(P)
+        return P, False
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    floor = max(float(np.abs(w).max()) * 1e-12, np.finfo(float).tiny)
+    repaired = (V * np.maximum(w, floor)) @ V.T
+    return 0.5 * (repaired + repaired.T), True
+
+
 def nees_band(dof: int, runs: int, probability: float = BAND_PROBABILITY) -> tuple[float, float]:
     """The band a consistent filter's NEES averaged over ``runs`` runs stays in at one time.
 
@@ -100,8 +134,9 @@ def diverged(series: Sequence[float] | ArrayLike, dof: int) -> bool:
         ExperimentError: for an empty series or one holding NaN.
     """
     values = np.asarray(series, dtype=np.float64).reshape(-1)
-    if values.size == 0 or not np.all(np.isfinite(values)):
+    if values.size == 0 or np.isnan(values).any() or (values < 0).any():
         raise ExperimentError(
-            f"a NEES series must be non-empty and finite, got {values.size} values"
+            f"a NEES series must be non-empty, without NaN and >= 0 (+inf: a covariance that is no "
+            f"longer positive definite), got {values.size} values"
         )
     return bool(values.mean() > divergence_limit(dof))

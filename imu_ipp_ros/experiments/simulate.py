@@ -23,6 +23,7 @@ sees the same biases and the same noise samples at the same instants, whatever i
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -32,14 +33,14 @@ from numpy.typing import NDArray
 
 from ..core import so3
 from ..core.checks import Array
-from ..core.errors import ExperimentError
+from ..core.errors import EstimationError, ExperimentError, PlanningError
 from ..core.estimation.eskf import ESKF, NominalState
 from ..core.estimation.sensors import Measurement
 from ..core.estimation.state import ATTITUDE, BIAS, POSITION, VELOCITY
 from ..core.planning.cost import bias_uncertainty
 from ..core.trajectories.trajectory import GRAVITY_W, KinematicState, Trajectory
 from .config import ExperimentConfig
-from .consistency import nees
+from .consistency import plannable_covariance, step_nees
 from .diagnostics import DecisionLog, lambda_crossing_s
 from .methods import (
     filter_noise,
@@ -143,6 +144,7 @@ class RunSimulator:
         self.bias_nees = np.full(n + 1, np.nan)
         self.range_epochs = 0
         self.range_updates = 0
+        self.failed_updates = 0
         e = noise.init_error
         state = NominalState(
             r=start.p + e[POSITION],
@@ -189,8 +191,8 @@ class RunSimulator:
         self.gyro_bias_error[k] = np.linalg.norm(e_b[3:])
         self.bias_uncertainty[k] = bias_uncertainty(P, self.config.cost.delta)[0]
         if k % self.record_every == 0 or k == self.noise.steps:
-            self.position_nees[k] = nees(e_r, P[POSITION, POSITION])
-            self.bias_nees[k] = nees(e_b, P[BIAS, BIAS])
+            self.position_nees[k] = step_nees(e_r, P[POSITION, POSITION])
+            self.bias_nees[k] = step_nees(e_b, P[BIAS, BIAS])
 
     def execute(self, traj: Trajectory) -> None:
         """Fly ``traj`` from the current time to its end (or the run's end), filtering along it.
@@ -220,10 +222,20 @@ class RunSimulator:
             if k % every == 0:
                 self.range_epochs += 1
                 if seen.any():
-                    self.filter.update(self.sensor, Measurement(ids[seen], noisy[j, seen]))
-                    self.range_updates += 1
+                    self._update(Measurement(ids[seen], noisy[j, seen]))
             self._record(int(k), truth.p[j])
         self.k = k_end
+
+    def _update(self, measurement: Measurement) -> None:
+        """A range update; one the filter refuses because its covariance is no longer positive
+        definite (a diverged filter) is skipped and counted, so the run goes on and is flagged
+        (``failed_updates``) instead of stopping the study."""
+        try:
+            self.filter.update(self.sensor, measurement)
+        except EstimationError:
+            self.failed_updates += 1
+            return
+        self.range_updates += 1
 
     def series(self) -> dict[str, list[float]]:
         """The recorded series on the record grid (every ``record_every`` steps, end included):
@@ -246,6 +258,15 @@ class RunSimulator:
         filter rate; ``None`` if it never did."""
         t = np.arange(self.noise.steps + 1) / self.rate_hz
         return lambda_crossing_s(t, self.bias_uncertainty, self.config.cost.threshold, plan_start_s)
+
+
+def _hold(state: KinematicState, t_end: float, rate_hz: float) -> Trajectory:
+    """At rest at ``state``'s pose from its time to ``t_end`` (at least one sample interval)."""
+    n = max(1, math.ceil((t_end - state.t) * rate_hz - 1e-9))
+    t = state.t + np.arange(n + 1) / rate_hz
+    zeros = np.zeros((n + 1, 3))
+    p = np.repeat(state.p[None], n + 1, axis=0)
+    return Trajectory(t, p, zeros, zeros, np.repeat(state.R[None], n + 1, axis=0), zeros)
 
 
 def simulate_run(
@@ -272,9 +293,19 @@ def simulate_run(
     prior_epochs, prior_updates = sim.range_epochs, sim.range_updates
     state = prior.final_state
     executed: list[Trajectory] = []
-    calls = 0
+    calls = repaired_plans = 0
     while not sim.done:
-        traj = plan(state, sim.filter.P)
+        P, repaired = plannable_covariance(sim.filter.P)
+        repaired_plans += repaired
+        try:
+            traj = plan(state, P)
+        except (EstimationError, PlanningError):
+            if not repaired:
+                raise
+            # A filter so far gone that even the repaired covariance cannot be forecast: the
+            # planner has nothing to plan from, so the vehicle holds its pose to the run's end
+            # (the run is flagged diverged through repaired_plans).
+            traj = _hold(state, config.study.duration_s, config.connector.rate_hz)
         calls += 1
         sim.execute(traj)
         executed.append(traj)
@@ -287,6 +318,8 @@ def simulate_run(
         **sim.series(),
         "filter_steps": noise.steps,
         "range_updates": sim.range_updates,
+        "failed_updates": sim.failed_updates,
+        "repaired_plans": repaired_plans,
         "planner_calls": calls,
         "lambda_crossing_s": sim.lambda_crossing_s(plan_start),
     }

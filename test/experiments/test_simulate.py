@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.errors import ConfigError, ExperimentError
+from imu_ipp_ros.core.errors import ConfigError, ExperimentError, PlanningError
 from imu_ipp_ros.core.estimation.imu import ImuNoise, simulate_imu
+from imu_ipp_ros.experiments import simulate
 from imu_ipp_ros.experiments.config import ExperimentConfig
 from imu_ipp_ros.experiments.consistency import diverged
 from imu_ipp_ros.experiments.methods import METHOD_SPECS, prior_trajectory
-from imu_ipp_ros.experiments.planners import shared_rrt_star_path
+from imu_ipp_ros.experiments.planners import shared_rrt_star_path, waypoint_planner
 from imu_ipp_ros.experiments.simulate import RunSimulator, draw_run_noise, simulate_run
 from imu_ipp_ros.experiments.streams import run_generator
 
@@ -206,3 +207,66 @@ def test_run_nees_flags_a_mis_tuned_filter_and_not_a_consistent_one(
                 means.append((position.mean(), bias.mean()))
     position_mean, bias_mean = np.mean(means, axis=0)
     assert 2.0 < position_mean < 5.0 and 4.0 < bias_mean < 9.0
+
+
+def test_a_filter_whose_covariance_broke_is_flagged_and_the_run_goes_on(
+    small_config: SmallConfig,
+) -> None:
+    """After a long divergence the filter's covariance can lose positive definiteness
+    numerically (the calibration's short-reach min-snap runs did); the filter then refuses range
+    updates. The run must go on to its end with those updates counted and its NEES +inf, not stop
+    the study."""
+    cfg = small_config("gp-vs-minsnap", duration_s=6.0)
+    prior = prior_trajectory(cfg.prior, cfg.connector.rate_hz)
+    sim = RunSimulator(cfg, draw_run_noise(cfg, 0, 0), prior.state_at(0))
+    # What the numerics leave after a divergence, made directly: an indefinite position block.
+    sim.filter._P[0:3, 0:3] = -np.eye(3)
+    sim.execute(prior)
+    assert sim.done or sim.t == pytest.approx(prior.t_end, abs=0.05)
+    assert sim.failed_updates > 0
+    series = sim.series()
+    flown = (np.asarray(series["t"]) > 0) & (np.asarray(series["t"]) <= sim.t)
+    position_nees = np.asarray(series["position_nees"])[flown]
+    assert np.isinf(position_nees).any() and diverged(position_nees, 3)
+
+
+def test_a_block_form_stretch_continues_from_the_waypoint_at_rest(
+    small_config: SmallConfig,
+) -> None:
+    """The block-form GP's flown end carries its end pulse (Δv/dt in the last sample); the next
+    stretch is conditioned on the waypoint at rest, as every segment is, so it starts where the
+    last one was meant to end and its peak-acceleration timing finds durations of seconds (an
+    initial acceleration above a_max, the flown pulse, is one no duration can meet: the search
+    never ended)."""
+    cfg = small_config("gp-vs-minsnap", runs=1, duration_s=40.0)
+    prior = prior_trajectory(cfg.prior, cfg.connector.rate_hz)
+    plan = waypoint_planner(cfg, METHOD_SPECS["gp_block"], 0, 0)
+    first = plan(prior.final_state, np.eye(21))
+    assert np.linalg.norm(first.final_state.a) > cfg.connector.a_max  # the flown end pulse
+    second = plan(first.final_state, np.eye(21))
+    assert second.t_start == pytest.approx(first.t_end)
+    np.testing.assert_allclose(second.p[0], first.p[-1], atol=1e-9)
+    assert second.t_end - second.t_start < 5 * cfg.planning.waypoint_segments * 10.0
+
+
+def test_a_planner_that_cannot_plan_from_a_repaired_covariance_holds_the_pose(
+    small_config: SmallConfig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """When the filter is so far gone that even its repaired covariance cannot be forecast, the
+    run holds its pose to the end and is flagged (repaired_plans); a planner error from a healthy
+    covariance still propagates."""
+    cfg = small_config("adaptive-vs-position", runs=1, duration_s=9.0)
+
+    def refusing_planner(*args: object, **kwargs: object) -> Callable[..., object]:
+        def plan(*a: object) -> object:
+            raise PlanningError("start covariance is not positive definite")
+
+        return plan
+
+    monkeypatch.setattr(simulate, "method_planner", refusing_planner)
+    with pytest.raises(PlanningError):
+        simulate_run(cfg, "adaptive", 0, 0)
+    monkeypatch.setattr(simulate, "plannable_covariance", lambda P: (P, True))
+    record = simulate_run(cfg, "adaptive", 0, 0)
+    assert record["repaired_plans"] == 1 and record["t"][-1] == pytest.approx(9.0)
+    assert record["accel_rms"] == [0.0, 0.0, 0.0]

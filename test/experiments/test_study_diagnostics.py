@@ -18,6 +18,8 @@ from imu_ipp_ros.experiments.consistency import (
     divergence_limit,
     nees,
     nees_band,
+    plannable_covariance,
+    step_nees,
 )
 from imu_ipp_ros.experiments.diagnostics import (
     DecisionLog,
@@ -186,5 +188,40 @@ def test_a_consistent_filter_stays_in_the_band_and_a_mis_tuned_one_does_not() ->
     assert np.all(bad.mean(axis=0)[20:] > hi)
     assert all(diverged(row[20:], 1) for row in bad)
     assert divergence_limit(1) == pytest.approx(stats.chi2.ppf(0.999, 1))
-    with pytest.raises(ExperimentError, match=r"non-empty and finite"):
+    with pytest.raises(ExperimentError, match=r"non-empty, without NaN"):
         diverged([], 3)
+    with pytest.raises(ExperimentError, match=r"non-empty, without NaN"):
+        diverged([1.0, float("nan")], 3)
+
+
+def test_a_covariance_that_lost_positive_definiteness_is_a_diverged_step_not_a_crash() -> None:
+    """A filter whose covariance block is numerically indefinite has diverged: its step NEES is
+    +inf and the run is flagged, while a positive definite block gives the plain NEES."""
+    P = np.diag([1.0, 4.0, 0.25])
+    e = np.array([1.0, 2.0, 0.5])
+    assert step_nees(e, P) == pytest.approx(3.0)
+    broken = P.copy()
+    broken[2, 2] = -1e-12
+    assert step_nees(e, broken) == float("inf")
+    assert diverged([3.0, 2.5, step_nees(e, broken)], 3)
+    assert not diverged([3.0, 2.5, step_nees(e, P)], 3)
+
+
+def test_a_broken_covariance_is_repaired_for_planning_and_a_good_one_is_kept() -> None:
+    """A positive definite covariance is returned as it is; an indefinite one (a diverged
+    filter's) becomes the eigenvalue-clipped matrix: positive definite, the same eigenvectors, the
+    positive eigenvalues unchanged."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    good = A @ A.T + np.eye(6)
+    kept, repaired = plannable_covariance(good)
+    assert not repaired and kept is good
+    w, V = np.linalg.eigh(good)
+    w[0] = -1e3 * w[-1]  # the scale a blown-up filter reaches
+    broken = (V * w) @ V.T
+    fixed, repaired = plannable_covariance(broken)
+    assert repaired
+    np.linalg.cholesky(fixed)
+    fw = np.linalg.eigvalsh(fixed)
+    np.testing.assert_allclose(fw[1:], np.sort(w[1:]), rtol=1e-6)
+    assert 0 < fw[0] <= 1e-12 * np.abs(w).max() * (1 + 1e-6)
