@@ -13,9 +13,10 @@ demo:
 planner_node:
   ros__parameters:
     estimator_profile: imu_ipp   # the package's estimator publishes the full covariance
-    lead_time: 4.5               # [s] plan the next stretch 4.5 s before the current one ends:
-                                 # a 100-node plan takes 3-4 s in this closed loop, so a real arm
-                                 # would not wait either (bench/bench_planner_latency.py)
+    lead_time: 5.5               # [s] plan the next stretch 5.5 s before the current one ends:
+                                 # with the arm moving while it plans (realtime pace) a 100-node
+                                 # plan took mean 3.7 s, max 4.5 s on the idle 2-core machine
+                                 # (imu-ipp demo, 2026-12-21), so the arm does not wait
     rrt_star:
       # 100 nodes per stretch: ~2.8 s per plan with the UR5 edge validator (about half of it),
       # so 60 s of closed loop run in about a minute on two cores; the paper's 3000 nodes plan
@@ -23,7 +24,7 @@ planner_node:
       max_nodes: 100
       k: 6
       budget: 12.0               # [s] longest stretch
-      min_duration: 5.0          # [s] shortest stretch worth executing (above lead_time)
+      min_duration: 6.0          # [s] shortest stretch worth executing (above lead_time)
       max_failed_samples: 60
 
 estimator_node:

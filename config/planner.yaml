@@ -21,9 +21,11 @@ planner_node:
                              # accelerometer bias is known to about 1 cm/s^2 per axis
 
     rrt_star:                # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
-      max_nodes: 200         # online: the largest tree planned within lead_time here, arm checks
-                             # included (bench/bench_planner_latency.py --shipped, 2 cores at
-                             # load 4.5: 200 nodes p90 6.4 s < lead 8 s; 300 nodes p90 9.2 s > 8 s);
+      max_nodes: 200         # online: the largest tree whose closed-loop p90 latency stays below
+                             # lead_time both idle and loaded here, arm checks included
+                             # (bench/bench_planner_latency.py --shipped, 2 cores): idle 200 / 300 /
+                             # 500 nodes p90 4.2 / 5.2 / 6.9 s; at load 4.5 200 nodes 6.4 s, 300
+                             # nodes 9.2 s > 8 s. A dedicated idle planning computer can take 500;
                              # the paper's 3000 run offline (imu-ipp bench plan)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
