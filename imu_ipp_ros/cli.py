@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from .core.errors import ImuIppError
+from .demo_driver import PACES
 
 EXPERIMENTS = (
     "adaptive-vs-position",
@@ -37,8 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--pace",
-        choices=("realtime", "lockstep"),
-        default="realtime",
+        choices=PACES,
+        default=PACES[0],
         help="while the planner plans, simulated time runs at most at wall-clock speed, as a real "
         "arm moves (realtime, default), or waits for the plan (lockstep: the same on any machine)",
     )
