@@ -339,10 +339,11 @@ def test_a_second_commander_makes_the_planner_refuse(ros: RosHarness, arm: UR5) 
 def test_two_planner_nodes_side_by_side_both_refuse(ros: RosHarness, arm: UR5) -> None:
     """``ros2 run imu_ipp_ros planner_node`` twice: two nodes of the same name, each of which used
     to take the other's publisher for its own, so both commanded the arm 0.4 s apart. Now each
-    sees a second publisher under its name and refuses."""
-    rig = Rig(ros, arm)
+    sees a second publisher under its name and refuses. Both exist before the rig feeds them (side
+    by side: neither can plan before the other is there), so nothing may ever be published."""
     planners = [_start(ros), _start(ros)]
     assert planners[0].get_name() == planners[1].get_name()
+    rig = Rig(ros, arm)
 
     def refused(p: PlannerNode) -> bool:
         return (p.status.reason or "").startswith(
@@ -353,6 +354,7 @@ def test_two_planner_nodes_side_by_side_both_refuse(ros: RosHarness, arm: UR5) -
         list(p.warnings) for p in planners
     ]
     assert not ros.wait_for(lambda: any(p.busy for p in planners) or bool(rig.trajectories), 2.0)
+    assert [len(p.published) for p in planners] == [0, 0]
 
 
 def test_a_flood_of_bad_input_is_logged_about_once_a_second_per_cause(
