@@ -51,6 +51,7 @@ SENSITIVITY_RUNS = 10
 RESULT_FILE = "sensitivity.json"
 TABLE_FILE = "sensitivity.md"
 FIGURE_FILE = "fig_sensitivity.png"
+COLOUR_LIMIT = 2.0  # |log2 ratio| at which the heatmap's colours saturate (see write_heatmap)
 
 
 @dataclass(frozen=True)
@@ -215,7 +216,11 @@ def sensitivity_table(summary: Mapping[str, Any]) -> str:
 
 
 def write_heatmap(path: Path, summary: Mapping[str, Any]) -> None:
-    """``fig_sensitivity.png``: log2 of the ratio per cell (blue: adaptive better), p annotated."""
+    """``fig_sensitivity.png``: log2 of the ratio per cell (blue: adaptive better), p annotated.
+
+    The colour scale is fixed at ±:data:`COLOUR_LIMIT` (a 4× ratio either way), so one cell of
+    destroyed filters (ratios of 10⁻³ or 10³) does not wash out the others; cells beyond it
+    saturate, and the printed ratio is exact."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -230,8 +235,9 @@ def write_heatmap(path: Path, summary: Mapping[str, Any]) -> None:
             grid[i, j] = math.log2(cell["ratio"])
         notes[i, j] = f"{_fmt(cell['ratio'])}\np={_fmt(cell['p_value'], 2)}"
     fig, ax = plt.subplots(figsize=(1.6 * len(lambdas) + 2.5, 1.2 * len(reaches) + 1.5))
-    span = max(1.0, float(np.nanmax(np.abs(grid))) if np.isfinite(grid).any() else 1.0)
-    image = ax.imshow(grid, cmap="coolwarm", vmin=-span, vmax=span, origin="lower")
+    image = ax.imshow(
+        grid, cmap="coolwarm", vmin=-COLOUR_LIMIT, vmax=COLOUR_LIMIT, origin="lower"
+    )
     for (i, j), text in notes.items():
         ax.text(j, i, text, ha="center", va="center", fontsize=8)
     ax.set_xticks(range(len(lambdas)), [f"{x:g}" for x in lambdas])
@@ -243,7 +249,9 @@ def write_heatmap(path: Path, summary: Mapping[str, Any]) -> None:
         f"({summary['runs']} paired runs x {summary['duration_s']:g} s per cell)",
         fontsize=9,
     )
-    fig.colorbar(image, ax=ax, label="log2(ratio)  (< 0: adaptive better)")
+    fig.colorbar(
+        image, ax=ax, extend="both", label="log2(ratio)  (< 0: adaptive better; clipped at ±2)"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

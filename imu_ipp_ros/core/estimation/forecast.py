@@ -26,9 +26,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
 from ..checks import Array, check_covariance
-from ..errors import ConfigError, EstimationError, InputError
+from ..errors import ConfigError, CovarianceError, EstimationError, InputError
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
-from .forecast_kernel import STATUS_OK
+from .forecast_kernel import STATUS_BAD_PRIOR, STATUS_OK
 from .forecast_threads import launch, resolve_threads
 from .imu import ImuNoise
 from .sensors import PinholeCamera, RangeSensor, Sensor
@@ -172,10 +172,7 @@ class Forecaster:
         if P_init.shape not in ((STATE_DIM, STATE_DIM), (B, STATE_DIM, STATE_DIM)):
             raise InputError(f"P0 must have shape (21, 21) or ({B}, 21, 21), got {np.shape(P0)}")
         lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
-        if P_init.ndim == 2:
-            P_start = _checked(P_init[None], np.zeros(1, dtype=np.int64))
-        else:
-            P_start = _checked(P_init, np.arange(B, dtype=np.int64))
+        P_start = P_init[None] if P_init.ndim == 2 else P_init  # checked by the kernel
         offsets = np.concatenate([[0], np.cumsum(lengths[:-1])]).astype(np.int64)
         R = np.ascontiguousarray(np.concatenate([tr.R for tr in trajectories]))
         a = np.concatenate([tr.a for tr in trajectories])
@@ -188,7 +185,7 @@ class Forecaster:
         launch(
             self.threads,
             steps,
-            np.ascontiguousarray(P_start),
+            P_start,
             np.ascontiguousarray(np.concatenate([tr.t for tr in trajectories])),
             R,
             f,
@@ -210,6 +207,8 @@ class Forecaster:
             variances,
             status,
         )
+        if np.any(status == STATUS_BAD_PRIOR):
+            _raise_bad_prior(P_start, status)
         bad = np.flatnonzero(status != STATUS_OK)
         if bad.size:
             raise EstimationError(
@@ -225,25 +224,16 @@ def _stack(blocks: list[Array], width: int) -> Array:
     return np.ascontiguousarray(np.concatenate(blocks), dtype=np.float64)
 
 
-def _checked(P0: Array, index: IntArray) -> Array:
-    """:func:`~imu_ipp_ros.core.checks.check_covariance` of a batch ``P0`` (b, 21, 21) at once (finite, symmetric to
-    1e-9 relative, one batched Cholesky), symmetrized; ``index[i]`` names ``P0[i]`` in errors.
+def _raise_bad_prior(P0: Array, status: IntArray) -> None:
+    """Name the first ``P0`` (batch order) the kernel refused, with
+    :func:`~imu_ipp_ros.core.checks.check_covariance`'s message.
 
     Raises:
-        CovarianceError: as :func:`~imu_ipp_ros.core.checks.check_covariance` for the first defective matrix.
+        CovarianceError, NonFiniteError: always.
     """
-    Pt = np.swapaxes(P0, 1, 2)
-    with np.errstate(invalid="ignore"):
-        scale = np.maximum(np.abs(P0).max(axis=(1, 2)), np.finfo(float).tiny)
-        asym = np.abs(P0 - Pt).max(axis=(1, 2)) / scale
-    if np.all(asym <= 1e-9):  # False for any NaN/inf
-        P = 0.5 * (P0 + Pt)
-        try:
-            np.linalg.cholesky(P)
-            return P
-        except np.linalg.LinAlgError:
-            pass
-    # Some matrix is defective: the per-matrix check names it (first in batch order).
-    return np.stack(
-        [check_covariance(f"P0[{i}]", M, STATE_DIM) for M, i in zip(P0, index, strict=True)]
+    first = int(np.flatnonzero(status == STATUS_BAD_PRIOR)[0]) if P0.shape[0] > 1 else 0
+    check_covariance(f"P0[{first}]", P0[first], STATE_DIM)
+    # The kernel's Cholesky failed where LAPACK's did not: rounding at the edge of definiteness.
+    raise CovarianceError(
+        f"P0[{first}] is not numerically positive definite (its Cholesky factorization failed)"
     )

@@ -41,6 +41,9 @@ from .state import STATE_DIM
 
 STATUS_OK = 0
 STATUS_NOT_PD = 1  # the innovation covariance of an update was not positive definite (NaN input)
+STATUS_BAD_PRIOR = 2  # the trajectory's P0 is not finite, symmetric (1e-9 relative) and PD
+
+PRIOR_RTOL = 1e-9  # asymmetry tolerated in a P0, relative to max |P0| (as checks.check_covariance)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -191,6 +194,43 @@ def _predict(
         P[9 + k, 9 + k] += q_bias[k]
 
 
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _load_prior(P0: Array, P: Array, L: Array) -> bool:
+    """``P = (P0 + P0ᵀ) / 2`` if ``P0`` is finite, symmetric to :data:`PRIOR_RTOL` relative and
+    positive definite (its Cholesky factor, into scratch ``L``, exists); else False. The checks of
+    :func:`~imu_ipp_ros.core.checks.check_covariance`, here at the cost of about one filter step
+    instead of a batched numpy pass per call (the caller names the defect when one is found)."""
+    n = STATE_DIM
+    scale = 0.0
+    asym = 0.0
+    for i in range(n):
+        for j in range(n):
+            x = P0[i, j]
+            if not np.isfinite(x):
+                return False
+            scale = max(scale, abs(x))
+            asym = max(asym, abs(x - P0[j, i]))
+    if asym > PRIOR_RTOL * max(scale, 1e-300):
+        return False
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = 0.5 * (P0[i, j] + P0[j, i])
+    for j in range(n):
+        d = P[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = P[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return True
+
+
 @njit(cache=True, nogil=True, parallel=True)
 def forecast_parallel(slots: int, *args: Any) -> None:
     """:func:`forecast_slot` ``(slot, slots, *args)`` for every slot, one per thread (the parallel
@@ -239,6 +279,7 @@ def forecast_slot(
     m = cols.size
     rows = max(beacons.shape[0] + 2 * features.shape[0], m)
     P = np.empty((STATE_DIM, STATE_DIM))
+    L = np.empty((STATE_DIM, STATE_DIM))
     FP = np.empty((9, STATE_DIM))
     D = np.empty((9, 9))
     DG = np.empty((9, 9))
@@ -258,7 +299,9 @@ def forecast_slot(
     a1 = np.empty(3)
     for idx in range(slot, B, slots):
         i = order[idx]
-        P[:, :] = P0[i if P0.shape[0] > 1 else 0]
+        if not _load_prior(P0[i if P0.shape[0] > 1 else 0], P, L):
+            status[i] = STATUS_BAD_PRIOR
+            continue
         o = offsets[i]
         n = lengths[i]
         for j in range(STATE_DIM):

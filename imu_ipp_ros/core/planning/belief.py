@@ -258,19 +258,20 @@ class BeliefEdgeModel:
             kwargs["extrinsics"] = self.extrinsics
         fc = self.forecaster.forecast(P0, [trajs[i] for i in live], **kwargs)
         self.filter_steps += int(fc.steps)
-        costs = edge_cost(P0, fc.P, self.cost)
+        costs = edge_cost(P0, fc.P, self.cost).tolist()
+        # Row j of a trace holds the value at each of its trajectory's samples: after the start,
+        # one value per filter step.
         bias, position = fc.bias_trace, fc.position_trace
-        for j, i in enumerate(live):
+        for j, (i, n) in enumerate(zip(live, fc.lengths.tolist(), strict=True)):
             kept = trajs[i]
             assert kept is not None
-            n = len(kept) - 1
             result[i] = Edge(
                 trajectory=kept,
-                cost=float(costs[j]),
+                cost=costs[j],
                 P_end=fc.P[j],
                 q_end=q_end[i],
-                bias_trace=_per_step(bias[j], n, fc.lengths[j]),
-                position_trace=_per_step(position[j], n, fc.lengths[j]),
+                bias_trace=bias[j, 1:n],
+                position_trace=position[j, 1:n],
             )
         return result
 
@@ -279,12 +280,6 @@ def _require_P(node: NodeData) -> Array:
     if node.P is None:
         raise PlanningError("the belief edge model needs a covariance on every start node")
     return node.P
-
-
-def _per_step(trace: Array, n_steps: int, length: int) -> Array:
-    """The last ``n_steps`` values of a forecast trace row: the value after each step."""
-    row = np.asarray(trace[: int(length)], dtype=np.float64)
-    return row[row.size - n_steps :] if n_steps else row[:0]
 
 
 def initial_traces(P: Array) -> tuple[float, float]:

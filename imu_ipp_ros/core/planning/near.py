@@ -66,14 +66,15 @@ class NearSets:
         """
         n = tree.n
         w = self.orientation_weight
-        out = []
-        for p, R in zip(ps, Rs, strict=True):
-            dist = pose_distance(p, R, tree.p[:n], tree.R[:n], w)
-            nearest = int(np.argmin(dist))
-            if dist[nearest] < self.min_step:
-                rejections["too_close"] += 1
-                continue
-            p_new, R_new = steer(tree.p[nearest], tree.R[nearest], p, R, self.max_step, w)
-            dist = pose_distance(p_new, R_new, tree.p[:n], tree.R[:n], w)
-            out.append((p_new, R_new, self.near(tree, dist)))
-        return out
+        # All samples of the batch at once: one distance matrix to steer, one for the near sets.
+        dist = pose_distance(ps, Rs, tree.p[:n], tree.R[:n], w)
+        nearest = np.argmin(dist, axis=1)
+        keep = dist[np.arange(len(ps)), nearest] >= self.min_step
+        if not keep.all():
+            rejections["too_close"] += int(np.count_nonzero(~keep))
+        if not keep.any():
+            return []
+        nearest = nearest[keep]
+        p_new, R_new = steer(tree.p[nearest], tree.R[nearest], ps[keep], Rs[keep], self.max_step, w)
+        dist = pose_distance(p_new, R_new, tree.p[:n], tree.R[:n], w)
+        return [(p_new[j], R_new[j], self.near(tree, dist[j])) for j in range(len(p_new))]

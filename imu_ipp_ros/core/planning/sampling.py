@@ -119,19 +119,23 @@ def mixture_sampler(
 def pose_distance(
     p: Array, R: Array, p_all: Array, R_all: Array, orientation_weight: float
 ) -> Array:
-    """Weighted 6-D distance ``sqrt(|Δp|² + (w·angle)²)`` from one pose to many, (n,) [m].
+    """Weighted 6-D distance ``sqrt(|Δp|² + (w·angle)²)`` from one pose, or each of m poses, to
+    every one of n poses: (n,) or (m, n) [m].
 
     Args:
-        p: query position (3,) [m]; R: query orientation (3, 3).
+        p: query position (3,) or positions (m, 3) [m]; R: orientation(s) (3, 3) or (m, 3, 3).
         p_all: positions (n, 3) [m]; R_all: orientations (n, 3, 3).
         orientation_weight: ``w`` [m/rad], how many metres one radian counts for.
     """
-    d_p = np.sum((p_all - p) ** 2, axis=1)
-    if orientation_weight == 0.0:
-        return np.sqrt(d_p)
-    cos = 0.5 * (R_all.reshape(-1, 9) @ R.reshape(9) - 1.0)
-    angle = np.arccos(np.clip(cos, -1.0, 1.0))
-    return np.sqrt(d_p + (orientation_weight * angle) ** 2)
+    single = np.ndim(p) == 1
+    P = np.reshape(p, (-1, 3))
+    d_p = np.sum((p_all[None] - P[:, None]) ** 2, axis=2)
+    if orientation_weight != 0.0:
+        # tr(R_qᵀ R_i) = Σ R_q ⊙ R_i: one product for every pair.
+        cos = 0.5 * (np.reshape(R, (-1, 9)) @ R_all.reshape(-1, 9).T - 1.0)
+        d_p += (orientation_weight * np.arccos(np.clip(cos, -1.0, 1.0))) ** 2
+    out = np.sqrt(d_p)
+    return out[0] if single else out
 
 
 def steer(
@@ -146,18 +150,24 @@ def steer(
 
     Position is interpolated linearly and orientation along the geodesic with the same fraction
     ``s = max_step / d``, so the result stays inside any position box that holds both poses.
-    Batched: ``p_to`` (n, 3) and ``R_to`` (n, 3, 3) give (n, 3) and (n, 3, 3); a single target
-    (3,), (3, 3) gives a single pose.
+    Batched: ``p_to`` (n, 3) and ``R_to`` (n, 3, 3) give (n, 3) and (n, 3, 3), from one pose
+    ``p_from`` (3,), ``R_from`` (3, 3) or from one per target, (n, 3) and (n, 3, 3); a single
+    target (3,), (3, 3) gives a single pose.
     """
     single = np.ndim(p_to) == 1
     P_to = np.atleast_2d(np.asarray(p_to, dtype=np.float64))
     Rt = np.asarray(R_to, dtype=np.float64).reshape(-1, 3, 3)
-    d = pose_distance(p_from, R_from, P_to, Rt, orientation_weight)
+    P_from = np.broadcast_to(p_from, P_to.shape)
+    R_fr = np.broadcast_to(R_from, Rt.shape)
+    d_p = np.sum((P_to - P_from) ** 2, axis=1)
+    cos = 0.5 * (np.einsum("nij,nij->n", R_fr, Rt) - 1.0)
+    angle = np.arccos(np.clip(cos, -1.0, 1.0))
+    d = np.sqrt(d_p + (orientation_weight * angle) ** 2)
     s = np.minimum(1.0, max_step / np.maximum(d, 1e-300))
     far = s < 1.0
     p_out, R_out = P_to.copy(), Rt.copy()
     if far.any():
-        phi = so3.log(R_from.T @ Rt[far])
-        p_out[far] = p_from + s[far, None] * (P_to[far] - p_from)
-        R_out[far] = so3.normalize_rotation(R_from @ so3.exp(s[far, None] * phi))
+        phi = so3.log(np.swapaxes(R_fr[far], 1, 2) @ Rt[far])
+        p_out[far] = P_from[far] + s[far, None] * (P_to[far] - P_from[far])
+        R_out[far] = so3.normalize_rotation(R_fr[far] @ so3.exp(s[far, None] * phi))
     return (p_out[0], R_out[0]) if single else (p_out, R_out)

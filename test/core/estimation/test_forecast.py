@@ -14,7 +14,7 @@ from motions import LissajousTrajectory
 from numpy_forecast import NumpyForecaster
 
 from imu_ipp_ros.core import so3
-from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError
+from imu_ipp_ros.core.errors import ConfigError, CovarianceError, InputError, NonFiniteError
 from imu_ipp_ros.core.estimation.eskf import ESKF, NominalState
 from imu_ipp_ros.core.estimation.forecast import Forecaster
 from imu_ipp_ros.core.estimation.forecast_kernel import forecast_slot
@@ -142,6 +142,19 @@ def test_bad_forecast_inputs_are_rejected_by_message() -> None:
     bad[0, 0] = -1.0
     with pytest.raises(CovarianceError, match=r"P0\[0\] is not positive definite"):
         forecaster.forecast(bad, [traj])
+    # In a batch the kernel checks each P0; the first defective one in batch order is named.
+    asym, nan = P0.copy(), P0.copy()
+    asym[0, 1] += 1e-6
+    nan[3, 3] = np.nan
+    with pytest.raises(CovarianceError, match=r"P0\[1\] is not symmetric"):
+        forecaster.forecast(np.stack([P0, asym, nan, bad]), [traj] * 4)
+    with pytest.raises(NonFiniteError, match=r"P0\[2\]"):
+        forecaster.forecast(np.stack([P0, P0, nan, bad]), [traj] * 4)
+    # A P0 symmetric to rounding (1e-12 relative) is accepted, and used symmetrized.
+    near = P0.copy()
+    near[0, 1] += 1e-12 * np.abs(P0).max()
+    got = forecaster.forecast(np.stack([P0, near]), [traj] * 2).P
+    np.testing.assert_allclose(got[1], got[0], rtol=1e-9, atol=1e-15)
 
 
 @pytest.mark.parametrize("with_camera", [False, True])
