@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imu_ipp_ros.core.estimation.forecast_threads import resolve_threads
 from imu_ipp_ros.core.planning.greedy import plan_greedy
 from imu_ipp_ros.core.planning.result import PlanResult
 from imu_ipp_ros.core.planning.rrt_star import plan_rrt_star
@@ -76,17 +77,25 @@ def plain_predicts_per_second(repeats: int = 5, n: int = 4000) -> float:
 
 def where_the_time_goes(nodes: int) -> None:
     """One table: a ``nodes``-node tree with the numpy forecast this kernel replaced (kept in the
-    tests as the reference) and with the compiled one, wall seconds (also in plain numpy predicts
-    measured around each run) and the cProfile split of a second, profiled run."""
+    tests as the reference) and with the compiled one, on planner.yaml's forecast_threads (what the
+    online planner uses) and on every core; wall seconds (also in plain numpy predicts measured
+    around each run) and the cProfile split of a second, profiled run."""
     sys.path.insert(0, str(REFERENCE_DIR))
     from numpy_forecast import NumpyForecaster
 
-    variants = {"numpy forecast (before)": NumpyForecaster, "compiled forecast (after)": None}
+    online = resolve_threads(SETTINGS.forecast_threads)
+    every = resolve_threads(0)
+    # (forecaster class or None for the compiled one, the forecast_threads setting)
+    variants = {
+        "numpy forecast (before)": (NumpyForecaster, SETTINGS.forecast_threads),
+        f"compiled, {online} thread (yaml)": (None, SETTINGS.forecast_threads),
+        f"compiled, every core ({every})": (None, 0),
+    }
     print(f"\n== where a {nodes}-node tree's time goes (default scenario, full re-propagation)")
     head = f"{'variant':<27}{'wall s':>8}{'predicts':>10}{'best cost':>11}"
     print(head + "".join(f"{k:>11}" for k in [*PARTS, "rest"]) + "   (shares of profiled CPU)")
-    for name, cls in variants.items():
-        model = build_edge_model(SCENARIO, SETTINGS)
+    for name, (cls, threads) in variants.items():
+        model = build_edge_model(SCENARIO, dataclasses.replace(SETTINGS, forecast_threads=threads))
         if cls is not None:
             model.forecaster = cls(SCENARIO.imu, SCENARIO.sensors())
         config = dataclasses.replace(SETTINGS.rrt_star, max_nodes=nodes)

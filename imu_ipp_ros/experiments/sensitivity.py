@@ -235,9 +235,7 @@ def write_heatmap(path: Path, summary: Mapping[str, Any]) -> None:
             grid[i, j] = math.log2(cell["ratio"])
         notes[i, j] = f"{_fmt(cell['ratio'])}\np={_fmt(cell['p_value'], 2)}"
     fig, ax = plt.subplots(figsize=(1.6 * len(lambdas) + 2.5, 1.2 * len(reaches) + 1.5))
-    image = ax.imshow(
-        grid, cmap="coolwarm", vmin=-COLOUR_LIMIT, vmax=COLOUR_LIMIT, origin="lower"
-    )
+    image = ax.imshow(grid, cmap="coolwarm", vmin=-COLOUR_LIMIT, vmax=COLOUR_LIMIT, origin="lower")
     for (i, j), text in notes.items():
         ax.text(j, i, text, ha="center", va="center", fontsize=8)
     ax.set_xticks(range(len(lambdas)), [f"{x:g}" for x in lambdas])

@@ -31,6 +31,7 @@ A node that finishes on its own (the replay at the end of a bag) sets an integer
 
 from __future__ import annotations
 
+import atexit
 import signal
 import sys
 import threading
@@ -57,9 +58,19 @@ def _catch_stop_signals(stop: threading.Event) -> dict[int, object]:
     Only the main thread can install handlers; elsewhere rclpy's own stay in charge."""
     if threading.current_thread() is not threading.main_thread():
         return {}
+    atexit.unregister(_ignore_stop_signals)  # once, however many nodes this process runs
+    atexit.register(_ignore_stop_signals)
     return {
         sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
     }
+
+
+def _ignore_stop_signals() -> None:
+    """At interpreter exit, after the node is gone: ignore SIGINT and SIGTERM. Python's teardown
+    otherwise puts the default actions back, and a second Ctrl-C landing then killed the finished
+    process with -SIGINT instead of its exit code (seen on a loaded machine)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
@@ -67,7 +78,9 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
 
     Args:
         node_factory: Builds the node (typically the node class); called after ``rclpy.init``.
-        argv: Command line (``sys.argv`` when ``None``), including ``--ros-args ...``.
+        argv: Command line (``sys.argv`` when ``None``, a console script: the stop handlers
+            then stay in place while the process exits, so a late Ctrl-C is ignored rather than
+            raised; an in-process caller passing ``argv`` gets its own handlers back).
 
     Returns:
         The process exit code: 0 on a clean stop, 2 on a configuration/start-up error, or the
@@ -76,12 +89,14 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
     name = getattr(node_factory, "__name__", "node")
     args = list(argv) if argv is not None else list(sys.argv)
     stop = threading.Event()
-    previous = _catch_stop_signals(stop)
+    replaced = _catch_stop_signals(stop)  # empty off the main thread: rclpy's handlers then
+    # A console script ends after this: nothing to give back.
+    previous = replaced if argv is not None else {}
     try:
         check_ros_arguments(args)
         # With our handlers, the context stays valid until the node is destroyed: its threads
         # never publish through a context a signal already shut down.
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if previous else None)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if replaced else None)
     except ImuIppError as err:
         get_logger(name).fatal(f"{err}")
         return _restore(previous, EXIT_CONFIG_ERROR)
