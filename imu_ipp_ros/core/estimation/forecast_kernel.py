@@ -19,8 +19,8 @@ Per trajectory and per filter step the kernel does, in place on one 21×21 ``P``
 
 Each changed block is mirrored (or averaged with its transpose) after the step, so ``P`` stays
 exactly symmetric. Step 4's sensor rows and update are compiled in :mod:`.forecast_update` (for
-:class:`~.sensors.RangeSensor` and :class:`~.sensors.PinholeCamera`), so no per-step work is left
-to numpy.
+:class:`~.sensors.RangeSensor` and :class:`~.sensors.PinholeCamera`; its two large products call
+BLAS from the compiled code), so no per-step work is left to numpy.
 
 :func:`forecast_slot` forecasts every ``slots``-th trajectory of the batch sorted by length;
 :func:`forecast_parallel` runs ``slots`` of them in parallel (one per thread: balanced, and a
@@ -145,25 +145,18 @@ def _predict(
     """``P ← F P Fᵀ + Q`` in place, ``F = E + D`` (module docstring), ``Q = G diag(σ) Gᵀ`` with
     ``G`` = columns δb_f, δb_ω of ``D``; then the bias random walk ``q_bias`` on the bias diagonal.
 
-    Every inner loop runs along a contiguous row with a fixed trip count and accumulates
-    independent entries (no dependent sums), which LLVM vectorizes. ``FP`` (9, 21) and ``DG``
-    (9, 9) are scratch."""
+    The 9×9 by 9×21 product ``D P[6:15, :]`` is one BLAS call (twice as fast as the loop at this
+    size, see :func:`.forecast_update.update`); the 9×9 block's loops accumulate independent
+    entries along contiguous rows. ``FP`` (9, 21) and ``DG`` (9, 9) are scratch."""
     n = STATE_DIM
-    # FP = F[0:9, 0:15] P[0:15, :].
-    for a in range(9):
-        if a < 3:
-            for j in range(n):
-                FP[a, j] = P[a, j] + dt * P[a + 3, j]
-        elif a < 6:
-            for j in range(n):
-                FP[a, j] = P[a, j]
-        else:
-            for j in range(n):
-                FP[a, j] = 0.0
-        for k in range(9):
-            coef = D[a, k]
-            for j in range(n):
-                FP[a, j] += coef * P[6 + k, j]
+    # FP = F[0:9, 0:15] P[0:15, :] = D P[6:15, :] (BLAS, as in forecast_update.update) + E's rows.
+    np.dot(D, P[6:15], FP)
+    for a in range(3):
+        for j in range(n):
+            FP[a, j] += P[a, j] + dt * P[a + 3, j]
+    for a in range(3, 6):
+        for j in range(n):
+            FP[a, j] += P[a, j]
     # Rows/columns δr, δv, δθ against the others: F P (the lower-right block is unchanged).
     for a in range(9):
         for j in range(9, n):
@@ -286,6 +279,8 @@ def forecast_slot(
     W = np.zeros((rows, max(m, 1)))
     V = np.empty((max(m, 1), STATE_DIM))
     S = np.empty((max(m, 1), max(m, 1)))
+    Pc = np.empty((max(m, 1), STATE_DIM))
+    ZZ = np.empty((STATE_DIM, STATE_DIM))
     Phi = np.empty((3, 3))
     J = np.empty((3, 3))
     Rn = np.empty((3, 3))
@@ -333,7 +328,7 @@ def forecast_slot(
             if m > 0 and (k + 1) % update_every == 0:
                 nv = range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
                 nv = camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
-                if nv > 0 and not update(P, W, nv, cols, V, S):
+                if nv > 0 and not update(P, W, nv, cols, V, S, Pc, ZZ):
                     status[i] = STATUS_NOT_PD
                     break
             for j in range(STATE_DIM):

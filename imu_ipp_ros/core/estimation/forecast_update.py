@@ -120,9 +120,16 @@ def camera_rows(
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
-def update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool:
+def update(
+    P: Array, W: Array, v: int, cols: Array, V: Array, S: Array, Pc: Array, ZZ: Array
+) -> bool:
     """``P ← P - Zᵀ Z``, ``Z = L⁻¹ W P[c, :]``, ``L Lᵀ = I + W P_cc Wᵀ`` over the first ``v`` rows of
-    ``W`` (module docstring). Returns False when ``L`` does not exist (a non-finite ``P``)."""
+    ``W`` (module docstring). Returns False when ``L`` does not exist (a non-finite ``P``).
+
+    The two products over all 21 columns (``W P[c, :]`` and ``Zᵀ Z``) go to BLAS: numba's loops
+    over 21 columns run LLVM's 4-wide remainder path behind a runtime alias check, and at these
+    sizes a BLAS call is about twice as fast (about a third of a forecast step saved). ``Pc``
+    (len(c), 21) and ``ZZ`` (21, 21) are scratch."""
     m = cols.size
     n = STATE_DIM
     if v > m:
@@ -138,20 +145,18 @@ def update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool:
             for j in range(m):
                 W[k, j] = s * vec[j, k]
         v = m
-    for a in range(v):
+    for k in range(m):
+        row = cols[k]
         for j in range(n):
-            V[a, j] = 0.0
-        for k in range(m):
-            coef = W[a, k]
-            row = cols[k]
-            for j in range(n):
-                V[a, j] += coef * P[row, j]
+            Pc[k, j] = P[row, j]
+    Z = V[:v]
+    np.dot(W[:v], Pc, Z)
     # S = I + V[:, c] Wᵀ, factored in place (lower Cholesky).
     for a in range(v):
         for b in range(a + 1):
             s = 1.0 if a == b else 0.0
             for k in range(m):
-                s += V[a, cols[k]] * W[b, k]
+                s += Z[a, cols[k]] * W[b, k]
             for k in range(b):
                 s -= S[a, k] * S[b, k]
             if a == b:
@@ -160,22 +165,19 @@ def update(P: Array, W: Array, v: int, cols: Array, V: Array, S: Array) -> bool:
                 S[a, a] = np.sqrt(s)
             else:
                 S[a, b] = s / S[b, b]
-    # Z = L⁻¹ V in place of V (forward substitution), then P -= Zᵀ Z (full rows: fixed trip
-    # counts vectorize better than the triangle), the lower triangle mirrored.
+    # Z = L⁻¹ V in place (forward substitution), then P -= Zᵀ Z, kept exactly symmetric.
     for a in range(v):
         for k in range(a):
             coef = S[a, k]
             for j in range(n):
-                V[a, j] -= coef * V[k, j]
+                Z[a, j] -= coef * Z[k, j]
         inv = 1.0 / S[a, a]
         for j in range(n):
-            V[a, j] *= inv
+            Z[a, j] *= inv
+    np.dot(Z.T, Z, ZZ)
     for i in range(n):
-        for a in range(v):
-            z = V[a, i]
-            for j in range(n):
-                P[i, j] -= z * V[a, j]
-    for i in range(n):
-        for j in range(i):
-            P[j, i] = P[i, j]
+        for j in range(i + 1):
+            x = P[i, j] - ZZ[i, j]
+            P[i, j] = x
+            P[j, i] = x
     return True
