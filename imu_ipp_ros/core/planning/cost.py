@@ -81,7 +81,11 @@ def _batch(P: ArrayLike, name: str = "P") -> Array:
 
 def block_trace(P: ArrayLike, block: slice) -> Array:
     """A-optimality ``tr(P[block, block])`` of each covariance, shape (B,)."""
-    arr = _batch(P)
+    return _trace(_batch(P), block)
+
+
+def _trace(arr: Array, block: slice) -> Array:
+    """:func:`block_trace` of a checked batch (the public functions check once, then call these)."""
     return np.einsum("bii->b", arr[:, block, block])
 
 
@@ -101,7 +105,12 @@ def block_logdet(P: ArrayLike, block: slice) -> Array:
     Raises:
         CovarianceError: when a block is not positive definite (names the batch index).
     """
-    sub = _batch(P)[:, block, block]
+    return _logdet(_batch(P), block)
+
+
+def _logdet(arr: Array, block: slice) -> Array:
+    """:func:`block_logdet` of a checked batch."""
+    sub = arr[:, block, block]
     try:
         L = np.linalg.cholesky(sub)
     except np.linalg.LinAlgError:
@@ -124,7 +133,11 @@ def bias_uncertainty(P: ArrayLike, definition: Delta = "sqrt_trace") -> Array:
         P: Covariances, shape (21, 21) or (B, 21, 21).
         definition: See :attr:`CostConfig.delta`.
     """
-    arr = _batch(P)
+    return _bias_uncertainty(_batch(P), definition)
+
+
+def _bias_uncertainty(arr: Array, definition: Delta) -> Array:
+    """:func:`bias_uncertainty` of a checked batch."""
     diag = np.clip(np.diagonal(arr, axis1=1, axis2=2), 0.0, None)
     if definition == "sqrt_trace":
         return np.sqrt(diag[:, BIAS].sum(axis=1))
@@ -139,17 +152,26 @@ def bias_uncertainty(P: ArrayLike, definition: Delta = "sqrt_trace") -> Array:
 
 def utility(P: ArrayLike, block: slice, criterion: Criterion = "A") -> Array:
     """``tr`` (A) or ``log det`` (D) of a block of each covariance, shape (B,)."""
-    return block_trace(P, block) if criterion == "A" else block_logdet(P, block)
+    return _utility(_batch(P), block, criterion)
+
+
+def _utility(arr: Array, block: slice, criterion: Criterion) -> Array:
+    """:func:`utility` of a checked batch."""
+    return _trace(arr, block) if criterion == "A" else _logdet(arr, block)
 
 
 def bias_phase(P_start: ArrayLike, config: CostConfig) -> NDArray[np.bool_]:
     """Whether each segment starting at ``P_start`` is scored on the bias block, shape (B,)."""
-    arr = _batch(P_start, "P_start")
+    return _bias_phase(_batch(P_start, "P_start"), config)
+
+
+def _bias_phase(arr: Array, config: CostConfig) -> NDArray[np.bool_]:
+    """:func:`bias_phase` of a checked batch."""
     if config.mode == "bias":
         return np.ones(arr.shape[0], dtype=bool)
     if config.mode == "position":
         return np.zeros(arr.shape[0], dtype=bool)
-    return bias_uncertainty(arr, config.delta) >= config.threshold
+    return _bias_uncertainty(arr, config.delta) >= config.threshold
 
 
 def edge_cost(P_start: ArrayLike, P_end: ArrayLike, config: CostConfig) -> Array:
@@ -171,12 +193,12 @@ def edge_cost(P_start: ArrayLike, P_end: ArrayLike, config: CostConfig) -> Array
         raise InputError(
             f"P_start {start.shape} and P_end {end.shape} must hold the same number of matrices"
         )
-    use_bias = bias_phase(start, config)
+    use_bias = _bias_phase(start, config)
     out = np.empty(end.shape[0])
     for flag, block in ((True, BIAS), (False, POSITION)):
         sel = use_bias == flag
         if sel.any():
-            out[sel] = utility(end[sel], block, config.criterion) - utility(
+            out[sel] = _utility(end[sel], block, config.criterion) - _utility(
                 start[sel], block, config.criterion
             )
     return out

@@ -19,6 +19,8 @@ from .trajectory import Trajectory
 
 __all__ = ["ragged", "stacked"]
 
+_STD_FIELDS = ("p_std", "v_std", "a_std")  # optional: None unless given
+
 
 def stacked(
     t: ArrayLike,
@@ -133,9 +135,12 @@ def ragged(
         fields[name] = arr
     so3.check_rotation(fields["R"], "R", tol=1e-6)
     out = []
+    absent = dict.fromkeys(_STD_FIELDS)
     for lo, hi in zip(starts.tolist(), ends.tolist(), strict=True):
+        # The frozen dataclass's fields set at once through its __dict__ (checked above; one call
+        # instead of nine object.__setattr__, the largest cost of a connect batch).
         traj = object.__new__(Trajectory)
-        for name in ("t", "p", "v", "a", "R", "omega", "p_std", "v_std", "a_std"):
-            object.__setattr__(traj, name, fields[name][lo:hi] if name in fields else None)
+        traj.__dict__.update(absent)
+        traj.__dict__.update({name: arr[lo:hi] for name, arr in fields.items()})
         out.append(traj)
     return out
