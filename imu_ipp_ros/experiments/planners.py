@@ -69,7 +69,9 @@ def _edge_model(
     settings = planner_settings(config, spec)
     model = make_edge_model(
         settings,
-        Forecaster(filter_noise(config), [range_sensor(config)]),
+        # One thread: a study's parallelism is its runs (one per worker process); a forecast on
+        # every core in each worker only oversubscribes them (the plan does not depend on it).
+        Forecaster(filter_noise(config), [range_sensor(config)], threads=1),
         (np.asarray(config.sensors.lever_arm_m), np.eye(3)),
         connector=study_connector(spec.connector, config),
     )
