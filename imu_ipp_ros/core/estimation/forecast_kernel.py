@@ -279,6 +279,7 @@ def forecast_slot(
     W = np.zeros((rows, max(m, 1)))
     V = np.empty((max(m, 1), STATE_DIM))
     S = np.empty((max(m, 1), max(m, 1)))
+    WT = np.empty((max(m, 1), max(m, 1)))
     Pc = np.empty((max(m, 1), STATE_DIM))
     ZZ = np.empty((STATE_DIM, STATE_DIM))
     Phi = np.empty((3, 3))
@@ -328,7 +329,7 @@ def forecast_slot(
             if m > 0 and (k + 1) % update_every == 0:
                 nv = range_rows(r, Rn, c, beacons, beacon_cols, W, 0)
                 nv = camera_rows(r, Rn, c, R_IS, features, feature_cols, W, nv)
-                if nv > 0 and not update(P, W, nv, cols, V, S, Pc, ZZ):
+                if nv > 0 and not update(P, W, nv, cols, V, S, WT, Pc, ZZ):
                     status[i] = STATUS_NOT_PD
                     break
             for j in range(STATE_DIM):

@@ -121,15 +121,15 @@ def camera_rows(
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
 def update(
-    P: Array, W: Array, v: int, cols: Array, V: Array, S: Array, Pc: Array, ZZ: Array
+    P: Array, W: Array, v: int, cols: Array, V: Array, S: Array, WT: Array, Pc: Array, ZZ: Array
 ) -> bool:
     """``P ← P - Zᵀ Z``, ``Z = L⁻¹ W P[c, :]``, ``L Lᵀ = I + W P_cc Wᵀ`` over the first ``v`` rows of
     ``W`` (module docstring). Returns False when ``L`` does not exist (a non-finite ``P``).
 
     The two products over all 21 columns (``W P[c, :]`` and ``Zᵀ Z``) go to BLAS: numba's loops
     over 21 columns run LLVM's 4-wide remainder path behind a runtime alias check, and at these
-    sizes a BLAS call is about twice as fast (about a third of a forecast step saved). ``Pc``
-    (len(c), 21) and ``ZZ`` (21, 21) are scratch."""
+    sizes a BLAS call is about twice as fast (about a third of a forecast step saved). ``WT``
+    (len(c), len(c)), ``Pc`` (len(c), 21) and ``ZZ`` (21, 21) are scratch."""
     m = cols.size
     n = STATE_DIM
     if v > m:
@@ -151,20 +151,33 @@ def update(
             Pc[k, j] = P[row, j]
     Z = V[:v]
     np.dot(W[:v], Pc, Z)
-    # S = I + V[:, c] Wᵀ, factored in place (lower Cholesky).
+    # S = I + Z[:, c] Wᵀ accumulated along rows (independent sums: vectorized), then factored in
+    # place (lower Cholesky). Wᵀ goes to WT, the k-th row of which is column k of W.
+    for k in range(m):
+        for b in range(v):
+            WT[k, b] = W[b, k]
     for a in range(v):
-        for b in range(a + 1):
-            s = 1.0 if a == b else 0.0
-            for k in range(m):
-                s += Z[a, cols[k]] * W[b, k]
-            for k in range(b):
-                s -= S[a, k] * S[b, k]
-            if a == b:
-                if not s > 0.0:
-                    return False
-                S[a, a] = np.sqrt(s)
-            else:
-                S[a, b] = s / S[b, b]
+        for b in range(v):
+            S[a, b] = 0.0
+        S[a, a] = 1.0
+        for k in range(m):
+            coef = Z[a, cols[k]]
+            for b in range(v):
+                S[a, b] += coef * WT[k, b]
+    for j in range(v):
+        d = S[j, j]
+        for k in range(j):
+            d -= S[j, k] * S[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        S[j, j] = d
+        inv = 1.0 / d
+        for i in range(j + 1, v):
+            x = S[i, j]
+            for k in range(j):
+                x -= S[i, k] * S[j, k]
+            S[i, j] = x * inv
     # Z = L⁻¹ V in place (forward substitution), then P -= Zᵀ Z, kept exactly symmetric.
     for a in range(v):
         for k in range(a):
