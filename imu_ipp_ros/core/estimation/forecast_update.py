@@ -62,6 +62,8 @@ def camera_rows(
     ``PinholeCamera._compact``) to ``W`` from row ``v``; returns the new row count. ``features``
     rows: x, y, z [m], fx, fy, cx, cy, width, height [px], 1/σ [1/px], min and max depth [m];
     ``cols`` maps ``δr, δθ, δc, δz`` to ``W``'s columns."""
+    if features.shape[0] == 0:
+        return v  # no camera: none of the scratch below is allocated (this runs every step)
     wI = np.empty(3)
     q = np.empty(3)
     Jp = np.zeros((2, 3))
