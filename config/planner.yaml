@@ -21,12 +21,12 @@ planner_node:
                              # accelerometer bias is known to about 1 cm/s^2 per axis
 
     rrt_star:                # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
-      max_nodes: 200         # online: the largest tree whose closed-loop p90 latency stays below
+      max_nodes: 500         # online: the largest tree whose closed-loop p90 latency stays below
                              # lead_time both idle and loaded here, arm checks included
-                             # (bench/bench_planner_latency.py --shipped, 2 cores): idle 200 / 300 /
-                             # 500 nodes p90 4.2 / 5.2 / 6.9 s; at load 4.5 200 nodes 6.4 s, 300
-                             # nodes 9.2 s > 8 s. A dedicated idle planning computer can take 500;
-                             # the paper's 3000 run offline (imu-ipp bench plan)
+                             # (bench/bench_planner_latency.py --shipped, 2 cores, 2026-12-21):
+                             # idle 500 / 1000 nodes p90 5.2 / 9.0 s; at load 4.5 500 nodes 6.3 s,
+                             # 750 nodes 8.5 s > 8 s. The paper's 3000 run offline (imu-ipp bench
+                             # plan, the studies)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
       k: 6                   # near-set cap: see README (best cost vs k) for what it costs
@@ -98,8 +98,9 @@ planner_node:
       rotation: 0.1               # [rad]
     max_estimate_age: 1.0         # [s] an older estimate is stale: the estimator runs at >= 20 Hz
     lead_time: 8.0                # [s] plan the next stretch when the current one has 8 s left:
-                                  # above a 200-node plan's p90 latency in closed loop (6.4 s),
-                                  # below the shortest stretch (8.3 s measured, min_duration 10 s)
+                                  # above a 500-node plan's p90 latency in closed loop (6.3 s at
+                                  # load 4.5), below the shortest stretch (10.1 s measured,
+                                  # min_duration 10 s)
     start_tolerance: 0.05         # [rad] a trajectory's first point vs the joint state (one 125 Hz
                                   # tick at pi rad/s is 0.025 rad)
     tick_period: 0.1              # [s] how often the node checks whether to plan

@@ -72,11 +72,18 @@ def study_table(
     lines += _segment_traces(summary)
     lines += _diagnostics(summary)
     comparisons = summary.get("comparisons", {})
+    # The legend only where a comparison carries the mark (the decisions diagnostic compares two
+    # costs; between two planners on one cost, as RRT* vs greedy, it does not apply).
+    marked = any(c.get("informative") is False for c in comparisons.values())
+    legend = (
+        "; UNINFORMATIVE: the compared costs chose the same candidate at most decisions, so the "
+        "methods mostly acted alike"
+        if marked
+        else ""
+    )
     lines += [
         "",
-        "Paired Wilcoxon signed-rank tests (two-sided, run i against run i; UNINFORMATIVE: the "
-        "compared costs chose the same candidate at most decisions, so the methods mostly acted "
-        "alike):",
+        f"Paired Wilcoxon signed-rank tests (two-sided, run i against run i{legend}):",
         "",
         "| comparison | quantity | pairs | median difference (a - b) | W | p |",
         "|---|---|---|---|---|---|",

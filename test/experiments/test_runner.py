@@ -26,7 +26,9 @@ from imu_ipp_ros.experiments.runner import (
     execute_task,
     run_study,
 )
+from imu_ipp_ros.experiments.studies import STUDIES
 from imu_ipp_ros.experiments.study_files import RUNS_FILE, SUMMARY_FILE
+from imu_ipp_ros.experiments.table import study_table
 
 DIAGNOSTIC_KEYS = {
     "lambda_crossing_s",
@@ -251,6 +253,24 @@ def test_cli_writes_summary_figures_and_table(small_yaml: Path, tmp_path: Path) 
         assert (out / name).is_file(), name
     table = (out / "table.md").read_text()
     assert "5.391" in table and "0.0468" in table and "Wilcoxon" in table
+
+
+def test_the_uninformative_legend_appears_only_with_a_marked_comparison(
+    reference: StudyResult,
+) -> None:
+    """GP vs min snap compares no cost (no verdict): neither mark nor legend; a comparison whose
+    costs chose alike gets both (the legend once, the mark on each of its tests)."""
+    study = STUDIES[STUDY]
+    assert "UNINFORMATIVE" not in study_table(study, reference.summary)
+    marked = json.loads(json.dumps(reference.summary))
+    marked["comparisons"]["gp_vs_minsnap"] |= {
+        "decisions": 10,
+        "decisions_differ_fraction": 0.1,
+        "informative": False,
+    }
+    table = study_table(study, marked)
+    assert table.count("UNINFORMATIVE: the compared costs") == 1
+    assert "| gp vs minsnap (UNINFORMATIVE) |" in table
 
 
 def test_unreachable_scheduler_fails_before_any_run(small_yaml: Path, tmp_path: Path) -> None:

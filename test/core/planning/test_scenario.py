@@ -27,7 +27,7 @@ def test_default_configs_load_from_the_source_tree() -> None:
     assert np.all(scenario.bounds.contains(scenario.start_position[None]))
     P = scenario.prior.covariance()
     assert P[9, 9] == pytest.approx(0.1**2) and P[12, 12] == pytest.approx(0.01**2)
-    assert settings.rrt_star.max_nodes == 200 and settings.greedy.candidates == 5
+    assert settings.rrt_star.max_nodes == 500 and settings.greedy.candidates == 5
     raw = yaml.safe_load((REPO / "config" / "planner.yaml").read_text())
     assert set(raw) == {"planner_node"} and "ros__parameters" in raw["planner_node"]
 
