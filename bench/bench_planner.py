@@ -78,27 +78,29 @@ def plain_predicts_per_second(repeats: int = 5, n: int = 4000) -> float:
 def where_the_time_goes(nodes: int) -> None:
     """One table: a ``nodes``-node tree with the numpy forecast this kernel replaced (kept in the
     tests as the reference) and with the compiled one, on planner.yaml's forecast_threads (what the
-    online planner uses) and on every core; wall seconds (also in plain numpy predicts measured
+    online planner uses), on every core, and with 32 samples per batch (planner.yaml: 8); wall seconds (also in plain numpy predicts measured
     around each run) and the cProfile split of a second, profiled run."""
     sys.path.insert(0, str(REFERENCE_DIR))
     from numpy_forecast import NumpyForecaster
 
     online = resolve_threads(SETTINGS.forecast_threads)
     every = resolve_threads(0)
-    # (forecaster class or None for the compiled one, the forecast_threads setting)
+    # (forecaster class or None for the compiled one, the forecast_threads setting, the batch)
+    batch = SETTINGS.rrt_star.batch
     variants = {
-        "numpy forecast (before)": (NumpyForecaster, SETTINGS.forecast_threads),
-        f"compiled, {online} thread (yaml)": (None, SETTINGS.forecast_threads),
-        f"compiled, every core ({every})": (None, 0),
+        "numpy forecast (before)": (NumpyForecaster, SETTINGS.forecast_threads, batch),
+        f"compiled, {online} thread (yaml)": (None, SETTINGS.forecast_threads, batch),
+        f"compiled, every core ({every})": (None, 0, batch),
+        f"compiled, {online} thr, batch 32": (None, SETTINGS.forecast_threads, 32),
     }
     print(f"\n== where a {nodes}-node tree's time goes (default scenario, full re-propagation)")
     head = f"{'variant':<27}{'wall s':>8}{'predicts':>10}{'best cost':>11}"
     print(head + "".join(f"{k:>11}" for k in [*PARTS, "rest"]) + "   (shares of profiled CPU)")
-    for name, (cls, threads) in variants.items():
+    for name, (cls, threads, size) in variants.items():
         model = build_edge_model(SCENARIO, dataclasses.replace(SETTINGS, forecast_threads=threads))
         if cls is not None:
             model.forecaster = cls(SCENARIO.imu, SCENARIO.sensors())
-        config = dataclasses.replace(SETTINGS.rrt_star, max_nodes=nodes)
+        config = dataclasses.replace(SETTINGS.rrt_star, max_nodes=nodes, batch=size)
         unit = plain_predicts_per_second()
 
         def run(m: object = model, c: object = config) -> PlanResult:
