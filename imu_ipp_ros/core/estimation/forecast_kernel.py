@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..checks import Array
-from .forecast_update import FASTMATH, camera_rows, range_rows, update
+from .forecast_update import FASTMATH, camera_rows, cholesky, range_rows, update
 from .state import STATE_DIM
 
 STATUS_OK = 0
@@ -208,20 +208,7 @@ def _load_prior(P0: Array, P: Array, L: Array) -> bool:
     for i in range(n):
         for j in range(n):
             P[i, j] = 0.5 * (P0[i, j] + P0[j, i])
-    for j in range(n):
-        d = P[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = P[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
-    return True
+    return cholesky(P, L, n)
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -16,7 +16,7 @@ from numba import njit
 from ..checks import Array
 from .state import STATE_DIM
 
-__all__ = ["FASTMATH", "camera_rows", "range_rows", "update"]
+__all__ = ["FASTMATH", "camera_rows", "cholesky", "range_rows", "update"]
 
 # Reassociation and contraction let LLVM vectorize the small products (sums in another order:
 # rounding-level differences, far inside the 1e-9 the tests require); no "nnan"/"ninf", so the
@@ -122,6 +122,28 @@ def camera_rows(
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
+def cholesky(A: Array, L: Array, n: int) -> bool:
+    """The lower Cholesky factor of ``A[:n, :n]`` (its lower triangle is read) into ``L[:n, :n]``'s
+    lower triangle; ``L`` may be ``A`` (in place). Returns False when ``A`` is not positive definite
+    (a pivot ≤ 0 or NaN)."""
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        L[j, j] = d
+        inv = 1.0 / d
+        for i in range(j + 1, n):
+            x = A[i, j]
+            for k in range(j):
+                x -= L[i, k] * L[j, k]
+            L[i, j] = x * inv
+    return True
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def update(
     P: Array, W: Array, v: int, cols: Array, V: Array, S: Array, WT: Array, Pc: Array, ZZ: Array
 ) -> bool:
@@ -166,20 +188,8 @@ def update(
             coef = Z[a, cols[k]]
             for b in range(v):
                 S[a, b] += coef * WT[k, b]
-    for j in range(v):
-        d = S[j, j]
-        for k in range(j):
-            d -= S[j, k] * S[j, k]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        S[j, j] = d
-        inv = 1.0 / d
-        for i in range(j + 1, v):
-            x = S[i, j]
-            for k in range(j):
-                x -= S[i, k] * S[j, k]
-            S[i, j] = x * inv
+    if not cholesky(S, S, v):
+        return False
     # Z = L⁻¹ V in place (forward substitution), then P -= Zᵀ Z, kept exactly symmetric.
     for a in range(v):
         for k in range(a):

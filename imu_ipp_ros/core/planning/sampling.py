@@ -130,12 +130,19 @@ def pose_distance(
     single = np.ndim(p) == 1
     P = np.reshape(p, (-1, 3))
     d_p = np.sum((p_all[None] - P[:, None]) ** 2, axis=2)
-    if orientation_weight != 0.0:
-        # tr(R_qᵀ R_i) = Σ R_q ⊙ R_i: one product for every pair.
-        cos = 0.5 * (np.reshape(R, (-1, 9)) @ R_all.reshape(-1, 9).T - 1.0)
-        d_p += (orientation_weight * np.arccos(np.clip(cos, -1.0, 1.0))) ** 2
-    out = np.sqrt(d_p)
+    # tr(R_qᵀ R_i) = Σ R_q ⊙ R_i: one product for every pair.
+    trace = np.reshape(R, (-1, 9)) @ R_all.reshape(-1, 9).T if orientation_weight else None
+    out = _weighted(d_p, trace, orientation_weight)
     return out[0] if single else out
+
+
+def _weighted(d_p: Array, trace: Array | None, orientation_weight: float) -> Array:
+    """``sqrt(|Δp|² + (w·angle)²)`` from squared position distances ``d_p`` and the traces
+    ``tr(R_aᵀ R_b)`` of the relative rotations (``None`` when ``w`` is 0)."""
+    if trace is None:
+        return np.sqrt(d_p)
+    angle = np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0))
+    return np.sqrt(d_p + (orientation_weight * angle) ** 2)
 
 
 def steer(
@@ -159,10 +166,8 @@ def steer(
     Rt = np.asarray(R_to, dtype=np.float64).reshape(-1, 3, 3)
     P_from = np.broadcast_to(p_from, P_to.shape)
     R_fr = np.broadcast_to(R_from, Rt.shape)
-    d_p = np.sum((P_to - P_from) ** 2, axis=1)
-    cos = 0.5 * (np.einsum("nij,nij->n", R_fr, Rt) - 1.0)
-    angle = np.arccos(np.clip(cos, -1.0, 1.0))
-    d = np.sqrt(d_p + (orientation_weight * angle) ** 2)
+    trace = np.einsum("nij,nij->n", R_fr, Rt) if orientation_weight else None
+    d = _weighted(np.sum((P_to - P_from) ** 2, axis=1), trace, orientation_weight)
     s = np.minimum(1.0, max_step / np.maximum(d, 1e-300))
     far = s < 1.0
     p_out, R_out = P_to.copy(), Rt.copy()
