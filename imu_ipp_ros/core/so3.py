@@ -14,6 +14,7 @@ the random rotations follow, are scipy's ``Rotation``; the batched ``exp``/``log
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
@@ -161,25 +162,46 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
     R = np.asarray(R, dtype=np.float64)
     if R.shape[-2:] != (3, 3):
         raise RotationError(f"{name} must have trailing shape (3, 3), got {R.shape}")
+    # Compiled pass first: the connectors and every KinematicState check thousands of matrices per
+    # planning batch, and numpy's batched RᵀR was a tenth of a belief RRT*'s time. Only a failure
+    # takes the numpy path below, which finds the worst matrix for the message.
+    if _first_non_rotation(np.ascontiguousarray(R).reshape(-1, 3, 3), tol) < 0:
+        return R
     if not np.all(np.isfinite(R)):
         raise RotationError(f"{name} contains NaN or inf")
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    # Explicit 3x3 determinant (cofactor expansion): several times faster than np.linalg.det on
-    # large batches (the connectors validate every sample of every segment).
-    a, b, c = R[..., 0, :], R[..., 1, :], R[..., 2, :]
-    det = (
-        a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1])
-        - a[..., 1] * (b[..., 0] * c[..., 2] - b[..., 2] * c[..., 0])
-        + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
-    )
+    det = np.linalg.det(R)
     bad = (err > tol) | (np.abs(det - 1.0) > tol)
-    if np.any(bad):
-        idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
-        raise RotationError(
-            f"{name}{[int(i) for i in idx] if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "
-            f"det = {det[idx]:.6g} (expected orthonormal with det +1 within {tol:g})"
+    idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
+    raise RotationError(
+        f"{name}{[int(i) for i in idx] if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "
+        f"det = {det[idx]:.6g} (expected orthonormal with det +1 within {tol:g})"
+    )
+
+
+@njit(cache=True)
+def _first_non_rotation(R: Array, tol: float) -> int:
+    """Index of the first matrix of ``R`` (n, 3, 3) that is not finite, orthonormal and of
+    determinant +1 within ``tol``; -1 when all are rotations."""
+    for m in range(R.shape[0]):
+        M = R[m]
+        for i in range(3):
+            for j in range(3):
+                if not np.isfinite(M[i, j]):
+                    return m
+        for i in range(3):
+            for j in range(i, 3):
+                dot = M[0, i] * M[0, j] + M[1, i] * M[1, j] + M[2, i] * M[2, j]
+                if abs(dot - (1.0 if i == j else 0.0)) > tol:
+                    return m
+        det = (
+            M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1])
+            - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+            + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0])
         )
-    return R
+        if abs(det - 1.0) > tol:
+            return m
+    return -1
 
 
 def normalize_rotation(R: ArrayLike) -> Array:

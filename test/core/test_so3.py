@@ -163,3 +163,27 @@ def test_random_rotations_reject_a_non_positive_ball() -> None:
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(InputError, match="max_angle must be a finite angle > 0"):
             so3.random_rotations(np.random.default_rng(0), 3, bad)
+
+
+def test_the_rotation_check_rejects_exactly_what_its_tolerance_says() -> None:
+    """The compiled check on a batch: a column stretched by 2·tol, a reflection and a NaN are
+    rejected and named by index; a stretch of 0.2·tol and rounding are accepted."""
+    rng = np.random.default_rng(11)
+    R = so3.exp(_random_vectors(rng, 400, np.pi))
+    so3.check_rotation(R, "R")
+    so3.check_rotation(R.transpose(0, 2, 1), "R")  # a non-contiguous view
+    tol = 1e-6
+    within = R.copy()
+    within[5, :, 0] *= 1.0 + 0.2 * tol
+    so3.check_rotation(within, "R", tol)
+    for k, defect in [(37, "stretch"), (211, "reflect"), (399, "nan")]:
+        bad = R.copy()
+        if defect == "stretch":
+            bad[k, :, 0] *= 1.0 + 2 * tol
+        elif defect == "reflect":
+            bad[k] = -bad[k]
+        else:
+            bad[k, 1, 2] = np.nan
+        message = "contains NaN" if defect == "nan" else rf"R\[{k // 20}, {k % 20}\] is not a rotation"
+        with pytest.raises(RotationError, match=message):
+            so3.check_rotation(bad.reshape(20, 20, 3, 3), "R", tol)

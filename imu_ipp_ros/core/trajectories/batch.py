@@ -128,8 +128,8 @@ def ragged(
         tail = (3, 3) if name == "R" else (3,)
         if arr.shape != (n, *tail):
             raise TrajectoryError(f"{name} must have shape {(n, *tail)}, got {arr.shape}")
-        finite = np.isfinite(arr.reshape(n, -1)).all(axis=1)
-        if not np.all(finite):
+        if not np.isfinite(arr).all():
+            finite = np.isfinite(arr.reshape(n, -1)).all(axis=1)
             raise NonFiniteError(f"{name} has a NaN or inf at {where(int(np.argmin(finite)))}")
         arr.setflags(write=False)
         fields[name] = arr

@@ -319,54 +319,45 @@ class BoundaryConnector(ABC):
             ],
             axis=1,
         )
-        # Segments of equal length share one weight matrix: one product per group.
+        # Segments of equal length share one weight matrix: one product per group. The products
+        # are laid end to end in group order; everything after them is one pass over all samples.
+        if B == 0:
+            return []
         steps = np.round(T * self.rate_hz, 9)
-        groups = []
+        members, weights, pos_maps, rot_maps = [], [], [], []
         for step in np.unique(steps):
             idx = np.flatnonzero(steps == step)
             W = self._weights(float(T[idx[0]]))
-            groups.append(
-                (idx, W, W.position[:, None] @ pos[idx][None], W.rotation[:, None] @ rot[idx][None])
+            members.append(idx)
+            weights.append(W)
+            pos_maps.append((W.position[:, None] @ pos[idx][None]).reshape(3, -1, 3))
+            rot_maps.append((W.rotation[:, None] @ rot[idx][None]).reshape(2, -1, 3))
+        lengths = np.concatenate([np.full(idx.size, W.s.size) for idx, W in zip(members, weights)])
+        owner = np.repeat(np.concatenate(members), lengths)
+        s_all = np.concatenate([np.tile(W.s, idx.size) for idx, W in zip(members, weights)])
+        P = np.concatenate(pos_maps, axis=1)
+        F = np.concatenate(rot_maps, axis=1)
+        T_all = T[owner][:, None]
+        R_all = R0[owner] @ so3.exp(F[0])
+        omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(F[0]), F[1] / T_all)
+        stds = ()
+        if all(W.position_std is not None for W in weights):
+            unit = np.concatenate(
+                [np.tile(W.position_std, idx.size) for idx, W in zip(members, weights)], axis=1
             )
-        if not groups:
-            return []
-        # Rotations and body rates of all samples of all groups at once (flat, (samples, ...)).
-        owner = np.concatenate([np.repeat(idx, W.s.size) for idx, W, _, _ in groups])
-        phi = np.concatenate([F[0].reshape(-1, 3) for *_, F in groups])
-        dphi = np.concatenate(
-            [(F[1] / T[idx, None, None]).reshape(-1, 3) for idx, _, _, F in groups]
-        )
-        R_all = R0[owner] @ so3.exp(phi)
-        omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(phi), dphi)
-        # Every sample of every group laid end to end in ``owner`` order: one validation for all.
-        times, pos_flat, vel_flat, acc_flat, lengths = [], [], [], [], []
-        with_std = all(W.position_std is not None for _, W, _, _ in groups)
-        stds: list[list[Array]] = [[], [], []]
-        for idx, W, P, _ in groups:
-            Tg = T[idx]
-            g, n = idx.size, W.s.size
-            scale = Tg[:, None, None]
-            times.append((t0[idx, None] + Tg[:, None] * W.s).reshape(-1))
-            pos_flat.append((p0[idx, None] + P[0]).reshape(-1, 3))
-            vel_flat.append((P[1] / scale).reshape(-1, 3))
-            acc_flat.append((P[2] / scale**2).reshape(-1, 3))
-            lengths.append(np.full(g, n))
-            if with_std:
-                for o in range(3):
-                    std = W.position_std[o][None, :, None] / scale**o  # type: ignore[index]
-                    stds[o].append(np.broadcast_to(std, (g, n, 3)).reshape(-1, 3))
+            stds = tuple(np.repeat(unit[o][:, None] / T_all**o, 3, axis=1) for o in range(3))
         made = ragged(
-            np.concatenate(lengths),
-            np.concatenate(times),
-            np.concatenate(pos_flat),
-            np.concatenate(vel_flat),
-            np.concatenate(acc_flat),
+            lengths,
+            t0[owner] + T_all[:, 0] * s_all,
+            p0[owner] + P[0],
+            P[1] / T_all,
+            P[2] / T_all**2,
             R_all,
             omega_all,
-            *((np.concatenate(s) for s in stds) if with_std else ()),
+            *stds,
         )
         # Back from group order to the callers' order.
-        order = np.argsort(np.concatenate([idx for idx, *_ in groups]))
+        order = np.argsort(np.concatenate(members))
         return [made[i] for i in order.tolist()]
 
     # -- weights --------------------------------------------------------------------------------
