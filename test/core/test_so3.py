@@ -184,6 +184,8 @@ def test_the_rotation_check_rejects_exactly_what_its_tolerance_says() -> None:
             bad[k] = -bad[k]
         else:
             bad[k, 1, 2] = np.nan
-        message = "contains NaN" if defect == "nan" else rf"R\[{k // 20}, {k % 20}\] is not a rotation"
+        message = (
+            "contains NaN" if defect == "nan" else rf"R\[{k // 20}, {k % 20}\] is not a rotation"
+        )
         with pytest.raises(RotationError, match=message):
             so3.check_rotation(bad.reshape(20, 20, 3, 3), "R", tol)

@@ -324,26 +324,28 @@ class BoundaryConnector(ABC):
         if B == 0:
             return []
         steps = np.round(T * self.rate_hz, 9)
-        members, weights, pos_maps, rot_maps = [], [], [], []
+        groups, pos_maps, rot_maps = [], [], []
         for step in np.unique(steps):
             idx = np.flatnonzero(steps == step)
             W = self._weights(float(T[idx[0]]))
-            members.append(idx)
-            weights.append(W)
+            groups.append((idx, W))
             pos_maps.append((W.position[:, None] @ pos[idx][None]).reshape(3, -1, 3))
             rot_maps.append((W.rotation[:, None] @ rot[idx][None]).reshape(2, -1, 3))
-        lengths = np.concatenate([np.full(idx.size, W.s.size) for idx, W in zip(members, weights)])
-        owner = np.repeat(np.concatenate(members), lengths)
-        s_all = np.concatenate([np.tile(W.s, idx.size) for idx, W in zip(members, weights)])
+        members = np.concatenate([idx for idx, _ in groups])
+        lengths = np.concatenate([np.full(idx.size, W.s.size) for idx, W in groups])
+        owner = np.repeat(members, lengths)
+        s_all = np.concatenate([np.tile(W.s, idx.size) for idx, W in groups])
         P = np.concatenate(pos_maps, axis=1)
         F = np.concatenate(rot_maps, axis=1)
         T_all = T[owner][:, None]
         R_all = R0[owner] @ so3.exp(F[0])
         omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(F[0]), F[1] / T_all)
-        stds = ()
-        if all(W.position_std is not None for W in weights):
+        stds: tuple[Array, ...] = ()
+        unit_stds = [W.position_std for _, W in groups if W.position_std is not None]
+        if len(unit_stds) == len(groups):
             unit = np.concatenate(
-                [np.tile(W.position_std, idx.size) for idx, W in zip(members, weights)], axis=1
+                [np.tile(std, idx.size) for std, (idx, _) in zip(unit_stds, groups, strict=True)],
+                axis=1,
             )
             stds = tuple(np.repeat(unit[o][:, None] / T_all**o, 3, axis=1) for o in range(3))
         made = ragged(
@@ -357,7 +359,7 @@ class BoundaryConnector(ABC):
             *stds,
         )
         # Back from group order to the callers' order.
-        order = np.argsort(np.concatenate(members))
+        order = np.argsort(members)
         return [made[i] for i in order.tolist()]
 
     # -- weights --------------------------------------------------------------------------------
