@@ -6,7 +6,10 @@ Prints three tables on the default scenario (config/scenario.yaml, config/planne
    filter steps, rewires, and the greedy planner for a 600 s plan (12000 steps at 20 Hz);
 2. the cProfile top entries (by own CPU time) of a ``--profile-nodes`` run;
 3. best cost vs k at ``--k-nodes`` nodes: the lowest node cost, the extracted plan's information
-   rate (eq. ipp: −cost / duration) and its cost, for several near-set caps.
+   rate (eq. ipp: −cost / duration) and its cost, for several near-set caps;
+4. (``--batch-only``) the plan vs ``rrt_star.batch``: per tree size and batch, the information rate
+   of the extracted plan relative to the sequential RRT* (batch 1) on the same seeds, and the wall
+   time: the batch is a speed setting, and this is what it costs in plan quality.
 
 Usage: .venv/bin/python bench/bench_planner.py [--nodes 500 1000 2000 3000] [--k 4 6 10 16]
 """
@@ -135,6 +138,30 @@ def where_the_time_goes(nodes: int) -> None:
     print(" bookkeeping, cost, tree and edge assembly)")
 
 
+def plan_vs_batch(nodes: list[int], batches: list[int], seeds: int) -> None:
+    """Table 4: information rate (−cost / duration of the extracted plan) of each batch size
+    relative to batch 1 (sequential RRT*) on seeds 0..seeds-1, and the mean wall time."""
+    print(f"\n== the plan vs rrt_star.batch (seeds 0-{seeds - 1}; rate = plan gain per second)")
+    print(
+        f"{'nodes':>6} {'batch':>6} {'wall s':>7} {'rate / batch 1: mean':>21} {'min':>7} "
+        f"{'max':>7}   per seed"
+    )
+    for n in nodes:
+        rates: dict[int, list[float]] = {}
+        for b in [1, *[b for b in batches if b != 1]]:
+            walls, rates[b] = [], []
+            for seed in range(seeds):
+                r, wall, _ = timed(rrt, n, seed, batch=b)
+                walls.append(wall)
+                rates[b].append(-r.cost / r.trajectory.duration)
+            ratio = np.array(rates[b]) / np.array(rates[1])
+            print(
+                f"{n:>6} {b:>6} {np.mean(walls):>7.2f} {ratio.mean():>21.4f} {ratio.min():>7.4f} "
+                f"{ratio.max():>7.4f}   " + " ".join(f"{x:.4f}" for x in ratio),
+                flush=True,
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[500, 1000, 2000, 3000])
@@ -144,7 +171,14 @@ def main() -> None:
     parser.add_argument("--greedy-seconds", type=float, default=600.0)
     parser.add_argument("--split-nodes", type=int, default=3000)
     parser.add_argument("--only-split", action="store_true", help="print only the time split")
+    parser.add_argument("--batch-only", action="store_true", help="print only the batch table")
+    parser.add_argument("--batch-nodes", type=int, nargs="+", default=[500, 3000])
+    parser.add_argument("--batches", type=int, nargs="+", default=[8, 16, 32, 64])
+    parser.add_argument("--batch-seeds", type=int, default=6)
     args = parser.parse_args()
+    if args.batch_only:
+        plan_vs_batch(args.batch_nodes, args.batches, args.batch_seeds)
+        return
     where_the_time_goes(args.split_nodes)
     if args.only_split:
         return

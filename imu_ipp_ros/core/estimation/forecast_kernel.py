@@ -36,7 +36,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..checks import Array
-from .forecast_update import FASTMATH, camera_rows, cholesky, range_rows, update
+from ..so3_compiled import FASTMATH, exp_and_right_jacobian, mat3
+from .forecast_update import camera_rows, cholesky, range_rows, update
 from .state import STATE_DIM
 
 STATUS_OK = 0
@@ -48,47 +49,12 @@ PRIOR_RTOL = 1e-9  # asymmetry tolerated in a P0, relative to max |P0| (as check
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _rotation_step(w: Array, k: int, dt: float, small: float, Phi: Array, J: Array) -> None:
-    """``Φ = Exp(φ)`` and ``J = J_r(φ)`` of ``φ = (ω_k + ω_k+1) dt / 2`` into ``Phi``, ``J``
-    (so3.py's closed forms, with the same series below the angle ``small``). Samples are read by
-    index: a slice in the step loop would cost a reference count per step."""
+    """``Φ = Exp(φ)`` and ``J = J_r(φ)`` of ``φ = (ω_k + ω_k+1) dt / 2`` into ``Phi``, ``J``.
+    Samples are read by index: a slice in the step loop would cost a reference count per step."""
     p0 = 0.5 * (w[k, 0] + w[k + 1, 0]) * dt
     p1 = 0.5 * (w[k, 1] + w[k + 1, 1]) * dt
     p2 = 0.5 * (w[k, 2] + w[k + 1, 2]) * dt
-    theta2 = p0 * p0 + p1 * p1 + p2 * p2
-    theta = np.sqrt(theta2)
-    if theta < small:
-        A = 1.0 - theta2 / 6.0
-        B = 0.5 - theta2 / 24.0
-        C = 1.0 / 6.0 - theta2 / 120.0
-    else:
-        s = np.sin(theta)
-        A = s / theta
-        B = (1.0 - np.cos(theta)) / (theta * theta)
-        C = (theta - s) / (theta * theta * theta)
-    _series(p0, p1, p2, 1.0 - B * theta2, A, B, Phi)
-    _series(p0, p1, p2, 1.0 - C * theta2, -B, C, J)
-
-
-@njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _series(p0: float, p1: float, p2: float, a: float, b: float, c: float, out: Array) -> None:
-    """``out = a I + b [φ]× + c φφᵀ`` (so3._series)."""
-    out[0, 0] = c * p0 * p0 + a
-    out[0, 1] = c * p0 * p1 - b * p2
-    out[0, 2] = c * p0 * p2 + b * p1
-    out[1, 0] = c * p1 * p0 + b * p2
-    out[1, 1] = c * p1 * p1 + a
-    out[1, 2] = c * p1 * p2 - b * p0
-    out[2, 0] = c * p2 * p0 - b * p1
-    out[2, 1] = c * p2 * p1 + b * p0
-    out[2, 2] = c * p2 * p2 + a
-
-
-@njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _mat3(A: Array, B: Array, out: Array) -> None:
-    """``out = A B`` for 3×3 matrices (explicit loops: no BLAS call, no allocation)."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    exp_and_right_jacobian(p0, p1, p2, small, Phi, J)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -299,7 +265,7 @@ def forecast_slot(
         for k in range(n - 1):
             dt = t[o + k + 1] - t[o + k]
             _rotation_step(w, o + k, dt, small_angle, Phi, J)
-            _mat3(Rn, Phi, R1)
+            mat3(Rn, Phi, R1)
             _accel(R1, f, o + k + 1, gravity, a1)
             _transition(Rn, R1, Phi, J, f, o + k, dt, D, C)
             for j in range(6):

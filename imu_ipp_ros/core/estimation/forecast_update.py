@@ -14,14 +14,10 @@ import numpy as np
 from numba import njit
 
 from ..checks import Array
+from ..so3_compiled import FASTMATH
 from .state import STATE_DIM
 
-__all__ = ["FASTMATH", "camera_rows", "cholesky", "range_rows", "update"]
-
-# Reassociation and contraction let LLVM vectorize the small products (sums in another order:
-# rounding-level differences, far inside the 1e-9 the tests require); no "nnan"/"ninf", so the
-# positive-definiteness test of the update still sees a NaN. The whole kernel compiles with them.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+__all__ = ["camera_rows", "cholesky", "range_rows", "update"]
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)

@@ -34,6 +34,7 @@ from ..checks import Array, check_array
 from ..config import check_fields, param_field
 from ..errors import InputError, TrajectoryError
 from .batch import ragged
+from .connect_kernel import sample_segments
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
 
@@ -319,48 +320,59 @@ class BoundaryConnector(ABC):
             ],
             axis=1,
         )
-        # Segments of equal length share one weight matrix: one product per group. The products
-        # are laid end to end in group order; everything after them is one pass over all samples.
+        # Segments of equal length share one cached weight matrix; the compiled kernel evaluates
+        # every sample of every segment, in the callers' order, from the lengths' weights laid end
+        # to end.
         if B == 0:
             return []
-        steps = np.round(T * self.rate_hz, 9)
-        groups, pos_maps, rot_maps = [], [], []
-        for step in np.unique(steps):
-            idx = np.flatnonzero(steps == step)
-            W = self._weights(float(T[idx[0]]))
-            groups.append((idx, W))
-            pos_maps.append((W.position[:, None] @ pos[idx][None]).reshape(3, -1, 3))
-            rot_maps.append((W.rotation[:, None] @ rot[idx][None]).reshape(2, -1, 3))
-        members = np.concatenate([idx for idx, _ in groups])
-        lengths = np.concatenate([np.full(idx.size, W.s.size) for idx, W in groups])
-        owner = np.repeat(members, lengths)
-        s_all = np.concatenate([np.tile(W.s, idx.size) for idx, W in groups])
-        P = np.concatenate(pos_maps, axis=1)
-        F = np.concatenate(rot_maps, axis=1)
-        T_all = T[owner][:, None]
-        R_all = R0[owner] @ so3.exp(F[0])
-        omega_all = np.einsum("nij,nj->ni", so3.right_jacobian(F[0]), F[1] / T_all)
-        stds: tuple[Array, ...] = ()
-        unit_stds = [W.position_std for _, W in groups if W.position_std is not None]
-        if len(unit_stds) == len(groups):
-            unit = np.concatenate(
-                [np.tile(std, idx.size) for std, (idx, _) in zip(unit_stds, groups, strict=True)],
-                axis=1,
-            )
-            stds = tuple(np.repeat(unit[o][:, None] / T_all**o, 3, axis=1) for o in range(3))
-        made = ragged(
-            lengths,
-            t0[owner] + T_all[:, 0] * s_all,
-            p0[owner] + P[0],
-            P[1] / T_all,
-            P[2] / T_all**2,
-            R_all,
-            omega_all,
-            *stds,
+        _, example, length_index = np.unique(
+            np.round(T * self.rate_hz, 9), return_index=True, return_inverse=True
         )
-        # Back from group order to the callers' order.
-        order = np.argsort(members)
-        return [made[i] for i in order.tolist()]
+        weights = [self._weights(float(T[k])) for k in example]
+        rows = np.array([W.s.size for W in weights])
+        first = np.concatenate([[0], np.cumsum(rows)[:-1]])[length_index]
+        lengths = rows[length_index]
+        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        n = int(lengths.sum())
+        stds = [W.position_std for W in weights if W.position_std is not None]
+        with_std = len(stds) == len(weights)
+        std_weights = np.concatenate(stds, axis=1) if with_std else np.zeros((3, 0))
+        out = {name: np.empty((n, 3)) for name in ("p", "v", "a", "omega")}
+        out_t, out_R = np.empty(n), np.empty((n, 3, 3))
+        out_std = np.empty((3, n if with_std else 0, 3))
+        sample_segments(
+            np.ascontiguousarray(np.concatenate([W.position for W in weights], axis=1)),
+            np.ascontiguousarray(np.concatenate([W.rotation for W in weights], axis=1)),
+            np.ascontiguousarray(std_weights),
+            np.concatenate([W.s for W in weights]),
+            first,
+            offsets,
+            lengths,
+            np.ascontiguousarray(pos),
+            np.ascontiguousarray(rot),
+            T,
+            np.ascontiguousarray(t0, dtype=np.float64),
+            np.ascontiguousarray(p0),
+            np.ascontiguousarray(R0),
+            so3._SMALL_ANGLE,
+            out_t,
+            out["p"],
+            out["v"],
+            out["a"],
+            out_R,
+            out["omega"],
+            out_std,
+        )
+        return ragged(
+            lengths,
+            out_t,
+            out["p"],
+            out["v"],
+            out["a"],
+            out_R,
+            out["omega"],
+            *(out_std if with_std else ()),
+        )
 
     # -- weights --------------------------------------------------------------------------------
     def _weights(self, duration: float) -> BoundaryWeights:

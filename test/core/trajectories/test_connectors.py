@@ -19,6 +19,7 @@ from imu_ipp_ros.core.errors import (
 )
 from imu_ipp_ros.core.trajectories.connectors import BoundaryConnector, ConnectorConfig
 from imu_ipp_ros.core.trajectories.gp import GPConfig, GPConnector, load_trajectory_config
+from imu_ipp_ros.core.trajectories.gp_block import BlockFormGPConnector
 from imu_ipp_ros.core.trajectories.minsnap import MinSnapConnector, minimum_snap
 from imu_ipp_ros.core.trajectories.time_allocation import trapezoid_duration
 from imu_ipp_ros.core.trajectories.trajectory import KinematicState, Trajectory
@@ -131,6 +132,59 @@ def test_connect_many_and_connect_pairs_equal_single_connects(
             np.testing.assert_array_equal(got.t, want.t)
             for name in ("p", "v", "a", "R", "omega"):
                 np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=1e-12)
+
+
+def _normalized_ends(orders: tuple[int, ...], start: dict, goal: dict, T: float) -> np.ndarray:
+    """Boundary rows (start orders, then goal orders) times T^order; zero where not given."""
+    rows = [end.get(k, np.zeros(3)) * T**k for end in (start, goal) for k in orders]
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("cls", [*CONNECTORS, BlockFormGPConnector])
+def test_compiled_samples_equal_the_weight_matrices_applied_in_numpy(
+    cls: type[BoundaryConnector],
+) -> None:
+    """Every sample of a mixed-length batch equals its length's cached weight rows times the
+    normalized boundary values (order o scaled by T^-o), with R = R0 Exp(φ) and ω = J_r(φ) φ'."""
+    rng = np.random.default_rng(21)
+    connector = cls()
+    B = 9
+    starts = [_moving_start(rng, t=float(k)) for k in range(B)]
+    goal_p = rng.uniform(-0.5, 0.5, (B, 3))
+    goal_R = so3.exp(rng.normal(0, 1.0, (B, 3)))
+    goal_v, goal_w = rng.normal(0, 0.2, (2, B, 3))
+    made = connector.connect_pairs(starts, goal_p, goal_R, goal_v=goal_v, goal_omega=goal_w)
+    assert len({len(tr) for tr in made}) > 2  # several cached weight groups in one batch
+    for b, (start, tr) in enumerate(zip(starts, made, strict=True)):
+        T = tr.t[-1] - tr.t[0]
+        W = connector._weights(T)
+        phi_T = so3.log(start.R.T @ goal_R[b])
+        x = _normalized_ends(
+            connector.position_orders,
+            {1: start.v, 2: start.a},
+            {0: goal_p[b] - start.p, 1: goal_v[b]},
+            T,
+        )
+        y = _normalized_ends(
+            connector.rotation_orders,
+            {1: start.omega},
+            {0: phi_T, 1: so3.right_jacobian_inv(phi_T) @ goal_w[b]},
+            T,
+        )
+        P, F = W.position @ x, W.rotation @ y
+        np.testing.assert_allclose(tr.t, start.t + T * W.s, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.p, start.p + P[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.v, P[1] / T, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.a, P[2] / T**2, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.R, start.R @ so3.exp(F[0]), rtol=0, atol=1e-12)
+        omega = np.einsum("nij,nj->ni", so3.right_jacobian(F[0]), F[1] / T)
+        np.testing.assert_allclose(tr.omega, omega, rtol=0, atol=1e-12)
+        if W.position_std is None:
+            assert tr.p_std is None
+            continue
+        for o, got in enumerate((tr.p_std, tr.v_std, tr.a_std)):
+            want = np.repeat(W.position_std[o][:, None] / T**o, 3, axis=1)
+            np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
 
 
 def test_connect_is_time_invariant() -> None:
