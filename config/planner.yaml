@@ -43,8 +43,12 @@ planner_node:
                              # bias trace falls fastest at first); a plan lasts 10-30 s
       max_failed_samples: 200
       max_samples_factor: 10.0
-      batch: 8               # samples evaluated per batched forecast call (1 = sequential RRT*):
-                             # 8 amortizes the per-step cost of the forecast over ~50-100 edges
+      batch: 32              # samples evaluated per batched forecast call (1 = sequential RRT*; the
+                             # batch grows as n / 8, so trees below 256 nodes use fewer): a speed
+                             # setting. Batches of 16-64 extract plans of the same information rate
+                             # on seeds 0-5 at 500 and 3000 nodes, within the seed-to-seed spread of
+                             # the sequential RRT* (bench_planner.py --batch-only, README); 32 needs
+                             # a quarter of 8's forecast calls
 
     greedy:                  # imu_ipp_ros.core.planning.greedy.GreedyConfig
       candidates: 5          # paper: five sampled points per step

@@ -29,7 +29,7 @@ FORBIDDEN_IN_CORE = (
 
 # The layers, lowest first; a module may import its own layer and the layers below, never above.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("core.so3", "core.errors", "core.checks", "core.config"),
+    ("core.so3", "core.so3_compiled", "core.errors", "core.checks", "core.config"),
     ("core.estimation", "core.trajectories"),
     ("core.planning", "core.arm"),
     ("experiments", "ros"),
@@ -181,7 +181,7 @@ def _layer(module: str) -> int | None:
 
 
 def test_layers_point_one_way() -> None:
-    """core.{so3, errors, checks, config} <- core.{estimation, trajectories} <- core.{planning,
+    """core.{so3, so3_compiled, errors, checks, config} <- core.{estimation, trajectories} <- core.{planning,
     arm} <- {experiments, ros} <- {demo, cli}: no module imports a layer above its own, so core
     never imports experiments or ros; every module has a layer."""
     graph = _import_graph()

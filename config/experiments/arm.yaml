@@ -45,5 +45,7 @@ planner:                   # overrides of config/planner.yaml (everything else i
   forecast_threads: 1      # one thread per worker process: the study runs its processes in
                            # parallel instead (the plan does not depend on it)
   rrt_star:
+    batch: 8                   # the recorded runs (docs/experiments.md) used 8, planner.yaml's
+                               # batch then; kept so they reproduce (32 plans as well: README)
     roadmap_probability: 0.5   # paper: RRT* sampling biased toward the HAP roadmap, by an unstated
                                # amount; half of the samples near the roadmap, half uniform

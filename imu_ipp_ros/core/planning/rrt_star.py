@@ -120,7 +120,7 @@ class RRTStarConfig:
         10.0, "At most factor x max_nodes samples are drawn [-]", low=1.0, high=1e6
     )
     batch: int = param_field(
-        8,
+        32,
         "Samples evaluated together (one batched forecast for all their candidate parents and the "
         "previous batch's rewire offers); their near sets come from the tree before the batch, so "
         "a sample cannot take another of its batch as parent. 1 is the sequential RRT*; the batch "

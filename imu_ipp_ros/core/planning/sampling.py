@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
@@ -128,12 +129,51 @@ def pose_distance(
         orientation_weight: ``w`` [m/rad], how many metres one radian counts for.
     """
     single = np.ndim(p) == 1
-    P = np.reshape(p, (-1, 3))
-    d_p = np.sum((p_all[None] - P[:, None]) ** 2, axis=2)
-    # tr(R_qᵀ R_i) = Σ R_q ⊙ R_i: one product for every pair.
-    trace = np.reshape(R, (-1, 9)) @ R_all.reshape(-1, 9).T if orientation_weight else None
-    out = _weighted(d_p, trace, orientation_weight)
+    P = np.ascontiguousarray(np.reshape(p, (-1, 3)), dtype=np.float64)
+    R_q = np.ascontiguousarray(np.reshape(R, (-1, 3, 3)), dtype=np.float64)
+    d_p = np.empty((P.shape[0], len(p_all)))
+    trace = np.empty_like(d_p) if orientation_weight else np.empty((0, 0))
+    _pair_terms(
+        P,
+        R_q,
+        np.ascontiguousarray(p_all, dtype=np.float64),
+        np.ascontiguousarray(R_all, dtype=np.float64),
+        d_p,
+        trace,
+    )
+    out = _weighted(d_p, trace if orientation_weight else None, orientation_weight)
     return out[0] if single else out
+
+
+@njit(cache=True, nogil=True)
+def _pair_terms(P: Array, R: Array, p_all: Array, R_all: Array, d_p: Array, trace: Array) -> None:
+    """``d_p[q, i] = |p_i - P_q|²`` and (unless ``trace`` is empty) ``trace[q, i] = tr(R_qᵀ R_i)``
+    = Σ R_q ⊙ R_i, in one pass without temporaries. Compiled rather than a BLAS product: above
+    m·n·k ≈ 262 000 (32 queries of a 1000-node tree) OpenBLAS splits the product over threads
+    whose spinning takes the core the planner leaves to the ROS executor."""
+    with_trace = trace.shape[0] > 0
+    A = R_all.reshape(-1, 9)
+    for q in range(P.shape[0]):
+        x, y, z = P[q, 0], P[q, 1], P[q, 2]
+        r = R[q].reshape(9)
+        for i in range(p_all.shape[0]):
+            d0 = p_all[i, 0] - x
+            d1 = p_all[i, 1] - y
+            d2 = p_all[i, 2] - z
+            d_p[q, i] = d0 * d0 + d1 * d1 + d2 * d2
+        if with_trace:
+            for i in range(A.shape[0]):
+                trace[q, i] = (
+                    r[0] * A[i, 0]
+                    + r[1] * A[i, 1]
+                    + r[2] * A[i, 2]
+                    + r[3] * A[i, 3]
+                    + r[4] * A[i, 4]
+                    + r[5] * A[i, 5]
+                    + r[6] * A[i, 6]
+                    + r[7] * A[i, 7]
+                    + r[8] * A[i, 8]
+                )
 
 
 def _weighted(d_p: Array, trace: Array | None, orientation_weight: float) -> Array:

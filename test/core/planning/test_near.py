@@ -66,3 +66,17 @@ def test_candidates_are_steered_within_max_step_and_too_close_samples_dropped() 
         dist = pose_distance(p, R, tree.p[:30], tree.R[:30], 0.3)
         assert dist.min() <= 0.2 + 1e-9
         np.testing.assert_array_equal(idx, np.argsort(dist, kind="stable")[:5])
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.3])
+def test_pose_distance_is_the_weighted_position_and_geodesic_angle(weight: float) -> None:
+    """pose_distance against |Δp| and the angle |Log(R_qᵀ R_i)| from so3, for one query and a batch."""
+    rng = np.random.default_rng(8)
+    p_all, P = rng.uniform(-1, 1, (2, 40, 3))
+    R_all, R = so3.exp(rng.uniform(-2, 2, (2, 40, 3)))
+    angle = np.linalg.norm(so3.log(np.swapaxes(R, 1, 2)[:, None] @ R_all[None]), axis=2)
+    expected = np.sqrt(np.sum((P[:, None] - p_all[None]) ** 2, axis=2) + (weight * angle) ** 2)
+    np.testing.assert_allclose(pose_distance(P, R, p_all, R_all, weight), expected, atol=1e-7)
+    np.testing.assert_allclose(
+        pose_distance(P[3], R[3], p_all, R_all, weight), expected[3], atol=1e-7
+    )
