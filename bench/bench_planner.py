@@ -143,8 +143,8 @@ def plan_vs_batch(nodes: list[int], batches: list[int], seeds: int) -> None:
     relative to batch 1 (sequential RRT*) on seeds 0..seeds-1, and the mean wall time."""
     print(f"\n== the plan vs rrt_star.batch (seeds 0-{seeds - 1}; rate = plan gain per second)")
     print(
-        f"{'nodes':>6} {'batch':>6} {'wall s':>7} {'rate / batch 1: mean':>21} {'min':>7} "
-        f"{'max':>7}   per seed"
+        f"{'nodes':>6} {'batch':>6} {'wall s':>7} {'mean rate':>10} {'rate / batch 1: mean':>21} "
+        f"{'min':>7} {'max':>7}   per seed"
     )
     for n in nodes:
         rates: dict[int, list[float]] = {}
@@ -156,8 +156,9 @@ def plan_vs_batch(nodes: list[int], batches: list[int], seeds: int) -> None:
                 rates[b].append(-r.cost / r.trajectory.duration)
             ratio = np.array(rates[b]) / np.array(rates[1])
             print(
-                f"{n:>6} {b:>6} {np.mean(walls):>7.2f} {ratio.mean():>21.4f} {ratio.min():>7.4f} "
-                f"{ratio.max():>7.4f}   " + " ".join(f"{x:.4f}" for x in ratio),
+                f"{n:>6} {b:>6} {np.mean(walls):>7.2f} {np.mean(rates[b]):>10.4g} "
+                f"{ratio.mean():>21.4f} {ratio.min():>7.4f} {ratio.max():>7.4f}   "
+                + " ".join(f"{x:.4f}" for x in ratio),
                 flush=True,
             )
 

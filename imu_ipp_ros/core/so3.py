@@ -172,6 +172,8 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> Array:
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
     det = np.linalg.det(R)
     bad = (err > tol) | (np.abs(det - 1.0) > tol)
+    if not np.any(bad):  # at the tolerance, LAPACK's determinant rounded the other way
+        return R
     idx = np.unravel_index(int(np.argmax(np.where(bad, err + np.abs(det - 1), -1))), bad.shape)
     raise RotationError(
         f"{name}{[int(i) for i in idx] if idx else ''} is not a rotation: |RᵀR - I|max = {err[idx]:.3g}, "

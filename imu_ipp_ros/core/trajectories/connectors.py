@@ -350,7 +350,7 @@ class BoundaryConnector(ABC):
             lengths,
             np.ascontiguousarray(pos),
             np.ascontiguousarray(rot),
-            T,
+            np.ascontiguousarray(T),
             np.ascontiguousarray(t0, dtype=np.float64),
             np.ascontiguousarray(p0),
             np.ascontiguousarray(R0),
