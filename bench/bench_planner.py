@@ -81,8 +81,9 @@ def plain_predicts_per_second(repeats: int = 5, n: int = 4000) -> float:
 def where_the_time_goes(nodes: int) -> None:
     """One table: a ``nodes``-node tree with the numpy forecast this kernel replaced (kept in the
     tests as the reference) and with the compiled one, on planner.yaml's forecast_threads (what the
-    online planner uses), on every core, and with 32 samples per batch (planner.yaml: 8); wall seconds (also in plain numpy predicts measured
-    around each run) and the cProfile split of a second, profiled run."""
+    online planner uses), on every core, and with 8 samples per batch (planner.yaml: 32); wall
+    seconds (also in plain numpy predicts measured around each run) and the cProfile split of a
+    second, profiled run."""
     sys.path.insert(0, str(REFERENCE_DIR))
     from numpy_forecast import NumpyForecaster
 
@@ -94,7 +95,7 @@ def where_the_time_goes(nodes: int) -> None:
         "numpy forecast (before)": (NumpyForecaster, SETTINGS.forecast_threads, batch),
         f"compiled, {online} thread (yaml)": (None, SETTINGS.forecast_threads, batch),
         f"compiled, every core ({every})": (None, 0, batch),
-        f"compiled, {online} thr, batch 32": (None, SETTINGS.forecast_threads, 32),
+        f"compiled, {online} thr, batch 8": (None, SETTINGS.forecast_threads, 8),
     }
     print(f"\n== where a {nodes}-node tree's time goes (default scenario, full re-propagation)")
     head = f"{'variant':<27}{'wall s':>8}{'predicts':>10}{'best cost':>11}"
