@@ -47,8 +47,8 @@ planner_node:
                              # batch grows as n / 8, so trees below 256 nodes use fewer): a speed
                              # setting. Batches of 16-64 extract plans of the same information rate
                              # on seeds 0-5 at 500 and 3000 nodes, within the seed-to-seed spread of
-                             # the sequential RRT* (bench_planner.py --batch-only, README); 32 needs
-                             # a quarter of 8's forecast calls
+                             # the sequential RRT* (bench_planner.py --batch-only, README); 32 is
+                             # the fastest of them (3000 nodes: 5.3 s against 6.1 s for 8)
 
     greedy:                  # imu_ipp_ros.core.planning.greedy.GreedyConfig
       candidates: 5          # paper: five sampled points per step
