@@ -149,7 +149,7 @@ def plan_vs_batch(nodes: list[int], batches: list[int], seeds: int) -> None:
     )
     for n in nodes:
         rates: dict[int, list[float]] = {}
-        for b in [1, *[b for b in batches if b != 1]]:
+        for b in [1, *(x for x in batches if x != 1)]:
             walls, rates[b] = [], []
             for seed in range(seeds):
                 r, wall, _ = timed(rrt, n, seed, batch=b)

@@ -337,42 +337,35 @@ class BoundaryConnector(ABC):
         stds = [W.position_std for W in weights if W.position_std is not None]
         with_std = len(stds) == len(weights)
         std_weights = np.concatenate(stds, axis=1) if with_std else np.zeros((3, 0))
-        out = {name: np.empty((n, 3)) for name in ("p", "v", "a", "omega")}
-        out_t, out_R = np.empty(n), np.empty((n, 3, 3))
+        # The kernel's outputs, handed to ragged as they are.
+        t, p, v, a, R, omega = (
+            np.empty(shape) for shape in (n, (n, 3), (n, 3), (n, 3), (n, 3, 3), (n, 3))
+        )
         out_std = np.empty((3, n if with_std else 0, 3))
         sample_segments(
-            np.ascontiguousarray(np.concatenate([W.position for W in weights], axis=1)),
-            np.ascontiguousarray(np.concatenate([W.rotation for W in weights], axis=1)),
-            np.ascontiguousarray(std_weights),
+            np.concatenate([W.position for W in weights], axis=1),
+            np.concatenate([W.rotation for W in weights], axis=1),
+            std_weights,
             np.concatenate([W.s for W in weights]),
             first,
             offsets,
             lengths,
-            np.ascontiguousarray(pos),
-            np.ascontiguousarray(rot),
-            np.ascontiguousarray(T),
-            np.ascontiguousarray(t0, dtype=np.float64),
-            np.ascontiguousarray(p0),
-            np.ascontiguousarray(R0),
+            pos,
+            rot,
+            np.ascontiguousarray(T),  # a caller's durations may be a strided view
+            t0,
+            p0,
+            R0,
             so3._SMALL_ANGLE,
-            out_t,
-            out["p"],
-            out["v"],
-            out["a"],
-            out_R,
-            out["omega"],
+            t,
+            p,
+            v,
+            a,
+            R,
+            omega,
             out_std,
         )
-        return ragged(
-            lengths,
-            out_t,
-            out["p"],
-            out["v"],
-            out["a"],
-            out_R,
-            out["omega"],
-            *(out_std if with_std else ()),
-        )
+        return ragged(lengths, t, p, v, a, R, omega, *(out_std if with_std else ()))
 
     # -- weights --------------------------------------------------------------------------------
     def _weights(self, duration: float) -> BoundaryWeights:
