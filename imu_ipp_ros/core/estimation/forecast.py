@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3
 from ..checks import Array, check_covariance
 from ..errors import ConfigError, CovarianceError, EstimationError, InputError
+from ..trajectories.batch import TrajectoryBatch
 from ..trajectories.trajectory import GRAVITY_W, Trajectory
 from .forecast_kernel import STATUS_BAD_PRIOR, STATUS_OK
 from .forecast_threads import launch, resolve_threads
@@ -171,11 +172,8 @@ class Forecaster:
         P_init = np.asarray(P0, dtype=np.float64)
         if P_init.shape not in ((STATE_DIM, STATE_DIM), (B, STATE_DIM, STATE_DIM)):
             raise InputError(f"P0 must have shape (21, 21) or ({B}, 21, 21), got {np.shape(P0)}")
-        lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
         P_start = P_init[None] if P_init.ndim == 2 else P_init  # checked by the kernel
-        offsets = np.concatenate([[0], np.cumsum(lengths[:-1])]).astype(np.int64)
-        R = np.ascontiguousarray(np.concatenate([tr.R for tr in trajectories]))
-        a = np.concatenate([tr.a for tr in trajectories])
+        lengths, offsets, t, R, a, omega, p0, v0 = _end_to_end(trajectories)
         f = np.ascontiguousarray(np.einsum("nji,nj->ni", R, a - GRAVITY_W))  # specific force
         n_max = int(lengths.max())
         P_out = np.empty((B, STATE_DIM, STATE_DIM))
@@ -186,12 +184,12 @@ class Forecaster:
             self.threads,
             steps,
             P_start,
-            np.ascontiguousarray(np.concatenate([tr.t for tr in trajectories])),
+            t,
             R,
             f,
-            np.ascontiguousarray(np.concatenate([tr.omega for tr in trajectories])),
-            np.ascontiguousarray(np.stack([tr.p[0] for tr in trajectories])),
-            np.ascontiguousarray(np.stack([tr.v[0] for tr in trajectories])),
+            omega,
+            p0,
+            v0,
             offsets,
             lengths,
             np.argsort(-lengths, kind="stable").astype(np.int64),
@@ -215,6 +213,37 @@ class Forecaster:
                 f"forecast innovation covariance is not positive definite (trajectory {bad[0]})"
             )
         return ForecastResult(P_out, variances, lengths, steps)
+
+
+def _end_to_end(
+    trajectories: Sequence[Trajectory],
+) -> tuple[IntArray, IntArray, Array, Array, Array, Array, Array, Array]:
+    """``lengths, offsets, t, R, a, omega`` of the samples of all trajectories laid end to end, and
+    each trajectory's first ``p``, ``v``: a :class:`~..trajectories.batch.TrajectoryBatch`'s own
+    arrays (a connector's output, most of the planner's calls), else concatenated."""
+    if isinstance(trajectories, TrajectoryBatch):
+        s, offsets = trajectories.samples, trajectories.offsets
+        return (
+            trajectories.lengths,
+            offsets,
+            s["t"],
+            s["R"],
+            s["a"],
+            s["omega"],
+            s["p"][offsets],
+            s["v"][offsets],
+        )
+    lengths = np.array([len(tr) for tr in trajectories], dtype=np.int64)
+    return (
+        lengths,
+        np.concatenate([[0], np.cumsum(lengths[:-1])]).astype(np.int64),
+        np.concatenate([tr.t for tr in trajectories]),
+        np.concatenate([tr.R for tr in trajectories]),
+        np.concatenate([tr.a for tr in trajectories]),
+        np.concatenate([tr.omega for tr in trajectories]),
+        np.stack([tr.p[0] for tr in trajectories]),
+        np.stack([tr.v[0] for tr in trajectories]),
+    )
 
 
 def _stack(blocks: list[Array], width: int) -> Array:

@@ -153,9 +153,12 @@ class BeliefEdgeModel:
     # -- connect ----------------------------------------------------------------------------
     def _connect(
         self, starts: Sequence[NodeData], goal_p: Array, goal_R: Array, todo: list[int]
-    ) -> dict[int, Trajectory | str]:
-        """Connect the edges ``todo``; one batched call per distinct start (or one in total)."""
+    ) -> tuple[dict[int, Trajectory | str], Sequence[Trajectory] | None]:
+        """Connect the edges ``todo``; one batched call per distinct start (or one in total).
+        Returns the trajectory (or "connect") of each, and the connector's batch when a single
+        call connected them all (the forecast reads its samples as they are laid out)."""
         out: dict[int, Trajectory | str] = {}
+        whole: Sequence[Trajectory] | None = None
         pairs = getattr(self.connector, "connect_pairs", None)
         if pairs is not None:
             groups = [todo]
@@ -184,8 +187,10 @@ class BeliefEdgeModel:
                         )
                     except TrajectoryError:
                         trajs.append("connect")
+            else:
+                whole = trajs if len(groups) == 1 else None
             out.update(zip(group, trajs, strict=True))
-        return out
+        return out, whole
 
     def _validate(
         self,
@@ -231,7 +236,7 @@ class BeliefEdgeModel:
         B = len(starts)
         given = list(trajectories) if trajectories is not None else [None] * B
         todo = [i for i in range(B) if given[i] is None]
-        connected = self._connect(starts, goal_p, goal_R, todo) if todo else {}
+        connected, whole = self._connect(starts, goal_p, goal_R, todo) if todo else ({}, None)
         result: list[Edge | str] = ["pending"] * B
         trajs: list[Trajectory | None] = [None] * B
         q_end: list[Array | None] = [None] * B
@@ -256,7 +261,9 @@ class BeliefEdgeModel:
         kwargs: dict[str, Any] = {"update_every": self.update_every}
         if self.extrinsics is not None:
             kwargs["extrinsics"] = self.extrinsics
-        fc = self.forecaster.forecast(P0, [trajs[i] for i in live], **kwargs)
+        # Every edge connected in one call and kept: the connector's batch as it is.
+        batch = whole if len(live) == B and whole is not None and len(whole) == B else None
+        fc = self.forecaster.forecast(P0, batch or [tr for tr in trajs if tr is not None], **kwargs)
         self.filter_steps += int(fc.steps)
         costs = edge_cost(P0, fc.P, self.cost).tolist()
         # Row j of a trace holds the value at each of its trajectory's samples: after the start,

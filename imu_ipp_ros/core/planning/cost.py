@@ -194,6 +194,13 @@ def edge_cost(P_start: ArrayLike, P_end: ArrayLike, config: CostConfig) -> Array
             f"P_start {start.shape} and P_end {end.shape} must hold the same number of matrices"
         )
     use_bias = _bias_phase(start, config)
+    if config.criterion == "A":
+        # Traces are cheap: both for every edge, then the phase picks (no copies of selections).
+        return np.where(
+            use_bias,
+            _trace(end, BIAS) - _trace(start, BIAS),
+            _trace(end, POSITION) - _trace(start, POSITION),
+        )
     out = np.empty(end.shape[0])
     for flag, block in ((True, BIAS), (False, POSITION)):
         sel = use_bias == flag

@@ -4,22 +4,96 @@ The connectors produce a batch of segments per call (several lengths in one batc
 each segment's arrays and rotations on its own dominated a belief RRT*'s connect step.
 :func:`ragged` checks every sample of the batch at once (the :class:`~.trajectory.Trajectory`
 constructor's checks, vectorized) and hands each segment read-only views; :func:`stacked` is the
-equal-length case.
+equal-length case. Both return a :class:`TrajectoryBatch`, which keeps the validated samples laid
+end to end, so that a consumer of the whole batch (the covariance forecast) reads them as they are
+instead of concatenating the segments again.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
 from ..checks import Array
 from ..errors import NonFiniteError, TimestampError, TrajectoryError
 from .trajectory import Trajectory
 
-__all__ = ["ragged", "stacked"]
+__all__ = ["TrajectoryBatch", "ragged", "stacked"]
 
 _STD_FIELDS = ("p_std", "v_std", "a_std")  # optional: None unless given
+
+
+_FIELDS = ("t", "p", "v", "a", "R", "omega", *_STD_FIELDS)
+
+
+class _View:
+    """A :class:`_Segment` field: its rows of the batch's samples, sliced on first read and then
+    kept in the instance (a non-data descriptor, so the instance's value shadows it)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, segment: Any, owner: type | None = None) -> Any:
+        if segment is None:
+            return self
+        state = segment.__dict__
+        samples = state["_samples"]
+        value = samples[self.name][state["_lo"] : state["_hi"]] if self.name in samples else None
+        state[self.name] = value
+        return value
+
+
+class _Segment(Trajectory):
+    """A segment built by :func:`ragged`: a :class:`~.trajectory.Trajectory` whose arrays are
+    views of the batch's validated samples, each sliced on its first read. Slicing nine views per
+    segment was most of a connect batch's cost, and most of a planner's candidate edges are scored
+    from the batch's samples and never read one by one."""
+
+    t = _View()
+    p = _View()
+    v = _View()
+    a = _View()
+    R = _View()
+    omega = _View()
+    p_std = _View()
+    v_std = _View()
+    a_std = _View()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A copy or pickle holds the segment's own arrays, not the whole batch.
+        return {name: getattr(self, name) for name in _FIELDS}
+
+
+class TrajectoryBatch(tuple[Trajectory, ...]):
+    """Trajectories that view one set of samples laid end to end (built by :func:`ragged`).
+
+    A tuple of the segments (immutable, so the samples always match them), plus:
+
+    Attributes:
+        samples: the read-only flat arrays ``t`` (N,), ``p``, ``v``, ``a``, ``omega`` (N, 3) and
+            ``R`` (N, 3, 3) (and the stds when given); segment ``b`` holds rows
+            ``offsets[b] : offsets[b] + lengths[b]``.
+        lengths: (B,) samples per segment.
+        offsets: (B,) first row of each segment.
+    """
+
+    samples: dict[str, Array]
+    lengths: NDArray[np.int64]
+    offsets: NDArray[np.int64]
+
+    def __new__(
+        cls,
+        trajectories: list[Trajectory],
+        samples: dict[str, Array],
+        lengths: NDArray[np.int64],
+        offsets: NDArray[np.int64],
+    ) -> TrajectoryBatch:
+        batch = super().__new__(cls, trajectories)
+        batch.samples, batch.lengths, batch.offsets = samples, lengths, offsets
+        return batch
 
 
 def stacked(
@@ -32,7 +106,7 @@ def stacked(
     p_std: ArrayLike | None = None,
     v_std: ArrayLike | None = None,
     a_std: ArrayLike | None = None,
-) -> list[Trajectory]:
+) -> TrajectoryBatch:
     """B trajectories of N samples each from stacked arrays: :func:`ragged` with equal lengths.
 
     Args:
@@ -72,7 +146,7 @@ def ragged(
     p_std: ArrayLike | None = None,
     v_std: ArrayLike | None = None,
     a_std: ArrayLike | None = None,
-) -> list[Trajectory]:
+) -> TrajectoryBatch:
     """Trajectories of different lengths from their samples laid end to end, validated once.
 
     Segment ``b`` holds samples ``offset_b : offset_b + lengths[b]`` of the flat arrays. The
@@ -134,13 +208,11 @@ def ragged(
         arr.setflags(write=False)
         fields[name] = arr
     so3.check_rotation(fields["R"], "R", tol=1e-6)
-    out = []
-    absent = dict.fromkeys(_STD_FIELDS)
+    out: list[Trajectory] = []
     for lo, hi in zip(starts.tolist(), ends.tolist(), strict=True):
-        # The frozen dataclass's fields set at once through its __dict__ (checked above; one call
-        # instead of nine object.__setattr__, the largest cost of a connect batch).
-        traj = object.__new__(Trajectory)
-        traj.__dict__.update(absent)
-        traj.__dict__.update({name: arr[lo:hi] for name, arr in fields.items()})
-        out.append(traj)
-    return out
+        segment = object.__new__(_Segment)  # checked above: no __init__
+        segment.__dict__.update(_samples=fields, _lo=lo, _hi=hi)
+        out.append(segment)
+    sizes.setflags(write=False)
+    starts.setflags(write=False)
+    return TrajectoryBatch(out, fields, sizes, starts)

@@ -33,7 +33,7 @@ from .. import so3
 from ..checks import Array, check_array
 from ..config import check_fields, param_field
 from ..errors import InputError, TrajectoryError
-from .batch import ragged
+from .batch import TrajectoryBatch, ragged
 from .connect_kernel import sample_segments
 from .time_allocation import trapezoid_duration
 from .trajectory import KinematicState, Trajectory
@@ -220,7 +220,7 @@ class BoundaryConnector(ABC):
         goal_v: ArrayLike | None = None,
         goal_a: ArrayLike | None = None,
         goal_omega: ArrayLike | None = None,
-    ) -> list[Trajectory]:
+    ) -> TrajectoryBatch:
         """Batched :meth:`connect` from one start to B goals; ``goal_p`` (B, 3), ``goal_R``
         (B, 3, 3), ``durations`` (B,) [s] or None, optional ``goal_v``/``goal_a``/``goal_omega``
         (B, 3) (zero when None).
@@ -250,7 +250,7 @@ class BoundaryConnector(ABC):
         goal_v: ArrayLike | None = None,
         goal_a: ArrayLike | None = None,
         goal_omega: ArrayLike | None = None,
-    ) -> list[Trajectory]:
+    ) -> TrajectoryBatch:
         """Batched :meth:`connect` of B different starts to B goals (segment i: ``starts[i]`` to
         goal i); arguments as in :meth:`connect_many`.
 
@@ -279,7 +279,7 @@ class BoundaryConnector(ABC):
         goal_v: ArrayLike | None,
         goal_a: ArrayLike | None,
         goal_omega: ArrayLike | None,
-    ) -> list[Trajectory]:
+    ) -> TrajectoryBatch:
         """The batched connection from stacked start arrays ``(p0, v0, a0, R0, ω0, t0)``."""
         p0, v0, a0, R0, w0, t0 = starts
         B = p0.shape[0]
@@ -324,7 +324,16 @@ class BoundaryConnector(ABC):
         # every sample of every segment, in the callers' order, from the lengths' weights laid end
         # to end.
         if B == 0:
-            return []
+            none = np.zeros((0, 3))
+            return ragged(
+                np.zeros(0, dtype=np.int64),
+                np.zeros(0),
+                none,
+                none,
+                none,
+                np.zeros((0, 3, 3)),
+                none,
+            )
         _, example, length_index = np.unique(
             np.round(T * self.rate_hz, 9), return_index=True, return_inverse=True
         )

@@ -196,10 +196,16 @@ class Trajectory:
     def shifted(self, dt: float) -> Trajectory:
         """The same trajectory with every time shifted by ``dt`` [s] (only the new times are
         checked: the samples were validated with this trajectory)."""
+        t = self.t + float(dt)
+        # Shifting is monotone, so finite ends mean finite times; only rounding (a dt that dwarfs
+        # the spacing) can merge neighbours. The full check runs (and names the defect) only then.
+        if not (np.isfinite(t[0]) and np.isfinite(t[-1]) and (t.size == 1 or np.diff(t).min() > 0)):
+            t = _checked_times(t)
+        t.setflags(write=False)
         out = object.__new__(Trajectory)
         for name in ("p", "v", "a", "R", "omega", "p_std", "v_std", "a_std"):
-            object.__setattr__(out, name, getattr(self, name))
-        object.__setattr__(out, "t", _checked_times(self.t + dt))
+            out.__dict__[name] = getattr(self, name)  # the frozen fields, without __setattr__
+        out.__dict__["t"] = t
         return out
 
     # -- interpolation ----------------------------------------------------------------------
