@@ -37,18 +37,24 @@ class NearSets:
     max_step: float
     min_step: float
 
-    def near(self, tree: Tree, dist: Array) -> NDArray[np.int_]:
-        """Indices of the near set given the distances ``dist`` (n,) of every node, nearest first."""
+    def near(self, tree: Tree, dist: Array) -> list[NDArray[np.int_]]:
+        """Near sets of several samples given their distances ``dist`` (m, n) to every node:
+        per sample, node indices nearest first (one partition and one sort for all of them)."""
         n = tree.n
         k = min(self.k, n)
-        idx = np.argpartition(dist, k - 1)[:k] if k < n else np.arange(n)
-        idx = idx[np.argsort(dist[idx], kind="stable")]
-        if self.radius_gamma is not None:
-            radius = self.radius_gamma * (np.log(n + 1) / (n + 1)) ** (1.0 / 6.0)
-            keep = dist[idx] <= radius
-            keep[0] = True
-            idx = idx[keep]
-        return idx
+        idx = (
+            np.argpartition(dist, k - 1, axis=1)[:, :k]
+            if k < n
+            else np.tile(np.arange(n), (len(dist), 1))
+        )
+        order = np.argsort(np.take_along_axis(dist, idx, axis=1), axis=1, kind="stable")
+        idx = np.take_along_axis(idx, order, axis=1)
+        if self.radius_gamma is None:
+            return list(idx)
+        radius = self.radius_gamma * (np.log(n + 1) / (n + 1)) ** (1.0 / 6.0)
+        keep = np.take_along_axis(dist, idx, axis=1) <= radius
+        keep[:, 0] = True
+        return [row[inside] for row, inside in zip(idx, keep, strict=True)]
 
     def candidates(
         self, tree: Tree, ps: Array, Rs: Array, rejections: Counter[str]
@@ -77,4 +83,4 @@ class NearSets:
         nearest = nearest[keep]
         p_new, R_new = steer(tree.p[nearest], tree.R[nearest], ps[keep], Rs[keep], self.max_step, w)
         dist = pose_distance(p_new, R_new, tree.p[:n], tree.R[:n], w)
-        return [(p_new[j], R_new[j], self.near(tree, dist[j])) for j in range(len(p_new))]
+        return list(zip(p_new, R_new, self.near(tree, dist), strict=True))

@@ -43,13 +43,13 @@ def test_near_set_is_the_k_nearest_or_those_in_the_radius_nearest_first(
     tree = _tree(60, rng)
     near = NearSets(k=7, radius_gamma=gamma, orientation_weight=0.3, max_step=0.2, min_step=1e-3)
     radius = np.inf if gamma is None else gamma * (np.log(61) / 61) ** (1.0 / 6.0)
-    for _ in range(20):
-        dist = pose_distance(
-            rng.uniform(-1, 1, 3), so3.exp(rng.uniform(-1, 1, 3)), tree.p[:60], tree.R[:60], 0.3
-        )
+    dists = pose_distance(
+        rng.uniform(-1, 1, (20, 3)), so3.exp(rng.uniform(-1, 1, (20, 3))), tree.p, tree.R, 0.3
+    )
+    for dist, got in zip(dists, near.near(tree, dists), strict=True):
         expected = np.argsort(dist, kind="stable")[:7]
         expected = expected[(dist[expected] <= radius) | (np.arange(7) == 0)]
-        np.testing.assert_array_equal(near.near(tree, dist), expected)
+        np.testing.assert_array_equal(got, expected)
 
 
 def test_candidates_are_steered_within_max_step_and_too_close_samples_dropped() -> None:
