@@ -22,7 +22,9 @@ is a matrix product (:meth:`BoundaryConnector.connect_many`).
 
 from __future__ import annotations
 
+import threading
 from abc import ABC, abstractmethod
+from collections import OrderedDict
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
@@ -40,7 +42,12 @@ from .trajectory import KinematicState, Trajectory
 
 # A sample closer than this to the segment end [s] is merged with the end sample.
 _END_MERGE_TOL = 1e-9
-_CACHE_SIZE = 256
+# Weight matrices of every connector in this process, by what they depend on (see
+# BoundaryConnector._weights_identity): study workers build a connector per run and the planner
+# per plan, and one 390 s study run meets about 300 segment lengths. Least recently used first out.
+_CACHE_SIZE = 1024
+_WEIGHTS: OrderedDict[Hashable, BoundaryWeights] = OrderedDict()
+_WEIGHTS_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -123,7 +130,6 @@ class BoundaryConnector(ABC):
 
     def __init__(self, config: ConnectorConfig | None = None) -> None:
         self.config = ConnectorConfig() if config is None else config
-        self._cache: dict[Hashable, BoundaryWeights] = {}
 
     @property
     def rate_hz(self) -> float:
@@ -378,17 +384,27 @@ class BoundaryConnector(ABC):
 
     # -- weights --------------------------------------------------------------------------------
     def _weights(self, duration: float) -> BoundaryWeights:
-        key = self._weights_key(duration)
-        hit = self._cache.get(key)
-        if hit is None:
-            if len(self._cache) >= _CACHE_SIZE:
-                self._cache.pop(next(iter(self._cache)))
-            hit = self._compute_weights(sample_times(duration, self.rate_hz) / duration, duration)
-            self._cache[key] = hit
+        key = (self._weights_identity(), self._weights_key(duration))
+        with _WEIGHTS_LOCK:
+            hit = _WEIGHTS.get(key)
+            if hit is not None:
+                _WEIGHTS.move_to_end(key)
+                return hit
+        hit = self._compute_weights(sample_times(duration, self.rate_hz) / duration, duration)
+        with _WEIGHTS_LOCK:
+            _WEIGHTS[key] = hit
+            if len(_WEIGHTS) > _CACHE_SIZE:
+                _WEIGHTS.popitem(last=False)
         return hit
 
+    def _weights_identity(self) -> Hashable:
+        """Everything besides the duration the weight matrices depend on: the connector's kind and
+        parameters (a subclass with parameters of its own adds them)."""
+        return (type(self), self.config)
+
     def _weights_key(self, duration: float) -> Hashable:
-        """What the weight matrices depend on; by default the segment length in samples."""
+        """What the weight matrices depend on of the duration; by default the segment length in
+        samples."""
         return round(duration * self.rate_hz, 9)
 
     @abstractmethod

@@ -395,6 +395,9 @@ class GPConnector(BoundaryConnector):
         ell = self.gp.length_scale
         return self.gp.length_scale_ratio if ell is None else ell / duration
 
+    def _weights_identity(self) -> Hashable:
+        return (super()._weights_identity(), self.gp)
+
     def _weights_key(self, duration: float) -> Hashable:
         return (round(duration * self.rate_hz, 9), round(self._length_ratio(duration), 12))
 

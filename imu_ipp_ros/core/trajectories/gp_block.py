@@ -24,6 +24,8 @@ Everything is linear in the boundary values, so the pulses are part of the cache
 
 from __future__ import annotations
 
+from collections.abc import Hashable
+
 import numpy as np
 
 from ..checks import Array
@@ -53,10 +55,10 @@ class BlockFormGPConnector(GPConnector):
     ) -> None:
         super().__init__(config, gp)
         self.node_pulses = bool(node_pulses)
-        # One timing connector per instance, so its weight cache lives as long as this one's: a
-        # fresh one per call recomputed the block form's weights at every duration the peak
-        # search tries (minutes per study run instead of seconds).
         self._timing = self if not self.node_pulses else None
+
+    def _weights_identity(self) -> Hashable:
+        return (super()._weights_identity(), self.node_pulses)
 
     def timing_connector(self) -> BlockFormGPConnector:
         """The connector whose accelerations a peak-acceleration time allocation matches: the

@@ -379,3 +379,19 @@ def test_every_allowed_length_scale_ratio_gives_continuous_joints(ratio: float) 
         )
     assert max(_jumps(start, traj.state_at(0)).values()) < 1e-8
     assert np.abs(traj.v[-1] - [0.1, 0, 0]).max() < 1e-8
+
+
+def test_weights_are_shared_between_connectors_only_with_equal_parameters() -> None:
+    """The process-wide weight cache: a second connector with the same parameters reuses the
+    first one's matrices; other GP hyperparameters, another kind or the block form's pulses never
+    do (each gets the matrices its own parameters give)."""
+    T = 1.35
+    first = GPConnector()._weights(T)
+    assert GPConnector()._weights(T) is first
+    other_gp = GPConnector(gp=GPConfig(position_std=0.7))._weights(T)
+    assert other_gp is not first
+    assert not np.allclose(other_gp.position_std, first.position_std)
+    assert MinSnapConnector()._weights(T).position_std is None  # not the GP's
+    pulses = BlockFormGPConnector()._weights(T)
+    smooth = BlockFormGPConnector(node_pulses=False)._weights(T)
+    assert len({id(first), id(pulses), id(smooth)}) == 3
