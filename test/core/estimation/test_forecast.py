@@ -26,6 +26,7 @@ from imu_ipp_ros.core.estimation.forecast_threads import (
 from imu_ipp_ros.core.estimation.imu import ImuNoise
 from imu_ipp_ros.core.estimation.pose_sensor import PoseSensor
 from imu_ipp_ros.core.estimation.sensors import Measurement, PinholeCamera, RangeSensor
+from imu_ipp_ros.core.trajectories.batch import ragged
 from imu_ipp_ros.core.trajectories.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -109,6 +110,24 @@ def test_a_trajectory_forecasts_the_same_alone_and_in_a_batch() -> None:
         alone = forecaster.forecast(P0, [traj], extrinsics=(C, R_IS))
         np.testing.assert_allclose(batch.P[i], alone.P[0], rtol=1e-12, atol=1e-18)
     np.testing.assert_array_equal(batch.lengths, [len(t) for t in trajs])
+
+
+def test_a_connector_batch_forecasts_as_the_list_of_its_trajectories() -> None:
+    """The forecast reads a TrajectoryBatch's flat samples as they are laid out (each segment's
+    first p and v from its offset): the same result, bit for bit, as the list it holds."""
+    forecaster = Forecaster(NOISE, [RangeSensor(LANDMARKS)])
+    trajs = [_trajectory(d, p) for d, p in [(1.0, 0.1), (2.5, 0.2), (0.05, 0.3), (1.7, 0.4)]]
+    fields = {
+        name: np.concatenate([getattr(tr, name) for tr in trajs])
+        for name in ["t", "p", "v", "a", "R", "omega"]
+    }
+    batch = ragged([len(tr) for tr in trajs], **fields)
+    P0s = np.stack([P0 * (1 + i) for i in range(len(trajs))])
+    flat = forecaster.forecast(P0s, batch, extrinsics=(C, R_IS))
+    listed = forecaster.forecast(P0s, list(batch), extrinsics=(C, R_IS))
+    np.testing.assert_array_equal(flat.P, listed.P)
+    np.testing.assert_array_equal(flat.variances, listed.variances)
+    np.testing.assert_array_equal(flat.lengths, listed.lengths)
 
 
 def test_bias_uncertainty_shrinks_under_motion_and_plateaus_when_still() -> None:

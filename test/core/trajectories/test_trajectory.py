@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -209,6 +211,30 @@ def test_ragged_equals_individual_construction_and_names_the_bad_segment() -> No
         ragged([3, 1, 4], t, p, v, a, R, w)
     with pytest.raises(TrajectoryError, match="at least one sample"):
         ragged([3, 0, 6], t, p, v, a, R, w)
+
+
+def test_a_ragged_segment_is_a_trajectory_of_its_own_samples_when_copied_or_shifted() -> None:
+    """ragged's segments slice their views on first read: a pickle or copy of one holds only its
+    own samples (not the batch's), shifting re-times it without touching the samples, and the
+    batch keeps the flat samples with each segment's offset."""
+    rng = np.random.default_rng(9)
+    lengths = [4, 2, 6]
+    t = np.concatenate([np.arange(n) * 0.05 for n in lengths])
+    N = t.size
+    p, v, a, w = (rng.normal(size=(N, 3)) for _ in range(4))
+    R = so3.exp(rng.normal(size=(N, 3)))
+    batch = ragged(lengths, t, p, v, a, R, w, a_std=np.abs(a))
+    np.testing.assert_array_equal(batch.offsets, [0, 4, 6])
+    np.testing.assert_array_equal(batch.samples["p"][batch.offsets[2] :], p[6:])
+    segment = batch[2]
+    for other in (pickle.loads(pickle.dumps(segment)), copy.copy(segment)):
+        for name in ("t", "p", "v", "a", "R", "omega", "a_std"):
+            np.testing.assert_array_equal(getattr(other, name), getattr(segment, name))
+        assert other.p_std is None and len(other) == 6
+    assert len(pickle.dumps(segment)) < len(pickle.dumps(batch[0])) + 8 * 19 * 4  # not the batch
+    later = segment.shifted(2.0)
+    np.testing.assert_array_equal(later.t, t[6:] + 2.0)
+    assert later.R is segment.R and later.final_state.t == t[-1] + 2.0
 
 
 def test_specific_force_of_a_still_imu_is_minus_gravity_in_the_imu_frame() -> None:
