@@ -219,7 +219,7 @@ def _end_to_end(
     trajectories: Sequence[Trajectory],
 ) -> tuple[IntArray, IntArray, Array, Array, Array, Array, Array, Array]:
     """``lengths, offsets, t, R, a, omega`` of the samples of all trajectories laid end to end, and
-    each trajectory's first ``p``, ``v``: a :class:`~..trajectories.batch.TrajectoryBatch`'s own
+    each trajectory's first ``p``, ``v``: a :class:`~imu_ipp_ros.core.trajectories.batch.TrajectoryBatch`'s own
     arrays (a connector's output, most of the planner's calls), else concatenated."""
     if isinstance(trajectories, TrajectoryBatch):
         s, offsets = trajectories.samples, trajectories.offsets

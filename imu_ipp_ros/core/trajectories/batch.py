@@ -24,8 +24,6 @@ from .trajectory import Trajectory
 __all__ = ["TrajectoryBatch", "ragged", "stacked"]
 
 _STD_FIELDS = ("p_std", "v_std", "a_std")  # optional: None unless given
-
-
 _FIELDS = ("t", "p", "v", "a", "R", "omega", *_STD_FIELDS)
 
 
