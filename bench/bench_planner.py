@@ -112,6 +112,14 @@ def where_the_time_goes(nodes: int) -> None:
                 SCENARIO.start_node(), m, SCENARIO.bounds, c, np.random.default_rng(0)
             )
 
+        # A first small tree: numba's compile (or cache load) is the first call's, not the tree's.
+        plan_rrt_star(
+            SCENARIO.start_node(),
+            model,
+            SCENARIO.bounds,
+            dataclasses.replace(config, max_nodes=100),
+            np.random.default_rng(1),
+        )
         r, wall, _ = timed(run)
         unit = 0.5 * (unit + plain_predicts_per_second())
         model.filter_steps = 0

@@ -16,7 +16,7 @@ from typing import Any
 
 from ..core.errors import ExperimentError
 
-__all__ = ["SerialExecutor", "connect_scheduler", "local_executor"]
+__all__ = ["LocalPool", "SerialExecutor", "connect_scheduler", "local_executor"]
 
 # Threads per worker process for BLAS: the 21×21 algebra is faster single-threaded, and the
 # worker processes already use the cores.
@@ -37,6 +37,15 @@ class SerialExecutor(cf.Executor):
         return future
 
 
+class LocalPool(cf.ProcessPoolExecutor):
+    """A spawn-started process pool that says how many ``workers`` it has (the runner feeds it
+    one run per free worker, see :func:`.runner.run_study`)."""
+
+    def __init__(self, workers: int) -> None:
+        super().__init__(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self.workers = workers
+
+
 @contextlib.contextmanager
 def local_executor(workers: int) -> Iterator[cf.Executor]:
     """Local execution: in-process for one worker, else a spawn-started process pool.
@@ -51,9 +60,7 @@ def local_executor(workers: int) -> Iterator[cf.Executor]:
         return
     for name in _THREAD_ENV:
         os.environ.setdefault(name, "1")
-    pool = cf.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn")
-    )
+    pool = LocalPool(workers)
     try:
         yield pool
     finally:

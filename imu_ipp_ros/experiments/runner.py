@@ -102,13 +102,57 @@ def _completed(
                 future.set_exception(err)
             yield task, future
         return
-    futures = {executor.submit(task_fn, task): task for task in tasks}
+    slots = getattr(executor, "workers", None)
+    if slots is None:
+        # A cluster: everything at once, its scheduler places the runs.
+        futures = {executor.submit(task_fn, task): task for task in tasks}
+        try:
+            for done in cf.as_completed(futures):
+                yield futures[done], done
+        finally:
+            for pending in futures:
+                pending.cancel()
+        return
+    yield from _fed(executor, task_fn, tasks, int(slots))
+
+
+def _fed(
+    executor: cf.Executor,
+    task_fn: Callable[[RunTask], dict[str, Any]],
+    tasks: Sequence[RunTask],
+    slots: int,
+) -> Iterator[tuple[RunTask, cf.Future[Any]]]:
+    """:func:`_completed` on ``slots`` local workers: one run per free worker, in ``tasks``' order
+    (so the pairs of a study finish together) except the last ``2 · slots``, which start longest
+    first by the mean time their method's runs have taken so far. A long run started last keeps
+    one worker busy while the others idle: a closed-loop RRT* run takes ten greedy runs' time."""
+    queue = list(tasks)
+    running: dict[cf.Future[Any], tuple[RunTask, float]] = {}
+    took: dict[str, list[float]] = {}
+
+    def start_next() -> None:
+        pick = 0
+        if len(queue) <= 2 * slots and took:
+            mean = {method: sum(ts) / len(ts) for method, ts in took.items()}
+            # Unknown methods count as longest; ties keep the queue's order.
+            pick = max(range(len(queue)), key=lambda j: mean.get(queue[j].method, float("inf")))
+        task = queue.pop(pick)
+        running[executor.submit(task_fn, task)] = (task, time.perf_counter())
+
     try:
-        for done in cf.as_completed(futures):
-            yield futures[done], done
+        while queue and len(running) < slots:
+            start_next()
+        while running:
+            finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for future in finished:
+                task, started = running.pop(future)
+                took.setdefault(task.method, []).append(time.perf_counter() - started)
+                if queue:
+                    start_next()  # before handing the result over: no worker waits on the writer
+                yield task, future
     finally:
-        for pending in futures:
-            pending.cancel()
+        for future in running:
+            future.cancel()
 
 
 def _in_order(

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
 import contextlib
 import dataclasses
 import json
 import math
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ from imu_ipp_ros.experiments.metrics import method_series, method_summary, paire
 from imu_ipp_ros.experiments.runner import (
     RunTask,
     StudyResult,
+    _completed,
     build_summary,
     execute_task,
     run_study,
@@ -387,3 +390,30 @@ def test_the_shared_rrt_star_path_is_grown_once_and_flown_by_every_rrt_run(
         assert study("pool", executor).summary == serial.summary
     with _dask_executor() as dask_executor:
         assert study("dask", dask_executor).summary == serial.summary
+
+
+def test_a_local_pool_gets_runs_in_order_and_the_last_ones_longest_first() -> None:
+    """One run per free worker in the study's order, except the last 2 x workers: those start
+    longest first by their method's mean time so far (a long run started last idles the others)."""
+
+    class Pool(cf.ThreadPoolExecutor):
+        def __init__(self) -> None:
+            super().__init__(max_workers=2)
+            self.workers = 2
+            self.started: list[tuple[str, int]] = []
+
+        def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+            self.started.append((args[0].method, args[0].run_index))
+            return super().submit(fn, *args, **kwargs)
+
+    def work(task: RunTask) -> dict[str, Any]:
+        time.sleep(0.3 if task.method == "slow" else 0.0)
+        return {"method": task.method, "run": task.run_index}
+
+    tasks = [RunTask("x", m, run, 0, {}) for run in range(5) for m in ("fast", "slow")]
+    with Pool() as pool:
+        done = [(t.method, t.run_index) for t, f in _completed(pool, work, tasks) if f.result()]
+    assert sorted(done) == sorted((t.method, t.run_index) for t in tasks)
+    in_order = [(t.method, t.run_index) for t in tasks]
+    assert pool.started[:6] == in_order[:6]
+    assert pool.started[6:] == [("slow", 3), ("slow", 4), ("fast", 3), ("fast", 4)]
