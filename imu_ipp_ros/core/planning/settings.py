@@ -146,7 +146,7 @@ def make_edge_model(
         forecaster: The covariance forecast (IMU noise and exteroceptive sensors).
         extrinsics: ``(c, R_IS)`` of the exteroceptive sensor.
         validator: Rejects infeasible edges (the arm's), or ``None``.
-        connector: A connector to reuse (its weight cache); :func:`make_connector` otherwise.
+        connector: The connector to use (a study's own, say); :func:`make_connector` otherwise.
     """
     if connector is None:
         connector = make_connector(settings.connector_kind, settings.connector, settings.gp)

@@ -43,8 +43,8 @@ from .trajectory import KinematicState, Trajectory
 # A sample closer than this to the segment end [s] is merged with the end sample.
 _END_MERGE_TOL = 1e-9
 # Weight matrices of every connector in this process, by what they depend on (see
-# BoundaryConnector._weights_identity): study workers build a connector per run and the planner
-# per plan, and one 390 s study run meets about 300 segment lengths. Least recently used first out.
+# BoundaryConnector._weights_identity): a study worker builds a connector per run, and one 390 s
+# study run meets about 300 segment lengths. Least recently used first out.
 _CACHE_SIZE = 1024
 _WEIGHTS: OrderedDict[Hashable, BoundaryWeights] = OrderedDict()
 _WEIGHTS_LOCK = threading.Lock()
