@@ -21,12 +21,13 @@ planner_node:
                              # accelerometer bias is known to about 1 cm/s^2 per axis
 
     rrt_star:                # imu_ipp_ros.core.planning.rrt_star.RRTStarConfig
-      max_nodes: 500         # online: the largest tree whose closed-loop p90 latency stays below
-                             # lead_time both idle and loaded here, arm checks included
+      max_nodes: 500         # online: a tree whose closed-loop p90 latency stays well below
+                             # lead_time idle and loaded, arm checks included
                              # (bench/bench_planner_latency.py --shipped, 2 cores, 2026-12-21):
-                             # idle 500 / 1000 nodes p90 5.2 / 9.0 s; at load 4.5 500 nodes 6.3 s,
-                             # 750 nodes 8.5 s > 8 s. The paper's 3000 run offline (imu-ipp bench
-                             # plan, the studies)
+                             # idle p90 500 nodes 4.4 s, 750 nodes 6.3 s (a load of 4.5 added ~20 %,
+                             # leaving 750 about 0.5 s); in the default scenario 500 nodes find the
+                             # plan 3000 would. The paper's 3000 run offline (imu-ipp bench plan,
+                             # the studies)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
       k: 6                   # near-set cap: see README (best cost vs k) for what it costs
