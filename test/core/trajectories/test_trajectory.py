@@ -255,6 +255,11 @@ def test_states_shift_and_kinematic_state_validation() -> None:
     moved = traj.shifted(2.0)
     np.testing.assert_allclose(moved.t, traj.t + 2.0)
     np.testing.assert_array_equal(moved.p, traj.p)
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(NonFiniteError, match="trajectory times contain NaN or inf"):
+            traj.shifted(bad)
+    with pytest.raises(TimestampError, match=r"strictly increasing: t\[0\] = 1e\+300 s"):
+        traj.shifted(1e300)  # rounding merges every sample
     rest = KinematicState.at_rest([1.0, 2.0, 3.0], t=4.0)
     assert rest.t == 4.0 and np.all(rest.v == 0) and np.all(np.eye(3) == rest.R)
     with pytest.raises(TrajectoryError, match=r"p must have shape \(3,\), got \(2,\)"):
