@@ -33,8 +33,8 @@ def check_array(name: str, x: ArrayLike, shape: tuple[int, ...] | None = None) -
         raise InputError(f"{name} must be an array of numbers, got {x!r}") from err
     if shape is not None and a.shape != shape:
         raise InputError(f"{name} must have shape {shape}, got {a.shape}")
-    bad = np.argwhere(~np.isfinite(a))
-    if bad.size:
+    if not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))
         where = f"[{', '.join(str(int(i)) for i in bad[0])}]" if a.ndim else ""
         raise NonFiniteError(
             f"{name} contains NaN or inf ({len(bad)} entries): {name}{where} = "

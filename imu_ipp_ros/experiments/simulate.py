@@ -216,8 +216,8 @@ class RunSimulator:
         every = self.config.sensors.range_every
         dt = 1.0 / self.rate_hz
         ids = self.sensor.ids
-        for j, k in enumerate(ks):
-            self.filter.predict(accel[j], gyro[j], dt)
+        for j in self.filter.predict_each(accel, gyro, dt):
+            k = ks[j]
             seen = visible[j]
             if k % every == 0:
                 self.range_epochs += 1

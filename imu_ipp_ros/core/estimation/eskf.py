@@ -13,6 +13,7 @@ error injection and the reset Jacobian ``G_reset = diag(I, I, I - ½[δθ]×, I,
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -24,6 +25,7 @@ from ..checks import Array, check_array, check_covariance
 from ..errors import (
     ConfigError,
     EstimationError,
+    InputError,
     NonFiniteError,
     TimestampError,
 )
@@ -39,7 +41,18 @@ from .state import (
     STATE_DIM,
     VELOCITY,
 )
-from .transition import noise_covariance, noise_jacobian, transition_blocks, transition_matrix
+from .transition import (
+    RateTerms,
+    attitude_blocks,
+    noise_covariance,
+    noise_jacobian,
+    rate_terms,
+    transition_matrix,
+)
+
+# Steps whose orientation-independent terms predict_each computes at once: a range update every
+# few steps changes the biases and discards the rest, so a longer window mostly wastes work.
+_RATE_WINDOW = 8
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,11 @@ def _trusted(state: NominalState, **changes: Array) -> NominalState:
         value.setflags(write=False)
         object.__setattr__(out, f.name, value)
     return out
+
+
+def _same_biases(a: NominalState | None, b: NominalState) -> bool:
+    """Whether ``b`` has ``a``'s bias arrays: a prediction keeps them, an update replaces them."""
+    return a is not None and a.b_f is b.b_f and a.b_w is b.b_w
 
 
 @dataclass(frozen=True)
@@ -160,6 +178,8 @@ class ESKF:
         if not np.isfinite(t0):
             raise NonFiniteError(f"t0 = {t0} (expected finite)")
         self.t = float(t0)
+        self._noise_key: tuple[ImuNoise, float] | None = None
+        self._noise_diag = np.zeros(0)
 
     @property
     def state(self) -> NominalState:
@@ -199,18 +219,52 @@ class ESKF:
         """
         f1 = check_array("accel", accel, (3,))
         w1 = check_array("gyro", gyro, (3,))
-        if not np.isfinite(dt):
-            raise NonFiniteError(f"dt = {dt} (expected finite)")
-        if dt <= 0.0:
-            raise TimestampError(f"dt = {dt:.6g} s: IMU timestamps must strictly increase")
-        if dt > self.config.max_dt:
-            raise TimestampError(
-                f"dt = {dt:.6g} s: IMU gap longer than max_dt = {self.config.max_dt:g} s"
-            )
+        self._check_dt(dt)
         f0, w0 = (f1, w1) if self._last is None else self._last
-        self._propagate(f0, w0, f1, w1, dt)
+        s = self._state
+        f0c, f1c = f0 - s.b_f, f1 - s.b_f
+        self._propagate(rate_terms(f0c, w0 - s.b_w, f1c, w1 - s.b_w, np.asarray(dt)), f0c, f1c, dt)
         self._last = (f1, w1)
         self.t += dt
+
+    def predict_each(self, accel: ArrayLike, gyro: ArrayLike, dt: float) -> Iterator[int]:
+        """Propagate through the raw readings ``accel[j]``, ``gyro[j]``, (n, 3) each, taken ``dt``
+        [s] apart, one step per iteration, yielding ``j`` after step ``j``: the caller records or
+        updates between steps.
+
+        The same, to the bit, as :meth:`predict` on each reading in turn, at a fraction of its
+        per-call cost: the readings are checked once, and the orientation-independent part of the
+        steps (:func:`.transition.rate_terms`) is computed for several steps at once from the
+        biases of the moment. An update between steps changes the biases; the terms of the
+        following steps are then computed again.
+
+        Raises:
+            InputError, NonFiniteError, TimestampError: as :meth:`predict`, before any step.
+        """
+        f = check_array("accel", accel)
+        w = check_array("gyro", gyro)
+        if f.ndim != 2 or f.shape[1:] != (3,) or w.shape != f.shape:
+            raise InputError(
+                f"accel and gyro must both have shape (n, 3), got {f.shape} and {w.shape}"
+            )
+        self._check_dt(dt)
+        # The window: its first step, its terms, its forces and the state whose biases they used.
+        start, terms, fs, made_with = 0, None, np.zeros((0, 3)), None
+        for j in range(len(f)):
+            s = self._state
+            if terms is None or j - start >= _RATE_WINDOW or not _same_biases(made_with, s):
+                # fs[i], fs[i + 1]: the bias-corrected forces at the ends of step start + i.
+                start, stop, made_with = j, min(j + _RATE_WINDOW, len(f)), s
+                f0, w0 = (f[j], w[j]) if self._last is None else self._last
+                fs = np.concatenate([f0[None], f[j:stop]]) - s.b_f
+                ws = np.concatenate([w0[None], w[j:stop]]) - s.b_w
+                dts = np.full(stop - j, dt, dtype=np.float64)
+                terms = rate_terms(fs[:-1], ws[:-1], fs[1:], ws[1:], dts)
+            i = j - start
+            self._propagate(terms[i], fs[i], fs[i + 1], dt)
+            self._last = (f[j], w[j])
+            self.t += dt
+            yield j
 
     def bridge_gap(self, t: float, accel: ArrayLike, gyro: ArrayLike) -> float:
         """Cross an IMU dropout (a gap longer than ``config.max_dt``) to time ``t`` [s].
@@ -236,22 +290,41 @@ class ESKF:
         if dt <= 0.0:
             raise TimestampError(f"IMU timestamp t = {t:.9f} s is not after {self.t:.9f} s")
         f0, w0 = (f1, w1) if self._last is None else self._last
-        self._propagate(f0, w0, f0, w0, dt)
+        s = self._state
+        f0c, w0c = f0 - s.b_f, w0 - s.b_w
+        self._propagate(rate_terms(f0c, w0c, f0c, w0c, np.asarray(dt)), f0c, f0c, dt)
         self._last = (f1, w1)
         self.t = float(t)
         return dt
 
-    def _propagate(self, f0: Array, w0: Array, f1: Array, w1: Array, dt: float) -> None:
-        """Mean and covariance over one step of ``dt`` [s] between raw readings 0 and 1."""
+    def _check_dt(self, dt: float) -> None:
+        if not np.isfinite(dt):
+            raise NonFiniteError(f"dt = {dt} (expected finite)")
+        if dt <= 0.0:
+            raise TimestampError(f"dt = {dt:.6g} s: IMU timestamps must strictly increase")
+        if dt > self.config.max_dt:
+            raise TimestampError(
+                f"dt = {dt:.6g} s: IMU gap longer than max_dt = {self.config.max_dt:g} s"
+            )
+
+    def _noise_diagonal(self, dt: float) -> Array:
+        """:func:`.transition.noise_covariance` of a step of ``dt``, kept while ``dt`` and the noise
+        stay the same (a steady IMU rate computes it once)."""
+        key = (self.noise, float(dt))
+        if self._noise_key != key:
+            self._noise_key, self._noise_diag = key, noise_covariance(self.noise, dt)
+        return self._noise_diag
+
+    def _propagate(self, terms: RateTerms, f0: Array, f1: Array, dt: float) -> None:
+        """Mean and covariance over one step of ``dt`` [s] with its :class:`RateTerms` and the
+        bias-corrected specific forces ``f0``, ``f1`` at its ends."""
         s = self._state
-        blocks = transition_blocks(
-            s.R, f0 - s.b_f, w0 - s.b_w, f1 - s.b_f, w1 - s.b_w, np.asarray(dt)
-        )
+        blocks = attitude_blocks(s.R, terms)
         F = transition_matrix(blocks)
         G = noise_jacobian(blocks)
-        Q = (G * noise_covariance(self.noise, dt)) @ G.T
+        Q = (G * self._noise_diagonal(dt)) @ G.T
         P = F @ self._P @ F.T + Q
-        r1, v1 = strapdown_translation(s.r, s.v, s.R, blocks.R1, f0 - s.b_f, f1 - s.b_f, dt)
+        r1, v1 = strapdown_translation(s.r, s.v, s.R, blocks.R1, f0, f1, dt)
         self._commit(_trusted(s, r=r1, v=v1, R=_orthonormalize(blocks.R1)), P)
 
     def update(self, sensor: Sensor, measurement: Measurement) -> UpdateResult:

@@ -11,12 +11,13 @@ step and the bias random-walk increments. Discretisation: the averaged white noi
 
 Only the rows ``δr, δv, δθ`` of ``F`` over the columns ``δr .. δb_ω`` differ from the identity
 (:class:`TransitionBlocks`); the filter builds the dense matrices from them, the forecast uses the
-blocks directly.
+blocks directly. Most of the blocks depend on the readings alone (:class:`RateTerms`): the filter
+computes those for several steps at once and adds the orientation step by step.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -65,6 +66,91 @@ class TransitionBlocks:
 
 # The constant part of TransitionBlocks.top: identities over δr, δv and zeros.
 _TOP_CONSTANT = np.hstack([np.eye(9, 6), np.zeros((9, 9))])
+_IDENTITY = np.eye(STATE_DIM)
+
+
+@dataclass(frozen=True)
+class RateTerms:
+    """The part of :class:`TransitionBlocks` that does not depend on the orientation at the step
+    start, batched over leading dims: the IMU readings and ``dt`` alone fix it, so a filter
+    computes it for many steps at once and adds the orientation step by step
+    (:func:`attitude_blocks`). Indexing gives the terms of some steps.
+
+    Attributes:
+        top: ``TransitionBlocks.top`` with the orientation-dependent blocks still to fill, (..., 9, 15).
+        Phi: ``Exp(φ)``, (..., 3, 3).
+        J: ``J_r(φ)``, (..., 3, 3).
+        skew_f1: ``[f1]×``, (..., 3, 3).
+        skew_r, skew_v: ``[(2 f0 + Φ f1)(-dt²/6)]×`` and ``[(f0 + Φ f1)(-dt/2)]×``, (..., 3, 3).
+        dt: step length, (..., 1, 1) [s].
+    """
+
+    top: Array
+    Phi: Array
+    J: Array
+    skew_f1: Array
+    skew_r: Array
+    skew_v: Array
+    dt: Array
+
+    def __getitem__(self, index: int | slice) -> RateTerms:
+        return RateTerms(*(getattr(self, f.name)[index] for f in fields(RateTerms)))
+
+
+def rate_terms(
+    f0: Array, w0: Array, f1: Array, w1: Array, dt: Array, *, Phi: Array | None = None
+) -> RateTerms:
+    """The orientation-independent part of ``F`` (see :class:`RateTerms`), batched.
+
+    Args:
+        f0, f1: bias-corrected specific force at both ends, (..., 3) [m/s^2].
+        w0, w1: bias-corrected body rate at both ends, (..., 3) [rad/s].
+        dt: step length, (...,) [s].
+        Phi: ``Exp(φ)`` with ``φ = (w0 + w1) dt / 2`` when the caller already has it, (..., 3, 3).
+    """
+    dt = np.asarray(dt, dtype=np.float64)
+    d = dt[..., None]
+    d1 = d[..., None]
+    phi = 0.5 * (w0 + w1) * d
+    if Phi is None:
+        Phi = so3.exp(phi)
+    J = so3.right_jacobian(phi)
+    # M1 = -R1 [f1]× Φᵀ = -R [Φ f1]×, so A0 + M1 = -R [f0 + Φ f1]× and 2 A0 + M1 = -R [2 f0 + Φ f1]×.
+    g = (Phi @ f1[..., None])[..., 0]
+    top = np.empty((*dt.shape, 9, 15))
+    top[...] = _TOP_CONSTANT  # identities and zeros; then the dt diagonal of F[r, v]
+    for i in range(3):
+        top[..., POSITION.start + i, VELOCITY.start + i] = dt
+    top[..., ATTITUDE, ATTITUDE] = np.swapaxes(Phi, -1, -2)
+    np.multiply(J, -d1, out=top[..., ATTITUDE, GYRO_BIAS])
+    return RateTerms(
+        top,
+        Phi,
+        J,
+        so3.skew(f1),
+        so3.skew((2.0 * f0 + g) * (-d * d / 6.0)),
+        so3.skew((f0 + g) * (-0.5 * d)),
+        d1,
+    )
+
+
+def attitude_blocks(R: Array, terms: RateTerms) -> TransitionBlocks:
+    """:class:`TransitionBlocks` from the orientation ``R`` at the step start, (..., 3, 3), and
+    the step's :class:`RateTerms` (of the same leading shape)."""
+    Phi, d1 = terms.Phi, terms.dt
+    R1 = R @ Phi
+    C = R1 @ terms.skew_f1 @ terms.J  # = -N1 / dt
+    top = terms.top.copy()
+    d2 = d1 * d1
+    # top's rows are KINEMATICS and its columns IMU_STATE, both starting at 0: state slices index it.
+    r, v, th, bf, bw = POSITION, VELOCITY, ATTITUDE, ACCEL_BIAS, GYRO_BIAS
+    np.matmul(R, terms.skew_r, out=top[..., r, th])
+    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., r, bf])
+    np.multiply(C, d2 * d1 / 6.0, out=top[..., r, bw])
+    np.matmul(R, terms.skew_v, out=top[..., v, th])
+    np.multiply(R + R1, -0.5 * d1, out=top[..., v, bf])
+    np.multiply(C, 0.5 * d2, out=top[..., v, bw])
+    return TransitionBlocks(top, R1)
 
 
 def transition_blocks(
@@ -86,33 +172,7 @@ def transition_blocks(
         dt: step length, (...,) [s].
         Phi: ``Exp(φ)`` with ``φ = (w0 + w1) dt / 2`` when the caller already has it, (..., 3, 3).
     """
-    dt = np.asarray(dt, dtype=np.float64)
-    d = dt[..., None]
-    d1 = d[..., None]
-    phi = 0.5 * (w0 + w1) * d
-    if Phi is None:
-        Phi = so3.exp(phi)
-    J = so3.right_jacobian(phi)
-    R1 = R @ Phi
-    # M1 = -R1 [f1]× Φᵀ = -R [Φ f1]×, so A0 + M1 = -R [f0 + Φ f1]× and 2 A0 + M1 = -R [2 f0 + Φ f1]×.
-    g = (Phi @ f1[..., None])[..., 0]
-    C = R1 @ so3.skew(f1) @ J  # = -N1 / dt
-    top = np.empty((*dt.shape, 9, 15))
-    top[...] = _TOP_CONSTANT  # identities and zeros; then the dt diagonal of F[r, v]
-    for i in range(3):
-        top[..., POSITION.start + i, VELOCITY.start + i] = dt
-    d2 = d1 * d1
-    # top's rows are KINEMATICS and its columns IMU_STATE, both starting at 0: state slices index it.
-    r, v, th, bf, bw = POSITION, VELOCITY, ATTITUDE, ACCEL_BIAS, GYRO_BIAS
-    np.matmul(R, so3.skew((2.0 * f0 + g) * (-d * d / 6.0)), out=top[..., r, th])
-    np.multiply(2.0 * R + R1, -d2 / 6.0, out=top[..., r, bf])
-    np.multiply(C, d2 * d1 / 6.0, out=top[..., r, bw])
-    np.matmul(R, so3.skew((f0 + g) * (-0.5 * d)), out=top[..., v, th])
-    np.multiply(R + R1, -0.5 * d1, out=top[..., v, bf])
-    np.multiply(C, 0.5 * d2, out=top[..., v, bw])
-    top[..., th, th] = np.swapaxes(Phi, -1, -2)
-    np.multiply(J, -d1, out=top[..., th, bw])
-    return TransitionBlocks(top, R1)
+    return attitude_blocks(R, rate_terms(f0, w0, f1, w1, dt, Phi=Phi))
 
 
 def noise_covariance(noise: ImuNoise, dt: float | Array) -> Array:
@@ -125,8 +185,8 @@ def noise_covariance(noise: ImuNoise, dt: float | Array) -> Array:
 
 def transition_matrix(blocks: TransitionBlocks) -> Array:
     """Dense ``F``, (..., 21, 21), from its blocks."""
-    shape = blocks.top.shape[:-2]
-    F = np.broadcast_to(np.eye(STATE_DIM), (*shape, STATE_DIM, STATE_DIM)).copy()
+    F = np.empty((*blocks.top.shape[:-2], STATE_DIM, STATE_DIM))
+    F[...] = _IDENTITY
     F[..., KINEMATICS, IMU_STATE] = blocks.top
     return F
 

@@ -262,3 +262,52 @@ def test_a_gap_grows_the_covariance_as_constant_errors_and_the_noise_over_it() -
     kf.predict_to(T + 0.005, g, np.zeros(3))  # the reading at T started the next interval
     with pytest.raises(TimestampError, match=r"t = 0.100000000 s is not after 0.505000000 s"):
         kf.bridge_gap(0.1, g, np.zeros(3))
+
+
+def test_predict_each_equals_predict_step_by_step_to_the_bit_with_updates_between() -> None:
+    """Readings fed to ``predict_each`` in a block, with a range update after every third step
+    (which changes the biases the batched terms were computed from), give exactly the state,
+    covariance and time of ``predict`` fed one reading at a time."""
+    sensor = RangeSensor(RNG.uniform(-2, 2, (6, 3)))
+    n = 20
+    accel = np.array([0.3, -0.2, 9.7]) + RNG.normal(0.0, 0.5, (n, 3))
+    gyro = RNG.normal(0.0, 0.8, (n, 3))
+    ranges = RNG.normal(0.0, 0.02, (n, 6))
+
+    def update(kf: ESKF, j: int) -> None:
+        if j % 3 == 2:
+            s = kf.state
+            z = sensor.model(s.r[None], s.R[None], s.c, s.R_IS)[0][0, :, 0]
+            kf.update(sensor, Measurement(sensor.ids, z + ranges[j]))
+
+    one, block = _filter(imu0=(F0, W0)), _filter(imu0=(F0, W0))
+    for j in range(n):
+        one.predict(accel[j], gyro[j], DT)
+        update(one, j)
+    for j in block.predict_each(accel, gyro, DT):
+        update(block, j)
+    assert block.t == one.t
+    np.testing.assert_array_equal(block.P, one.P)
+    for f in ("r", "v", "R", "b_f", "b_w", "c", "R_IS"):
+        np.testing.assert_array_equal(getattr(block.state, f), getattr(one.state, f))
+    assert not np.array_equal(block.state.b_w, X0["b_w"])  # the updates did move the biases
+
+
+def test_predict_each_rejects_bad_readings_before_any_step() -> None:
+    """Mismatched shapes, a NaN reading anywhere in the block and a bad ``dt`` raise by message
+    before the first step, so the filter keeps its state."""
+    kf = _filter(t0=1.0)
+    P = kf.P
+    good = np.tile([0.0, 0.0, 9.81], (4, 1))
+    with pytest.raises(InputError, match=r"accel and gyro must both have shape \(n, 3\), got "
+                       r"\(4, 3\) and \(3, 3\)"):  # fmt: skip
+        next(kf.predict_each(good, np.zeros((3, 3)), DT))
+    bad = good.copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(NonFiniteError, match=r"accel contains NaN or inf \(1 entries\): "
+                       r"accel\[2, 1\] = nan"):  # fmt: skip
+        next(kf.predict_each(bad, np.zeros((4, 3)), DT))
+    with pytest.raises(TimestampError, match=r"dt = 0 s: IMU timestamps must strictly increase"):
+        next(kf.predict_each(good, np.zeros((4, 3)), 0.0))
+    assert kf.t == 1.0
+    np.testing.assert_array_equal(kf.P, P)
