@@ -17,8 +17,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
+from scipy.linalg.lapack import dpotrf as _potrf
+from scipy.linalg.lapack import dpotrs as _potrs
 
 from .. import so3
 from ..checks import Array, check_array, check_covariance
@@ -346,17 +347,18 @@ class ESKF:
         P = self._P
         PHt = P @ H.T
         S = H @ PHt + np.diag(noise_var)
-        try:
-            cho = scipy.linalg.cho_factor(S, lower=True)
-        except np.linalg.LinAlgError:
+        # LAPACK's Cholesky directly: what scipy.linalg.cho_factor / cho_solve call, without their
+        # per-call checks (S is finite: P and the model are), a third of an update's time.
+        L, info = _potrf(S, lower=1, clean=0)
+        if info != 0:
             raise EstimationError(
                 f"innovation covariance of {y.size} rows is not positive definite"
-            ) from None
-        K = scipy.linalg.cho_solve(cho, PHt.T).T
+            )
+        K = _potrs(L, PHt.T, lower=1)[0].T
         dx = K @ y
         IKH = np.eye(STATE_DIM) - K @ H
         P = IKH @ P @ IKH.T + (K * noise_var) @ K.T
-        nis = float(y @ scipy.linalg.cho_solve(cho, y))
+        nis = float(y @ _potrs(L, y, lower=1)[0])
         self._inject(dx, P)
         return UpdateResult(y, S, nis)
 
@@ -365,19 +367,22 @@ class ESKF:
         if not np.all(np.isfinite(dx)):
             raise EstimationError(f"update produced a non-finite correction {dx.tolist()}")
         s = self._state
+        rotations = np.stack([dx[ATTITUDE], dx[EXTRINSIC_ROTATION]])  # both in one call each
+        exps = so3.exp(rotations)
+        skews = so3.skew(rotations)
         state = _trusted(
             s,
             r=s.r + dx[POSITION],
             v=s.v + dx[VELOCITY],
-            R=_orthonormalize(s.R @ so3.exp(dx[ATTITUDE])),
+            R=_orthonormalize(s.R @ exps[0]),
             b_f=s.b_f + dx[ACCEL_BIAS],
             b_w=s.b_w + dx[GYRO_BIAS],
             c=s.c + dx[EXTRINSIC_POSITION],
-            R_IS=_orthonormalize(s.R_IS @ so3.exp(dx[EXTRINSIC_ROTATION])),
+            R_IS=_orthonormalize(s.R_IS @ exps[1]),
         )
         G = np.eye(STATE_DIM)
-        G[ATTITUDE, ATTITUDE] -= 0.5 * so3.skew(dx[ATTITUDE])
-        G[EXTRINSIC_ROTATION, EXTRINSIC_ROTATION] -= 0.5 * so3.skew(dx[EXTRINSIC_ROTATION])
+        G[ATTITUDE, ATTITUDE] -= 0.5 * skews[0]
+        G[EXTRINSIC_ROTATION, EXTRINSIC_ROTATION] -= 0.5 * skews[1]
         self._commit(state, G @ P @ G.T)
 
     def _commit(self, state: NominalState, P: Array) -> None:
