@@ -112,6 +112,7 @@ def _node_params(
 
 
 _PROGRESS_PERIOD_S = 0.25  # [s wall] how often the progress bar reads the nodes
+_TICK_PERIOD_S = 1e-3  # [s wall] how often the driver may step (a step waits for its messages)
 
 
 def _estimator_overrides(scenario: Any, T_start: Array) -> dict[str, Any]:
@@ -183,6 +184,7 @@ def run_closed_loop(
         raise ConfigError(f"duration must be > 0 [s], got {duration!r}")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
+    from rclpy.clock import Clock, ClockType
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
@@ -255,19 +257,20 @@ def run_closed_loop(
                 time.sleep(0.05)
         driver = Driver(arm, estimator, planner, recorder, round(duration * rate), 1.0 / rate, pace)
         progress = DemoProgress(duration, verbose=verbose, file=progress_file)
-        shown = -np.inf
+        # The driver ticks on the executor's thread, between the nodes' callbacks: a thread that
+        # polled it would take the GIL from the nodes thousands of times a second.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        ticker = run_on_executor(
+            executor, lambda: arm.create_timer(_TICK_PERIOD_S, driver.tick, clock=steady)
+        )
         try:
             while not driver.done.done():
-                if not run_on_executor(executor, driver.tick):
-                    time.sleep(2e-4)
-                if time.perf_counter() - shown > _PROGRESS_PERIOD_S:
-                    progress.update(
-                        run_on_executor(executor, loop_snapshot, arm, estimator, planner)
-                    )
-                    shown = time.perf_counter()
+                progress.update(run_on_executor(executor, loop_snapshot, arm, estimator, planner))
+                time.sleep(_PROGRESS_PERIOD_S)
             progress.update(run_on_executor(executor, loop_snapshot, arm, estimator, planner))
         finally:
             progress.close()
+            run_on_executor(executor, arm.destroy_timer, ticker)
         run_on_executor(executor, recorder.close)
         ur5, derive_s = arm.arm, dict(recorder.derive_s)
         segments = arm.trajectories
