@@ -218,8 +218,14 @@ def run_closed_loop(
     nodes: list[Any] = []
     executor: Any = None
     tic = time.perf_counter()
-    # Fewer entities per wait set: the executor rebuilds it for every callback.
-    common: dict[str, Any] = {"context": context, "start_parameter_services": False}
+    # Fewer entities per wait set: the executor rebuilds it for every callback. Every endpoint is
+    # the process's own, in a domain of its own, so no QoS or type mismatch can appear to warn of
+    # (package_node).
+    common: dict[str, Any] = {
+        "context": context,
+        "start_parameter_services": False,
+        "default_event_callbacks": False,
+    }
     try:
         arm_params = deep_merge(
             _node_params(demo, "arm_sim_node"),

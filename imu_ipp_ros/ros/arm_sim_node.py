@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
 from trajectory_msgs.msg import JointTrajectory
@@ -50,6 +49,7 @@ from . import msgs, topics
 from .callback_guard import CallbackGuard
 from .diagnostics import OK, DiagnosticsPublisher, Status
 from .node_main import run_node
+from .package_node import PackageNode
 from .params import declare_config
 
 __all__ = ["ArmSimConfig", "ArmSimNode", "main"]
@@ -102,7 +102,7 @@ class ArmSimConfig:
                 raise ConfigError(f"parameter '{name}' = {list(value)} must have {n} values")
 
 
-class ArmSimNode(Node):
+class ArmSimNode(PackageNode):
     """The simulated arm (module docstring); ``trajectories`` counts the executed trajectories."""
 
     def __init__(self, **kwargs: Any) -> None:

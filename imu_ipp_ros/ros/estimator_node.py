@@ -46,7 +46,6 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64MultiArray
 
@@ -66,6 +65,7 @@ from .diagnostics import OK, WARN, DiagnosticsPublisher, Status
 from .estimator_config import EstimatorNodeConfig
 from .input_stats import StreamStats
 from .node_main import run_node
+from .package_node import PackageNode
 from .params import declare_config
 from .subscriptions import subscribe_draining
 
@@ -80,7 +80,7 @@ _IMU_QUEUE = 5000
 stall, instead of being overwritten (KEEP_LAST) and lost."""
 
 
-class EstimatorNode(Node):
+class EstimatorNode(PackageNode):
     """The ESKF as a node; see the module docstring. ``rejected`` counts ignored messages by kind,
     ``imu_stats`` the IMU input (count, rate, lag, gaps)."""
 

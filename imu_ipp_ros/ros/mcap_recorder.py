@@ -27,12 +27,12 @@ from typing import IO, Any
 
 import yaml
 from mcap.writer import CompressionType, Writer
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
 from ..core.errors import BagError, ImuIppError
 from .bag import message_class
+from .package_node import PackageNode
 
 __all__ = ["Deriver", "McapRecorder"]
 
@@ -60,7 +60,7 @@ _LATCHED_QOS = yaml.safe_dump(
 )
 
 
-class McapRecorder(Node):
+class McapRecorder(PackageNode):
     """Records all discovered topics to ``path`` (module docstring).
 
     Args:

@@ -32,7 +32,6 @@ import numpy as np
 from nav_msgs.msg import Path
 from rclpy.clock import JumpThreshold, TimeJump
 from rclpy.duration import Duration
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Imu, PointCloud2
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -49,6 +48,7 @@ from .callback_guard import CallbackGuard
 from .diagnostics import DiagnosticsPublisher
 from .frame_aligner import FrameAligner, resolve_alignment
 from .node_main import run_node
+from .package_node import PackageNode
 from .planner_inputs import PlannerInputs
 from .planner_status import PlannerStatus
 from .subscriptions import subscribe_draining
@@ -56,7 +56,7 @@ from .subscriptions import subscribe_draining
 __all__ = ["PlannerNode", "main"]
 
 
-class PlannerNode(Node):
+class PlannerNode(PackageNode):
     """The planner node (module docstring); ``stretches``, ``latencies``, ``published`` and
     ``warnings`` are kept for tests and the demo."""
 

@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -41,6 +40,7 @@ from .bag import BagMessage, BagReader, message_class
 from .diagnostics import ERROR, OK, DiagnosticsPublisher, Status
 from .msgs import time_from_ns
 from .node_main import run_node
+from .package_node import PackageNode
 from .params import declare_config
 
 __all__ = ["ReplayConfig", "ReplayNode", "main"]
@@ -95,7 +95,7 @@ class ReplayConfig:
             raise ConfigError("required parameter 'bag_path' is empty (a rosbag2 folder or .mcap)")
 
 
-class ReplayNode(Node):
+class ReplayNode(PackageNode):
     """Plays a bag; see the module docstring. ``exit_code`` is set when playback ends."""
 
     def __init__(self, **kwargs: Any) -> None:
