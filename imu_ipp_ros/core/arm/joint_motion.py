@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
 from ..checks import Array
@@ -308,14 +308,39 @@ def critical_times(motion: JointMotion) -> Array:
         np.stack([2 * c[2], 6 * c[3], 12 * c[4], 20 * c[5]]),
         np.stack([6 * c[3], 24 * c[4], 60 * c[5]]),
     )
-    out: list[float] = []
-    for k in range(t.size - 1):
-        for poly in derivatives:
-            for j in range(poly.shape[2]):
-                r = np.roots(poly[::-1, k, j])
-                r = r.real[(np.abs(r.imag) <= 1e-9 * (1.0 + np.abs(r.real))) & (r.real > 0)]
-                out.extend(t[k] + r[r < T[k, 0]])
-    return np.asarray(out, dtype=np.float64)
+    out = []
+    for poly in derivatives:  # (degree + 1, segments, joints), lowest power first
+        rows, r = _roots(poly[::-1].reshape(poly.shape[0], -1).T)  # row = segment * joints + joint
+        k = rows // poly.shape[2]
+        real = (np.abs(r.imag) <= 1e-9 * (1.0 + np.abs(r.real))) & (r.real > 0)
+        inside = real & (r.real < T[k, 0])
+        out.append(t[k[inside]] + r.real[inside])
+    return np.concatenate(out)
+
+
+def _roots(P: Array) -> tuple[NDArray[np.int_], NDArray[np.complex128]]:
+    """The nonzero roots of the polynomials ``P`` (N, d + 1), highest power first, each with its
+    row: ``np.roots`` of every row (without its roots at zero), batched. Like ``np.roots``, leading
+    and trailing zeros are stripped and the roots are the eigenvalues of the companion matrix of
+    what is left, so they are the same numbers; rows of one shape share one LAPACK call. One
+    ``np.roots`` per joint, segment and derivative was a twentieth of the demo's CPU."""
+    nonzero = P != 0
+    live = nonzero.any(axis=1)  # a zero row has no roots
+    lead = nonzero.argmax(axis=1)
+    trail = nonzero[:, ::-1].argmax(axis=1)
+    rows, roots = [np.zeros(0, dtype=np.int_)], [np.zeros(0, dtype=np.complex128)]
+    for first, last in {(int(a), int(b)) for a, b in zip(lead[live], trail[live], strict=True)}:
+        idx = np.flatnonzero(live & (lead == first) & (trail == last))
+        p = P[idx, first : P.shape[1] - last]
+        n = p.shape[1] - 1
+        if n < 1:
+            continue  # a nonzero constant (times a power of t)
+        A = np.zeros((idx.size, n, n))
+        A[:, 0, :] = -p[:, 1:] / p[:, :1]
+        A[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        rows.append(np.repeat(idx, n))
+        roots.append(np.linalg.eigvals(A).reshape(-1).astype(np.complex128))
+    return np.concatenate(rows), np.concatenate(roots)
 
 
 def imu_motion(arm: KinematicArm, motion: JointMotion, times: ArrayLike) -> Trajectory:
