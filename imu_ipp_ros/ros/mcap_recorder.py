@@ -27,12 +27,12 @@ from typing import IO, Any
 
 import yaml
 from mcap.writer import CompressionType, Writer
-from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
 from ..core.errors import BagError, ImuIppError
 from .bag import message_class
 from .package_node import PackageNode
+from .subscriptions import subscribe_draining
 
 __all__ = ["Deriver", "McapRecorder"]
 
@@ -159,20 +159,16 @@ class McapRecorder(PackageNode):
             type_name = types[0]
             cls = message_class(type_name)
             self.add_channel(topic, type_name)
-            self.create_subscription(
-                cls,
-                topic,
-                self._writer_for(topic),
-                QoSProfile(depth=self._depth),
-                raw=True,
-            )
+            # Drained: a simulation step queues several messages per topic (8 IMU samples), and
+            # the executor would rebuild its wait set for each one.
+            subscribe_draining(self, cls, topic, self._writer_for(topic), self._depth, raw=True)
             new.append(topic)
         return new
 
-    def _writer_for(self, topic: str) -> Callable[[bytes], None]:
+    def _writer_for(self, topic: str) -> Callable[[bytes, Any], None]:
         pending = self._to_derive.get(topic)
 
-        def write(data: bytes) -> None:
+        def write(data: bytes, _info: Any) -> None:
             if self._closed:
                 return
             t = int(self._log_clock())

@@ -89,6 +89,8 @@ def subscribe_draining(
     handle: Callable[[Any, Any], None],
     depth: int,
     limit: int = 25,
+    *,
+    raw: bool = False,
 ) -> Any:
     """A subscription whose callback handles its message, then up to ``limit - 1`` queued ones.
 
@@ -99,6 +101,7 @@ def subscribe_draining(
         handle: ``(message, MessageInfo dict) -> None`` for every message, in arrival order.
         depth: Queue depth (KEEP_LAST).
         limit: Most messages one callback handles, so other callbacks are not held up long.
+        raw: Hand ``handle`` the serialized bytes instead of a message (a recorder).
 
     Returns:
         The rclpy subscription.
@@ -114,5 +117,5 @@ def subscribe_draining(
             handle(*taken)
 
     # rclpy passes the MessageInfo to a callback of two arguments (its stub says one).
-    sub = node.create_subscription(msg_type, topic, callback, depth)  # type: ignore[arg-type]
+    sub = node.create_subscription(msg_type, topic, callback, depth, raw=raw)  # type: ignore[arg-type]
     return sub
