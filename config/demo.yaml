@@ -15,8 +15,10 @@ planner_node:
     estimator_profile: imu_ipp   # the package's estimator publishes the full covariance
     lead_time: 5.5               # [s] plan the next stretch 5.5 s before the current one ends:
                                  # with the arm moving while it plans (realtime pace) a 100-node
-                                 # plan took mean 3.7 s, max 4.5 s on the idle 2-core machine
-                                 # (imu-ipp demo, 2026-12-21), so the arm does not wait
+                                 # plan took mean 2.0 s, max 2.6 s on the idle 2-core machine with
+                                 # the host at half speed (imu-ipp demo, 2026-12-21 21:35; mean
+                                 # 3.7 s, max 4.5 s in the afternoon's code), so the arm does not
+                                 # wait
     rrt_star:
       # 100 nodes per stretch: ~2.8 s per plan with the UR5 edge validator (about half of it),
       # so 60 s of closed loop run in about a minute on two cores; the paper's 3000 nodes plan

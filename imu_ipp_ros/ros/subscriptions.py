@@ -3,9 +3,10 @@
 Two ways, both taking messages from the subscription as ``rclpy.wait_for_message`` does
 (``subscription.handle.take_message``):
 
-* :func:`subscribe_draining`: every message matters (the IMU): one executor callback handles its
-  message and then the ones already queued behind it (up to ``limit``). The executor would
-  otherwise rebuild its wait set for every 250 Hz sample, which costs as much as filtering it.
+* :func:`subscribe_draining`: every message matters (the IMU, a recorder): one executor callback
+  handles its message and then the ones already queued behind it (up to ``limit``). The executor
+  would otherwise rebuild its wait set for every 250 Hz sample, which costs as much as filtering
+  it.
 * :class:`PolledSubscription`: only the latest matters, and only when the node decides (the
   planner's joint states and estimates, read once per tick).
 
