@@ -101,6 +101,8 @@ class LandmarkSensor:
 
     landmarks: Array
     ids: IntArray = field(default=None)  # type: ignore[arg-type]
+    # argsort(ids) and ids sorted, for select: set by _init_landmarks.
+    _id_order: tuple[IntArray, IntArray] = field(init=False, repr=False, compare=False)
 
     dim: ClassVar[int]  # measurement rows per landmark
     state_columns: ClassVar[tuple[int, ...]]  # error-state columns the Jacobian rows can touch
@@ -176,6 +178,8 @@ class LandmarkSensor:
         ids.setflags(write=False)
         object.__setattr__(self, "landmarks", lm)
         object.__setattr__(self, "ids", ids)
+        order = np.argsort(ids)  # once: an update per range message selects its landmarks
+        object.__setattr__(self, "_id_order", (order, ids[order]))
 
     def select(self, ids: IntArray) -> IntArray:
         """Indices into the landmark list of ``ids``.
@@ -183,8 +187,7 @@ class LandmarkSensor:
         Raises:
             SensorError: for an id the sensor does not know.
         """
-        order = np.argsort(self.ids)
-        sorted_ids = self.ids[order]
+        order, sorted_ids = self._id_order
         ids = np.asarray(ids, dtype=np.int64)
         pos = np.clip(np.searchsorted(sorted_ids, ids), 0, sorted_ids.size - 1)
         unknown = sorted_ids[pos] != ids
