@@ -25,9 +25,10 @@ planner_node:
                              # lead_time idle and loaded, arm checks included
                              # (bench/bench_planner_latency.py --shipped, 2 cores, 2026-12-21):
                              # idle p90 500 nodes 4.4 s, 750 nodes 6.3 s (a load of 4.5 added ~20 %,
-                             # leaving 750 about 0.5 s); in the default scenario 500 nodes find the
-                             # plan 3000 would. The paper's 3000 run offline (imu-ipp bench plan,
-                             # the studies)
+                             # leaving 750 about 0.5 s); with the host at half speed (21:58) 500
+                             # nodes 5.8 s, 750 nodes 7.6 s (0.4 s under lead_time); in the default
+                             # scenario 500 nodes find the plan 3000 would. The paper's 3000 run
+                             # offline (imu-ipp bench plan, the studies)
       near: k_nearest        # a fixed cap; the theoretical k = 446 log n would make every node a
                              # neighbour (see README: best cost vs k)
       k: 6                   # near-set cap: see README (best cost vs k) for what it costs
