@@ -222,9 +222,7 @@ class ESKF:
         w1 = check_array("gyro", gyro, (3,))
         self._check_dt(dt)
         f0, w0 = (f1, w1) if self._last is None else self._last
-        s = self._state
-        f0c, f1c = f0 - s.b_f, f1 - s.b_f
-        self._propagate(rate_terms(f0c, w0 - s.b_w, f1c, w1 - s.b_w, np.asarray(dt)), f0c, f1c, dt)
+        self._step(f0, w0, f1, w1, dt)
         self._last = (f1, w1)
         self.t += dt
 
@@ -291,9 +289,7 @@ class ESKF:
         if dt <= 0.0:
             raise TimestampError(f"IMU timestamp t = {t:.9f} s is not after {self.t:.9f} s")
         f0, w0 = (f1, w1) if self._last is None else self._last
-        s = self._state
-        f0c, w0c = f0 - s.b_f, w0 - s.b_w
-        self._propagate(rate_terms(f0c, w0c, f0c, w0c, np.asarray(dt)), f0c, f0c, dt)
+        self._step(f0, w0, f0, w0, dt)
         self._last = (f1, w1)
         self.t = float(t)
         return dt
@@ -315,6 +311,12 @@ class ESKF:
         if self._noise_key != key:
             self._noise_key, self._noise_diag = key, noise_covariance(self.noise, dt)
         return self._noise_diag
+
+    def _step(self, f0: Array, w0: Array, f1: Array, w1: Array, dt: float) -> None:
+        """One step of ``dt`` [s] between raw readings 0 and 1, corrected by the current biases."""
+        s = self._state
+        f0c, f1c = f0 - s.b_f, f1 - s.b_f
+        self._propagate(rate_terms(f0c, w0 - s.b_w, f1c, w1 - s.b_w, np.asarray(dt)), f0c, f1c, dt)
 
     def _propagate(self, terms: RateTerms, f0: Array, f1: Array, dt: float) -> None:
         """Mean and covariance over one step of ``dt`` [s] with its :class:`RateTerms` and the
